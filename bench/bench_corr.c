@@ -9,11 +9,11 @@
 #include "bvh.h"
 #include "closest_point.h"
 #include "corr_pairs.h"
+#include "ict_expressions.h"
 #include "mesh.h"
 #include "bench_common.h"
 #include "vebs/vebs.h"
 
-#include <dirent.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -47,35 +47,17 @@ static double get_f64(const vebs_corr *corr, int32_t key)
 #define SKIN 0
 #define MOUTH_SOCKET 2
 
-static int compare_names(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
-
-/* The template's expressions: the OBJ files of FaceXModel but the neutral and the identity components, sorted. */
+/* The template's expressions (ict_expressions.h): FaceXModel's OBJs but the neutral and the identity
+ * components, sorted. */
 static char **shape_names(const char *dir, uint32_t *count)
 {
     char *folder = join(dir, "FaceXModel");
-    DIR *d = opendir(folder);
-    if (d == NULL) {
+    char **names = ict_expressions_list(folder, count);
+    if (names == NULL) {
         fprintf(stderr, "bench_corr: cannot open %s\n", folder);
         exit(1);
     }
-    char **names = NULL;
-    uint32_t n = 0;
-    struct dirent *e;
-    while ((e = readdir(d)) != NULL) {
-        size_t len = strlen(e->d_name);
-        if (len < 5 || strcmp(e->d_name + len - 4, ".obj") != 0 || strncmp(e->d_name, "identity", 8) == 0 ||
-            strcmp(e->d_name, "generic_neutral_mesh.obj") == 0)
-            continue;
-        names = realloc(names, (n + 1) * sizeof *names);
-        if (names == NULL || (names[n] = malloc(len - 3)) == NULL)
-            exit(1);
-        memcpy(names[n], e->d_name, len - 4);
-        names[n++][len - 4] = '\0';
-    }
-    closedir(d);
     free(folder);
-    qsort(names, n, sizeof *names, compare_names);
-    *count = n;
     return names;
 }
 
@@ -478,9 +460,7 @@ int main(int argc, char **argv)
     vebs_mesh_destroy(identity_face);
     vebs_mesh_destroy(identity_full);
     free(remeshed_labels), free(template_labels), free(parts_path), free(template_parts);
-    for (uint32_t s = 0; s < shape_count; s++)
-        free(names[s]);
-    free(names);
+    ict_expressions_free(names, shape_count);
     free(shapes);
     free(markers);
     free(marker_path);

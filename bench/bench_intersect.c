@@ -4,9 +4,9 @@
  * Usage: bench_intersect [ICT_DIR [PARTS.txt]]  (or VEBS_ICT_DIR, and VEBS_DATA_DIR/ict-facekit/parts.txt). */
 #include "bench_common.h"
 #include "bvh.h"
+#include "ict_expressions.h"
 #include "mesh.h"
 
-#include <dirent.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -19,34 +19,21 @@
 static const char *PART_NAMES[PARTS] = {"skin",  "head", "mouth socket", "eye sockets", "gums+tongue",
                                         "teeth", "eyeballs", "lacrimal etc", "eyelashes"};
 
-static int compare_names(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
-
-/* The .obj files of FaceXModel except the neutral and the identity components, sorted. */
+/* The template's expression files (ict_expressions.h) as paths in dir, sorted. */
 static char **shape_files(const char *dir, uint32_t *count)
 {
-    DIR *d = opendir(dir);
-    if (d == NULL) {
+    char **files = ict_expressions_list(dir, count);
+    if (files == NULL) {
         fprintf(stderr, "bench_intersect: cannot open %s\n", dir);
         exit(1);
     }
-    char **names = NULL;
-    uint32_t n = 0;
-    struct dirent *e;
-    while ((e = readdir(d)) != NULL) {
-        size_t len = strlen(e->d_name);
-        if (len < 5 || strcmp(e->d_name + len - 4, ".obj") != 0 || strncmp(e->d_name, "identity", 8) == 0 ||
-            strcmp(e->d_name, "generic_neutral_mesh.obj") == 0)
-            continue;
-        names = realloc(names, (n + 1) * sizeof *names);
-        names[n] = malloc(strlen(dir) + len + 2);
-        if (names == NULL || names[n] == NULL)
-            exit(1);
-        sprintf(names[n++], "%s/%s", dir, e->d_name);
+    for (uint32_t s = 0; s < *count; s++) {
+        char name[260];
+        snprintf(name, sizeof name, "%s.obj", files[s]);
+        free(files[s]);
+        files[s] = join(dir, name);
     }
-    closedir(d);
-    qsort(names, n, sizeof *names, compare_names);
-    *count = n;
-    return names;
+    return files;
 }
 
 static double *positions_of(const vebs_mesh *m)

@@ -4,12 +4,12 @@
  * Usage: bench_retarget [ICT_DIR [speed]]  (or VEBS_ICT_DIR); "speed" runs the accuracy and speed
  * parts only (no sweep, no replay). */
 #include "bench_common.h"
+#include "ict_expressions.h"
 #include "ict_skin_socket.h"
 #include "retarget.h"
 #include "synthetic_performance.h"
 
 #include <cblas.h>
-#include <dirent.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -19,36 +19,6 @@
 
 #define FRAMES 300
 #define NOISE_CM 0.02
-
-static int compare_names(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
-
-/* The template's blendshape files: the OBJs of FaceXModel except the neutral and the identity components,
- * sorted by name. */
-static char **shape_names(const char *dir, uint32_t *count)
-{
-    DIR *d = opendir(dir);
-    if (d == NULL) {
-        fprintf(stderr, "bench_retarget: cannot open %s\n", dir);
-        exit(1);
-    }
-    char **names = malloc(256 * sizeof *names);
-    uint32_t n = 0;
-    struct dirent *e;
-    while ((e = readdir(d)) != NULL && n < 256) {
-        size_t len = strlen(e->d_name);
-        if (len < 5 || strcmp(e->d_name + len - 4, ".obj") != 0 || strncmp(e->d_name, "identity", 8) == 0 ||
-            strcmp(e->d_name, "generic_neutral_mesh.obj") == 0)
-            continue;
-        names[n] = malloc(len - 3);
-        memcpy(names[n], e->d_name, len - 4);
-        names[n][len - 4] = '\0';
-        n++;
-    }
-    closedir(d);
-    qsort(names, n, sizeof *names, compare_names);
-    *count = n;
-    return names;
-}
 
 static vebs_mesh *load(vebs_context *ctx, const char *dir, const char *stem)
 {
@@ -307,7 +277,11 @@ int main(int argc, char **argv)
 
     char *model = join(ict, "FaceXModel");
     uint32_t n = 0;
-    char **names = shape_names(model, &n);
+    char **names = ict_expressions_list(model, &n);
+    if (names == NULL) {
+        fprintf(stderr, "bench_retarget: cannot open %s\n", model);
+        exit(1);
+    }
     vebs_mesh *a0 = load(ctx, model, "generic_neutral_mesh");
     vebs_mesh **a = malloc(n * sizeof *a);
     for (uint32_t i = 0; i < n; i++)
@@ -456,12 +430,10 @@ int main(int argc, char **argv)
     free(frames);
     free(noisy);
     vebs_retarget_destroy(rt);
-    for (uint32_t i = 0; i < n; i++) {
+    for (uint32_t i = 0; i < n; i++)
         vebs_mesh_destroy(a[i]);
-        free(names[i]);
-    }
     free(a);
-    free(names);
+    ict_expressions_free(names, n);
     vebs_mesh_destroy(a0);
     free(model);
     vebs_context_destroy(ctx);

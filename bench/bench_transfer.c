@@ -12,9 +12,9 @@
  * the sensitive regions; the paper's Table 3 gap change for eyes, nose and mouth-cheek.
  * Usage: bench_transfer [ICT_DIR [PARTS.txt]]  (or VEBS_ICT_DIR, VEBS_DATA_DIR/ict-facekit/parts.txt). */
 #include "bench_common.h"
+#include "ict_expressions.h"
 #include "vebs/vebs.h"
 
-#include <dirent.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -55,8 +55,6 @@ static long vm_hwm_kb(void)
     return kb;
 }
 
-static int compare_names(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
-
 typedef struct {
     uint32_t n, m, count;
     char **names;    /* file names without .obj */
@@ -69,25 +67,11 @@ static void load_template(const char *ict, const char *parts_path, template_set 
 {
     char path[4096];
     snprintf(path, sizeof path, "%s/FaceXModel", ict);
-    DIR *d = opendir(path);
-    if (d == NULL) {
+    t->names = ict_expressions_list(path, &t->count);
+    if (t->names == NULL) {
         fprintf(stderr, "bench_transfer: cannot open %s\n", path);
         exit(1);
     }
-    t->names = NULL, t->count = 0;
-    struct dirent *e;
-    while ((e = readdir(d)) != NULL) {
-        size_t len = strlen(e->d_name);
-        if (len < 5 || strcmp(e->d_name + len - 4, ".obj") != 0 || strncmp(e->d_name, "identity", 8) == 0 ||
-            strcmp(e->d_name, "generic_neutral_mesh.obj") == 0)
-            continue;
-        t->names = realloc(t->names, (t->count + 1) * sizeof *t->names);
-        t->names[t->count] = xmalloc(len - 3);
-        memcpy(t->names[t->count], e->d_name, len - 4);
-        t->names[t->count++][len - 4] = '\0';
-    }
-    closedir(d);
-    qsort(t->names, t->count, sizeof *t->names, compare_names);
     snprintf(path, sizeof path, "%s/FaceXModel/generic_neutral_mesh.obj", ict);
     check(vebs_obj_read(g_ctx, path, &t->rest), path);
     int64_t n = 0, m = 0;
@@ -504,9 +488,8 @@ int main(int argc, char **argv)
         free(out[v]);
     for (int i = 0; i < 2; i++)
         vebs_mesh_destroy(meshes[i]);
-    for (uint32_t s = 0; s < t.count; s++)
-        free(t.names[s]);
-    free(t.names), free(t.shapes), free(t.parts);
+    ict_expressions_free(t.names, t.count);
+    free(t.shapes), free(t.parts);
     vebs_mesh_destroy(t.rest);
     vebs_context_destroy(g_ctx);
     return 0;

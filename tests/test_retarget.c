@@ -4,10 +4,10 @@
  * performance recovered within the issue's bounds; and the `vebs retarget` command end to end. */
 #include "common.h"
 
+#include "ict_expressions.h"
 #include "ict_skin_socket.h"
 #include "synthetic_performance.h"
 
-#include <dirent.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdio.h>
@@ -588,35 +588,18 @@ typedef struct {
     vebs_mesh **shapes;
 } ict_template;
 
-static int compare_names(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
-
-/* The 57 template blendshapes: FaceXModel's OBJs except the neutral and identity components. */
+/* The 57 template blendshapes (ict_expressions.h). */
 static void load_ict(ict_template *t)
 {
     char *dir = test_ict_path("FaceXModel");
-    DIR *d = opendir(dir);
-    assert_non_null(d);
-    t->names = malloc(128 * sizeof *t->names);
-    t->n = 0;
-    struct dirent *e;
-    while ((e = readdir(d)) != NULL) {
-        size_t len = strlen(e->d_name);
-        if (len < 5 || strcmp(e->d_name + len - 4, ".obj") != 0 || strncmp(e->d_name, "identity", 8) == 0 ||
-            strcmp(e->d_name, "generic_neutral_mesh.obj") == 0)
-            continue;
-        assert_true(t->n < 128);
-        t->names[t->n] = malloc(len + 1);
-        assert_non_null(t->names[t->n]);
-        memcpy(t->names[t->n++], e->d_name, len + 1);
-    }
-    closedir(d);
-    qsort(t->names, t->n, sizeof *t->names, compare_names);
+    t->names = ict_expressions_list(dir, &t->n);
+    assert_non_null(t->names);
     char path[1024];
     snprintf(path, sizeof path, "%s/generic_neutral_mesh.obj", dir);
     t->rest = test_load_obj(path);
     t->shapes = malloc(t->n * sizeof *t->shapes);
     for (uint32_t i = 0; i < t->n; i++) {
-        snprintf(path, sizeof path, "%s/%s", dir, t->names[i]);
+        snprintf(path, sizeof path, "%s/%s.obj", dir, t->names[i]);
         t->shapes[i] = test_load_obj(path);
     }
     int64_t nv = 0;
@@ -627,9 +610,7 @@ static void load_ict(ict_template *t)
 
 static void free_ict(ict_template *t)
 {
-    for (uint32_t i = 0; i < t->n; i++)
-        free(t->names[i]);
-    free(t->names);
+    ict_expressions_free(t->names, t->n);
     destroy_shapes(t->shapes, t->n);
     vebs_mesh_destroy(t->rest);
 }

@@ -8,7 +8,8 @@
  * transfer's; and `vebs transfer` writes the same results and a report. */
 #include "common.h"
 
-#include <dirent.h>
+#include "ict_expressions.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -29,30 +30,14 @@ typedef struct {
 
 static vebs_context *g_ctx; /* all cores: results do not depend on it */
 
-static int compare_names(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
-
 static head load_head(void)
 {
     head h;
     memset(&h, 0, sizeof h);
     char *dir = test_ict_path("FaceXModel");
-    DIR *d = opendir(dir);
-    assert_non_null(d);
-    struct dirent *e;
-    while ((e = readdir(d)) != NULL) {
-        size_t len = strlen(e->d_name);
-        if (len < 5 || strcmp(e->d_name + len - 4, ".obj") != 0 || strncmp(e->d_name, "identity", 8) == 0 ||
-            strcmp(e->d_name, "generic_neutral_mesh.obj") == 0)
-            continue;
-        h.names = realloc(h.names, (h.count + 1) * sizeof *h.names);
-        h.names[h.count] = malloc(len - 3);
-        assert_non_null(h.names[h.count]);
-        memcpy(h.names[h.count], e->d_name, len - 4);
-        h.names[h.count++][len - 4] = '\0';
-    }
-    closedir(d);
+    h.names = ict_expressions_list(dir, &h.count);
+    assert_non_null(h.names);
     assert_int_equal(h.count, 57);
-    qsort(h.names, h.count, sizeof *h.names, compare_names);
     char *path = test_ict_path("FaceXModel/generic_neutral_mesh.obj");
     h.rest = test_load_obj(path);
     free(path);
@@ -80,9 +65,8 @@ static head load_head(void)
 
 static void head_free(head *h)
 {
-    for (uint32_t s = 0; s < h->count; s++)
-        free(h->names[s]);
-    free(h->names), free(h->shapes), free(h->parts);
+    ict_expressions_free(h->names, h->count);
+    free(h->shapes), free(h->parts);
     vebs_mesh_destroy(h->rest);
 }
 
