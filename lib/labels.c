@@ -8,16 +8,14 @@ VEBS_API int32_t vebs_labels_read(vebs_context *ctx, const char *path, int32_t *
     VEBS__CHECK_NULL(path);
     VEBS__CHECK_NULL(count);
     *count = 0;
-    ctx = vebs__context_or_default(ctx);
-    char *text;
-    size_t size;
-    int32_t status = vebs__read_file(ctx, path, &text, &size);
+    vebs__text_file file;
+    int32_t status = vebs__text_file_read(ctx, path, &file);
     if (status != VEBS_OK)
         return status;
-    const char *cursor = text;
+    const char *cursor = file.text;
     vebs__span s;
     uint32_t line = 0, n = 0;
-    while (status == VEBS_OK && vebs__next_line(&cursor, text + size, &s)) {
+    while (status == VEBS_OK && vebs__next_line(&cursor, file.text + file.size, &s)) {
         line++;
         if (vebs__at_end(&s) || *s.p == '#')
             continue;
@@ -34,7 +32,7 @@ VEBS_API int32_t vebs_labels_read(vebs_context *ctx, const char *path, int32_t *
         else
             n++;
     }
-    vebs__free(ctx, text);
+    vebs__text_file_free(&file);
     if (status == VEBS_OK)
         *count = n;
     return status;

@@ -63,13 +63,11 @@ VEBS_API int32_t vebs_markers_read(vebs_context *ctx, const char *path, uint32_t
     VEBS__CHECK_NULL(path);
     VEBS__CHECK_NULL(count);
     *count = 0;
-    ctx = vebs__context_or_default(ctx);
-    char *text;
-    size_t size;
-    int32_t status = vebs__read_file(ctx, path, &text, &size);
+    vebs__text_file file;
+    int32_t status = vebs__text_file_read(ctx, path, &file);
     if (status != VEBS_OK)
         return status;
-    status = vebs__markers_parse(text, size, path, out, capacity, count);
-    vebs__free(ctx, text);
+    status = vebs__markers_parse(file.text, file.size, path, out, capacity, count);
+    vebs__text_file_free(&file);
     return status;
 }

@@ -201,14 +201,12 @@ VEBS_API int32_t vebs_obj_read(vebs_context *ctx, const char *path, vebs_mesh **
     VEBS__CHECK_NULL(out);
     *out = NULL;
     VEBS__CHECK_NULL(path);
-    ctx = vebs__context_or_default(ctx);
-    char *text;
-    size_t size;
-    int32_t status = vebs__read_file(ctx, path, &text, &size);
+    vebs__text_file file;
+    int32_t status = vebs__text_file_read(ctx, path, &file);
     if (status != VEBS_OK)
         return status;
-    status = read_obj_text(ctx, text, size, out);
-    vebs__free(ctx, text);
+    status = read_obj_text(file.ctx, file.text, file.size, out);
+    vebs__text_file_free(&file);
     if (status == VEBS_ERROR_PARSE) {
         char message[1024];
         snprintf(message, sizeof message, "%s", vebs_last_error_message());
@@ -317,15 +315,14 @@ VEBS_API int32_t vebs_obj_write_like(const vebs_mesh *mesh, const char *like_pat
     if (!check_digits(significant_digits))
         return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "significant_digits must be 0 to 17, got %d",
                           significant_digits);
-    char *text;
-    size_t size;
-    int32_t status = vebs__read_file(mesh->ctx, like_path, &text, &size);
+    vebs__text_file like;
+    int32_t status = vebs__text_file_read(mesh->ctx, like_path, &like);
     if (status != VEBS_OK)
         return status;
     vebs__atomic_file f;
     status = vebs__atomic_open(mesh->ctx, out_path, &f);
     if (status == VEBS_OK)
-        status = vebs__atomic_close(&f, write_like(mesh, text, size, f.file, significant_digits, like_path));
-    vebs__free(mesh->ctx, text);
+        status = vebs__atomic_close(&f, write_like(mesh, like.text, like.size, f.file, significant_digits, like_path));
+    vebs__text_file_free(&like);
     return status;
 }

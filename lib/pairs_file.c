@@ -121,13 +121,11 @@ VEBS_API int32_t vebs_vedges_read(vebs_context *ctx, const vebs_mesh *mesh, cons
     *out = NULL;
     VEBS__CHECK_NULL(mesh);
     VEBS__CHECK_NULL(path);
-    ctx = vebs__context_or_default(ctx);
-    char *text;
-    size_t size;
-    int32_t status = vebs__read_file(ctx, path, &text, &size);
+    vebs__text_file file;
+    int32_t status = vebs__text_file_read(ctx, path, &file);
     if (status != VEBS_OK)
         return status;
-    status = vebs__vedges_parse(ctx, mesh, text, size, path, out);
-    vebs__free(ctx, text);
+    status = vebs__vedges_parse(file.ctx, mesh, file.text, file.size, path, out);
+    vebs__text_file_free(&file);
     return status;
 }

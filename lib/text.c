@@ -26,10 +26,12 @@ static void restore_locale(locale_t previous)
         uselocale(previous);
 }
 
-int32_t vebs__read_file(vebs_context *ctx, const char *path, char **data, size_t *size)
+int32_t vebs__text_file_read(vebs_context *ctx, const char *path, vebs__text_file *file)
 {
-    *data = NULL;
-    *size = 0;
+    ctx = vebs__context_or_default(ctx);
+    file->ctx = ctx;
+    file->text = NULL;
+    file->size = 0;
     FILE *f = fopen(path, "rb");
     if (f == NULL)
         return vebs__fail(VEBS_ERROR_IO, "cannot open '%s': %s", path, strerror(errno));
@@ -65,9 +67,16 @@ int32_t vebs__read_file(vebs_context *ctx, const char *path, char **data, size_t
         return status;
     }
     buffer[n] = '\0';
-    *data = buffer;
-    *size = n;
+    file->text = buffer;
+    file->size = n;
     return VEBS_OK;
+}
+
+void vebs__text_file_free(vebs__text_file *file)
+{
+    vebs__free(file->ctx, file->text);
+    file->text = NULL;
+    file->size = 0;
 }
 
 int vebs__next_line(const char **text, const char *text_end, vebs__span *line)

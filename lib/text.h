@@ -7,8 +7,20 @@
 
 #include <stdio.h>
 
-/* Reads a whole file into a NUL-terminated buffer from the context's allocator. */
-int32_t vebs__read_file(vebs_context *ctx, const char *path, char **data, size_t *size);
+/* A whole file read into a NUL-terminated buffer from a context's allocator: what every reader of a
+ * text format starts with. */
+typedef struct {
+    vebs_context *ctx; /* whose allocator holds `text`: the default context when the reader got NULL */
+    char *text;        /* `size` bytes and a NUL */
+    size_t size;
+} vebs__text_file;
+
+/* Reads `path` whole; `ctx` may be NULL (the default context). Returns VEBS_OK, or VEBS_ERROR_IO
+ * ("cannot open '<path>': <reason>", "cannot read '<path>': <reason>"), VEBS_ERROR_TOO_LARGE or
+ * VEBS_ERROR_OUT_OF_MEMORY with the message set and nothing held. */
+int32_t vebs__text_file_read(vebs_context *ctx, const char *path, vebs__text_file *file);
+/* Frees the text of a file read with vebs__text_file_read. */
+void vebs__text_file_free(vebs__text_file *file);
 
 /* A cursor over one line of text: [p, end). */
 typedef struct {
