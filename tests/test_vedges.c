@@ -1006,36 +1006,6 @@ static void test_bad_input(void **state)
 
 /* ---- allocation failures ------------------------------------------------------------------------ */
 
-typedef struct {
-    long live, calls, fail_at; /* fail_at: the call number that fails (-1: never); atomics */
-} failing_allocator;
-
-static void *failing_malloc(void *user, uint64_t size)
-{
-    failing_allocator *a = user;
-    if (__atomic_fetch_add(&a->calls, 1, __ATOMIC_RELAXED) == a->fail_at)
-        return NULL;
-    void *p = malloc(size);
-    if (p)
-        __atomic_fetch_add(&a->live, 1, __ATOMIC_RELAXED);
-    return p;
-}
-
-static void *failing_realloc(void *user, void *pointer, uint64_t size)
-{
-    failing_allocator *a = user;
-    if (__atomic_fetch_add(&a->calls, 1, __ATOMIC_RELAXED) == a->fail_at)
-        return NULL;
-    return realloc(pointer, size);
-}
-
-static void failing_free(void *user, void *pointer)
-{
-    failing_allocator *a = user;
-    __atomic_fetch_sub(&a->live, 1, __ATOMIC_RELAXED);
-    free(pointer);
-}
-
 /* Every allocation of detection, thinning, host pairs and the edges file may fail: the call then
  * reports VEBS_ERROR_OUT_OF_MEMORY, leaves the set usable, and nothing leaks. */
 static void test_allocation_failures(void **state)
@@ -1046,11 +1016,9 @@ static void test_allocation_failures(void **state)
     const uint32_t pairs[] = {0, 50, 3, 60};
     long failures = 0;
     for (long fail_at = 0;; fail_at++) {
-        failing_allocator a = {0, 0, fail_at};
-        vebs_context *ctx;
-        CHECK_OK(vebs_context_create(&ctx));
-        CHECK_OK(vebs_context_set_allocator(ctx, failing_malloc, failing_realloc, failing_free, &a));
-        CHECK_OK(vebs_context_set_i32(ctx, VEBS_CONTEXT_THREADS, 2));
+        test_allocator a;
+        test_allocator_init(&a, fail_at);
+        vebs_context *ctx = test_allocator_context(&a, 2);
         vebs_vedges *ve = NULL, *host = NULL, *read = NULL;
         int32_t status[6];
         status[0] = vebs_vedges_create(ctx, tube.mesh, &ve);
