@@ -11,13 +11,12 @@
  * The first input byte picks the mesh: 2 + byte % 30 vertices on a grid, the last one at the position
  * of vertex 0 (so the same-position rule is reachable). */
 #include "fuzz.h"
+#include "fuzz_text.h"
 
 #include <math.h>
 #include <string.h>
 
 #include "vedges.h"
-
-static int blank(char c) { return c == ' ' || c == '\t'; }
 
 /* A decimal integer token [p, end) with an optional sign whose digits fit int64. */
 static int reference_integer(const char *p, const char *end, int64_t *out)
@@ -39,53 +38,29 @@ static int reference_integer(const char *p, const char *end, int64_t *out)
     return 0;
 }
 
-/* Splits [p, end) into blank-separated tokens; returns their count (at most 3 recorded). */
-static int tokens_of(const char *p, const char *end, const char *token[3][2])
-{
-    int count = 0;
-    while (p < end) {
-        while (p < end && blank(*p))
-            p++;
-        if (p == end)
-            break;
-        const char *start = p;
-        while (p < end && !blank(*p))
-            p++;
-        if (count < 3)
-            token[count][0] = start, token[count][1] = p;
-        count++;
-    }
-    return count;
-}
-
 static int32_t reference_parse(const char *text, size_t size, uint32_t n, const double *xyz, uint32_t *pairs,
                                uint32_t *count)
 {
     uint32_t m = 0;
     const char *p = text, *end = text + size;
     while (p < end) {
-        const char *line_end = memchr(p, '\n', (size_t)(end - p));
-        const char *next = line_end ? line_end + 1 : end;
-        if (!line_end)
-            line_end = end;
-        if (line_end > p && line_end[-1] == '\r')
-            line_end--;
+        const char *next, *line_end = fuzz_line_end(p, end, &next);
         const char *q = p;
-        while (q < line_end && blank(*q))
+        while (q < line_end && fuzz_blank(*q))
             q++;
         p = next;
         if (q == line_end)
             continue;
         const char *token[3][2];
         if (*q == '#') {
-            int k = tokens_of(q + 1, line_end, token);
+            int k = fuzz_tokens(q + 1, line_end, token);
             int64_t v;
             if (k == 2 && token[0][1] - token[0][0] == 8 && memcmp(token[0][0], "vertices", 8) == 0 &&
                 reference_integer(token[1][0], token[1][1], &v) == 0 && v != n)
                 return VEBS_ERROR_MISMATCH;
             continue;
         }
-        int k = tokens_of(q, line_end, token);
+        int k = fuzz_tokens(q, line_end, token);
         int64_t v[2];
         for (int c = 0; c < 2; c++) {
             if (c >= k || reference_integer(token[c][0], token[c][1], &v[c]) != 0)

@@ -6,12 +6,11 @@
  * count and every index; the counting call (no output) agrees with the reading one, and an output one
  * pair too small gives VEBS_ERROR_BUFFER_TOO_SMALL. */
 #include "fuzz.h"
+#include "fuzz_text.h"
 
 #include <string.h>
 
 #include "corr.h"
-
-static int blank(char c) { return c == ' ' || c == '\t'; }
 
 /* One index token [p, end): returns 0 and the value, or -1. */
 static int reference_index(const char *p, const char *end, uint32_t *out)
@@ -42,31 +41,14 @@ static int32_t reference_parse(const char *text, size_t size, uint32_t *pairs, u
     uint32_t n = 0;
     const char *p = text, *end = text + size;
     while (p < end) {
-        const char *line_end = memchr(p, '\n', (size_t)(end - p));
-        const char *next = line_end ? line_end + 1 : end;
-        if (!line_end)
-            line_end = end;
-        if (line_end > p && line_end[-1] == '\r')
-            line_end--;
+        const char *next, *line_end = fuzz_line_end(p, end, &next);
         for (const char *q = p; q < line_end; q++)
             if (*q == '#') {
                 line_end = q;
                 break;
             }
         const char *token[3][2];
-        int tokens = 0;
-        for (const char *q = p; q < line_end;) {
-            while (q < line_end && blank(*q))
-                q++;
-            if (q == line_end)
-                break;
-            const char *start = q;
-            while (q < line_end && !blank(*q))
-                q++;
-            if (tokens < 3)
-                token[tokens][0] = start, token[tokens][1] = q;
-            tokens++;
-        }
+        int tokens = fuzz_tokens(p, line_end, token);
         if (tokens != 0) {
             uint32_t a, b;
             if (tokens != 2 || reference_index(token[0][0], token[0][1], &a) != 0 ||
