@@ -166,6 +166,37 @@ char *cli_join(const char *dir, const char *name)
     return s;
 }
 
+char *cli_read_text(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (f == NULL)
+        return NULL;
+    size_t size = 0, capacity = 1 << 16;
+    char *text = malloc(capacity);
+    for (size_t got; text && (got = fread(text + size, 1, capacity - size - 1, f)) > 0;) {
+        size += got;
+        if (size + 1 == capacity) {
+            char *grown = realloc(text, capacity *= 2);
+            if (grown == NULL)
+                free(text);
+            text = grown;
+        }
+    }
+    int failed = ferror(f);
+    fclose(f);
+    if (text == NULL) {
+        errno = ENOMEM;
+        return NULL;
+    }
+    if (failed) {
+        free(text);
+        errno = EIO;
+        return NULL;
+    }
+    text[size] = '\0';
+    return text;
+}
+
 int cli_make_dir(const char *dir)
 {
     struct stat st;

@@ -33,6 +33,9 @@ void cli_free_list(char **list);
 char *cli_stem(const char *path);
 /* Joins folder and file name. Newly allocated. */
 char *cli_join(const char *dir, const char *name);
+/* The whole file as a NUL-terminated string. Newly allocated; NULL with errno set when it cannot be
+ * opened or read (EIO) or memory runs out (ENOMEM). */
+char *cli_read_text(const char *path);
 /* Creates a folder if it does not exist; returns 0 on success. */
 int cli_make_dir(const char *dir);
 /* Monotonic seconds. */

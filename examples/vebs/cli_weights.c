@@ -16,35 +16,6 @@ void cli_weights_free(cli_weights_table *t)
     memset(t, 0, sizeof *t);
 }
 
-/* The whole file as a string (NULL with errno set on failure). */
-static char *read_text(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (f == NULL)
-        return NULL;
-    size_t size = 0, capacity = 1 << 12;
-    char *text = malloc(capacity);
-    for (size_t got; text && (got = fread(text + size, 1, capacity - size - 1, f)) > 0;) {
-        size += got;
-        if (size + 1 == capacity) {
-            char *grown = realloc(text, capacity *= 2);
-            if (grown == NULL)
-                free(text);
-            text = grown;
-        }
-    }
-    int failed = ferror(f);
-    fclose(f);
-    if (text && failed) {
-        free(text);
-        errno = EIO;
-        return NULL;
-    }
-    if (text)
-        text[size] = '\0';
-    return text;
-}
-
 /* Splits a line in place at commas, trimming blanks; returns the number of fields and, in *fields, a
  * malloc'd array of pointers into the line (NULL when out of memory). */
 static uint32_t split(char *line, char ***fields)
@@ -82,7 +53,7 @@ static int find_name(char *const *names, uint32_t count, const char *name)
 int cli_weights_read(const char *command, const char *path, const char *key, cli_weights_table *out)
 {
     memset(out, 0, sizeof *out);
-    char *text = read_text(path);
+    char *text = cli_read_text(path);
     if (text == NULL) {
         fprintf(stderr, "vebs %s: cannot read %s: %s\n", command, path, strerror(errno));
         return 1;

@@ -281,28 +281,14 @@ static uint32_t split_fields(char *line, char **fields, uint32_t capacity)
  * (a template shape without a column gets 0). */
 static int read_weights(state *s, const char *path)
 {
-    FILE *f = fopen(path, "rb");
-    if (f == NULL) {
-        fprintf(stderr, "vebs %s: cannot open %s: %s\n", COMMAND, path, strerror(errno));
-        return 1;
-    }
-    size_t size = 0, capacity = 1 << 16;
-    char *text = malloc(capacity);
-    for (size_t got; text && (got = fread(text + size, 1, capacity - size - 1, f)) > 0;) {
-        size += got;
-        if (size + 1 == capacity) {
-            char *grown = realloc(text, capacity *= 2);
-            if (grown == NULL)
-                free(text);
-            text = grown;
-        }
-    }
-    fclose(f);
+    char *text = cli_read_text(path);
     if (text == NULL) {
-        fprintf(stderr, "vebs %s: out of memory reading %s\n", COMMAND, path);
+        if (errno == ENOMEM)
+            fprintf(stderr, "vebs %s: out of memory reading %s\n", COMMAND, path);
+        else
+            fprintf(stderr, "vebs %s: cannot open %s: %s\n", COMMAND, path, strerror(errno));
         return 1;
     }
-    text[size] = '\0';
     int rc = 0;
     uint32_t columns = 0, line_no = 0, field_capacity = s->n + 2;
     int32_t *column_shape = NULL; /* shape of each header column (column 0: the frame name) */
