@@ -28,14 +28,10 @@ int cli_corr_parse(int argc, char **argv, int *i, const char *command, cli_corr_
 {
     static const char *const names[] = {"--markers", "--source-vertices", "--schedule", "--w-smooth",
                                         "--w-identity", "--cutoff", "--centroid-threshold"};
-    const char *a = argv[*i];
-    int which = -1;
-    for (int k = 0; k < (int)(sizeof names / sizeof names[0]); k++)
-        if (strcmp(a, names[k]) == 0)
-            which = k;
+    int which;
+    const char *v = cli_option_value(argc, argv, i, command, names, (int)(sizeof names / sizeof names[0]), &which);
     if (which < 0)
         return 0;
-    const char *v = cli_arg_value(argc, argv, i, command);
     if (v == NULL)
         return 2;
     double *number[] = {&o->w_smooth, &o->w_identity, &o->cutoff, &o->threshold};
@@ -45,7 +41,7 @@ int cli_corr_parse(int argc, char **argv, int *i, const char *command, cli_corr_
     case 2: o->schedule = v; return 1;
     default:
         if (cli_parse_f64(v, number[which - 3]) != 0 || *number[which - 3] < 0)
-            return cli_usage_error(command, "%s needs a number >= 0, not '%s'", a, v);
+            return cli_usage_error(command, "%s needs a number >= 0, not '%s'", names[which], v);
         return 1;
     }
 }

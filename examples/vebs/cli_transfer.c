@@ -39,14 +39,10 @@ int cli_transfer_parse(int argc, char **argv, int *i, const char *command, cli_t
 {
     static const char *const names[] = {"--ve",     "--ve-mode",    "--alpha",   "--eps",      "--tau-d", "--tau-f",
                                         "--thin",   "--per-vertex", "--threads", "--ve-edges", "--pins"};
-    const char *a = argv[*i];
-    int which = -1;
-    for (int k = 0; k < (int)(sizeof names / sizeof names[0]); k++)
-        if (strcmp(a, names[k]) == 0)
-            which = k;
+    int which;
+    const char *v = cli_option_value(argc, argv, i, command, names, (int)(sizeof names / sizeof names[0]), &which);
     if (which < 0)
         return 0;
-    const char *v = cli_arg_value(argc, argv, i, command);
     if (v == NULL)
         return 2;
     int bad = 0;
@@ -66,11 +62,11 @@ int cli_transfer_parse(int argc, char **argv, int *i, const char *command, cli_t
         else
             return cli_usage_error(command, "--ve-mode is gradient, source-relative or closing-relative, not '%s'", v);
         break;
-    case 2: bad = number(command, a, v, &o->alpha); break;
-    case 3: bad = number(command, a, v, &o->eps); break;
-    case 4: bad = number(command, a, v, &o->tau_d), o->have_tau_d = 1; break;
-    case 5: bad = number(command, a, v, &o->tau_f); break;
-    case 6: bad = number(command, a, v, &o->thin), o->have_thin = 1; break;
+    case 2: bad = number(command, names[which], v, &o->alpha); break;
+    case 3: bad = number(command, names[which], v, &o->eps); break;
+    case 4: bad = number(command, names[which], v, &o->tau_d), o->have_tau_d = 1; break;
+    case 5: bad = number(command, names[which], v, &o->tau_f); break;
+    case 6: bad = number(command, names[which], v, &o->thin), o->have_thin = 1; break;
     case 7: bad = cli_parse_i32(v, &o->per_vertex) != 0 ? cli_usage_error(command, "--per-vertex needs a count") : 0; break;
     case 8:
         bad = cli_parse_i32(v, &o->threads) != 0 || o->threads < 0
