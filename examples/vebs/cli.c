@@ -207,6 +207,21 @@ char *cli_read_text(const char *path)
     return text;
 }
 
+int cli_same_file(const char *a, const char *b)
+{
+    char *x = realpath(a, NULL), *y = realpath(b, NULL);
+    int same = x && y && strcmp(x, y) == 0;
+    free(x), free(y);
+    return same;
+}
+
+uint32_t cli_vertex_count(const vebs_mesh *mesh)
+{
+    int64_t n = 0;
+    vebs_mesh_get_i64(mesh, VEBS_MESH_VERTEX_COUNT, &n);
+    return (uint32_t)n;
+}
+
 int cli_make_dir(const char *dir)
 {
     struct stat st;

@@ -40,6 +40,10 @@ char *cli_join(const char *dir, const char *name);
 /* The whole file as a NUL-terminated string. Newly allocated; NULL with errno set when it cannot be
  * opened or read (EIO) or memory runs out (ENOMEM). */
 char *cli_read_text(const char *path);
+/* Nonzero when both paths resolve (realpath) to the same file. */
+int cli_same_file(const char *a, const char *b);
+/* The vertex count of a mesh. */
+uint32_t cli_vertex_count(const vebs_mesh *mesh);
 /* Creates a folder if it does not exist; returns 0 on success. */
 int cli_make_dir(const char *dir);
 /* Monotonic seconds. */

@@ -189,19 +189,12 @@ static int load_mesh(state *s, const char *path, vebs_mesh **out)
     return status < 0 ? cli_fail(COMMAND, path, status) : 0;
 }
 
-static uint32_t vertex_count(const vebs_mesh *m)
-{
-    int64_t n = 0;
-    vebs_mesh_get_i64(m, VEBS_MESH_VERTEX_COUNT, &n);
-    return (uint32_t)n;
-}
-
 /* The template's rest and shapes, and the target's rest and one shape per template shape. */
 static int load_shapes(state *s, const options *o)
 {
     if (load_mesh(s, o->source_rest, &s->a0))
         return 1;
-    s->nv_source = vertex_count(s->a0);
+    s->nv_source = cli_vertex_count(s->a0);
     char **files = cli_list_obj(o->source_dir);
     if (files == NULL) {
         fprintf(stderr, "vebs %s: cannot read the folder %s: %s\n", COMMAND, o->source_dir, strerror(errno));
@@ -223,7 +216,7 @@ static int load_shapes(state *s, const options *o)
         cli_free_list(files);
         return 1;
     }
-    s->nv_target = vertex_count(s->b0);
+    s->nv_target = cli_vertex_count(s->b0);
     int rc = 0;
     for (char **p = files; *p && rc == 0; p++) {
         if (same_file(*p, o->source_rest))
@@ -234,13 +227,13 @@ static int load_shapes(state *s, const options *o)
         snprintf(file, sizeof file, "%s/%s.obj", o->target_dir, s->shape_names[i]);
         if ((rc = load_mesh(s, *p, &s->a[i])) != 0 || (rc = load_mesh(s, file, &s->b[i])) != 0)
             break;
-        if (vertex_count(s->a[i]) != s->nv_source) {
+        if (cli_vertex_count(s->a[i]) != s->nv_source) {
             fprintf(stderr, "vebs %s: %s has %u vertices, but the template rest %s has %u\n", COMMAND, *p,
-                    vertex_count(s->a[i]), o->source_rest, s->nv_source);
+                    cli_vertex_count(s->a[i]), o->source_rest, s->nv_source);
             rc = 1;
-        } else if (vertex_count(s->b[i]) != s->nv_target) {
+        } else if (cli_vertex_count(s->b[i]) != s->nv_target) {
             fprintf(stderr, "vebs %s: %s has %u vertices, but the target rest %s has %u\n", COMMAND, file,
-                    vertex_count(s->b[i]), s->target_rest_path, s->nv_target);
+                    cli_vertex_count(s->b[i]), s->target_rest_path, s->nv_target);
             rc = 1;
         }
     }
@@ -553,7 +546,7 @@ static int run_frames(state *s, const options *o, double *seconds)
             vebs_mesh *m = NULL;
             if (load_mesh(s, path, &m))
                 return 1;
-            uint32_t nv = vertex_count(m);
+            uint32_t nv = cli_vertex_count(m);
             int32_t status = nv == s->nv_source ? vebs_mesh_copy_positions(m, s->chunk_frames + k * frame_doubles,
                                                                            nv, 24, VEBS_TYPE_FLOAT64) : VEBS_OK;
             vebs_mesh_destroy(m);

@@ -169,14 +169,6 @@ static void run_free(run *r)
     free(r->labels);
 }
 
-static int same_file(const char *a, const char *b)
-{
-    char *x = realpath(a, NULL), *y = realpath(b, NULL);
-    int same = x && y && strcmp(x, y) == 0;
-    free(x), free(y);
-    return same;
-}
-
 static int load(run *r)
 {
     const options *o = &r->o;
@@ -204,7 +196,7 @@ static int load(run *r)
             count++;
         r->paths = malloc((count + 1) * sizeof *r->paths);
         for (size_t i = 0; r->paths && i < count; i++)
-            if (!same_file(r->listed[i], o->source_rest))
+            if (!cli_same_file(r->listed[i], o->source_rest))
                 r->paths[r->shape_count++] = r->listed[i];
     } else {
         r->paths = malloc((size_t)o->source_count * sizeof *r->paths);
