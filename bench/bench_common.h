@@ -1,6 +1,7 @@
 /* What every benchmark program needs: wall and CPU clocks (on this shared machine CPU time is the
- * fairer figure beside wall time), the load average to print with them, and failing loudly on a
- * library error. Header-only, since every bench program is a single .c file. */
+ * fairer figure beside wall time), the load average to print with them, failing loudly on a library
+ * error, and reading meshes and their positions that way. Header-only, since every bench program is a
+ * single .c file. */
 #ifndef VEBS_BENCH_COMMON_H
 #define VEBS_BENCH_COMMON_H
 
@@ -60,6 +61,31 @@ static inline char *join(const char *dir, const char *name)
         exit(1);
     snprintf(s, n, "%s/%s", dir, name);
     return s;
+}
+
+/* The mesh of the OBJ dir/file (exits with the library's message when it cannot be read). */
+static inline vebs_mesh *load_obj(vebs_context *ctx, const char *dir, const char *file)
+{
+    char *path = join(dir, file);
+    vebs_mesh *mesh = NULL;
+    check(vebs_obj_read(ctx, path, &mesh), path);
+    free(path);
+    return mesh;
+}
+
+/* The positions of a mesh as packed doubles, newly allocated; the vertex count goes to *count unless
+ * it is NULL (exits when out of memory). */
+static inline double *copy_positions(const vebs_mesh *mesh, uint32_t *count)
+{
+    int64_t n = 0;
+    check(vebs_mesh_get_i64(mesh, VEBS_MESH_VERTEX_COUNT, &n), "vebs_mesh_get_i64");
+    double *p = malloc(3 * (size_t)n * sizeof *p + 1);
+    if (p == NULL)
+        exit(1);
+    check(vebs_mesh_copy_positions(mesh, p, (uint32_t)n, 24, VEBS_TYPE_FLOAT64), "vebs_mesh_copy_positions");
+    if (count)
+        *count = (uint32_t)n;
+    return p;
 }
 
 #endif

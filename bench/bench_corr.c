@@ -20,15 +20,6 @@
 #include <string.h>
 #include <time.h>
 
-static vebs_mesh *load(vebs_context *ctx, const char *dir, const char *name)
-{
-    char *path = join(dir, name);
-    vebs_mesh *mesh = NULL;
-    check(vebs_obj_read(ctx, path, &mesh), path);
-    free(path);
-    return mesh;
-}
-
 static int64_t get_i64(const vebs_corr *corr, int32_t key)
 {
     int64_t v = 0;
@@ -59,18 +50,6 @@ static char **shape_names(const char *dir, uint32_t *count)
     }
     free(folder);
     return names;
-}
-
-static double *copy_positions(const vebs_mesh *mesh, uint32_t *count)
-{
-    int64_t n = 0;
-    vebs_mesh_get_i64(mesh, VEBS_MESH_VERTEX_COUNT, &n);
-    double *p = malloc(3 * (size_t)n * sizeof *p);
-    if (p == NULL)
-        exit(1);
-    check(vebs_mesh_copy_positions(mesh, p, (uint32_t)n, 24, VEBS_TYPE_FLOAT64), "vebs_mesh_copy_positions");
-    *count = (uint32_t)n;
-    return p;
 }
 
 static uint32_t *copy_triangles(const vebs_mesh *mesh, uint32_t *count)
@@ -345,8 +324,8 @@ int main(int argc, char **argv)
     }
     vebs_context *ctx = NULL;
     check(vebs_context_create(&ctx), "vebs_context_create");
-    vebs_mesh *neutral = load(ctx, dir, "FaceXModel/generic_neutral_mesh.obj");
-    vebs_mesh *target = load(ctx, dir, "targets/remeshed_c.obj");
+    vebs_mesh *neutral = load_obj(ctx, dir, "FaceXModel/generic_neutral_mesh.obj");
+    vebs_mesh *target = load_obj(ctx, dir, "targets/remeshed_c.obj");
     const uint32_t face[2] = {0, FACE_LAST};
     vebs_mesh *source = NULL;
     check(vebs_mesh_subset(neutral, face, 1, NULL, 0, &source), "vebs_mesh_subset");
@@ -393,7 +372,7 @@ int main(int argc, char **argv)
     for (uint32_t s = 0; s < shape_count; s++) {
         char file[512];
         snprintf(file, sizeof file, "FaceXModel/%s.obj", names[s]);
-        vebs_mesh *shape = load(ctx, dir, file);
+        vebs_mesh *shape = load_obj(ctx, dir, file);
         /* The face cut keeps vertices 0-14061 in order: the first source_n positions. */
         int64_t full = 0;
         vebs_mesh_get_i64(shape, VEBS_MESH_VERTEX_COUNT, &full);
@@ -403,7 +382,7 @@ int main(int argc, char **argv)
         free(p);
         vebs_mesh_destroy(shape);
     }
-    vebs_mesh *identity_full = load(ctx, dir, "targets/identity_c.obj");
+    vebs_mesh *identity_full = load_obj(ctx, dir, "targets/identity_c.obj");
     vebs_mesh *identity_face = NULL;
     check(vebs_mesh_subset(identity_full, face, 1, NULL, 0, &identity_face), "vebs_mesh_subset");
     char *parts_path = join(dir, "targets/remeshed_c.parts.txt");

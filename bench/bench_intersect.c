@@ -36,17 +36,6 @@ static char **shape_files(const char *dir, uint32_t *count)
     return files;
 }
 
-static double *positions_of(const vebs_mesh *m)
-{
-    int64_t n = 0;
-    check(vebs_mesh_get_i64(m, VEBS_MESH_VERTEX_COUNT, &n), "vertex count");
-    double *p = malloc((size_t)n * 24);
-    if (p == NULL)
-        exit(1);
-    check(vebs_mesh_copy_positions(m, p, (uint32_t)n, 24, VEBS_TYPE_FLOAT64), "positions");
-    return p;
-}
-
 static int compare_doubles(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
@@ -107,12 +96,12 @@ int main(int argc, char **argv)
     for (uint32_t s = 0; s < shape_count; s++) {
         vebs_mesh *m = NULL;
         check(vebs_obj_read(NULL, files[s], &m), files[s]);
-        poses[s] = positions_of(m);
+        poses[s] = copy_positions(m, NULL);
         vebs_mesh_destroy(m);
         if (strcmp(files[s], jaw_path) == 0)
             jaw = (int)s;
     }
-    double *rest = positions_of(neutral);
+    double *rest = copy_positions(neutral, NULL);
     double load[3] = {0, 0, 0};
     getloadavg(load, 3);
     printf("ICT head: %lld vertices, %lld triangles, %u expression shapes; load average %.2f on %ld cores\n",

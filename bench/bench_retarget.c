@@ -20,15 +20,6 @@
 #define FRAMES 300
 #define NOISE_CM 0.02
 
-static vebs_mesh *load(vebs_context *ctx, const char *dir, const char *stem)
-{
-    char file[512];
-    snprintf(file, sizeof file, "%s/%s.obj", dir, stem);
-    vebs_mesh *m = NULL;
-    check(vebs_obj_read(ctx, file, &m), file);
-    return m;
-}
-
 /* Renders the frames of a weight sequence on a rest mesh and its shapes (packed doubles). */
 static void render(const vebs_mesh *rest, vebs_mesh **shapes, uint32_t n, const double *w, uint32_t frames,
                    uint32_t nv, double *out)
@@ -282,10 +273,13 @@ int main(int argc, char **argv)
         fprintf(stderr, "bench_retarget: cannot open %s\n", model);
         exit(1);
     }
-    vebs_mesh *a0 = load(ctx, model, "generic_neutral_mesh");
+    vebs_mesh *a0 = load_obj(ctx, model, "generic_neutral_mesh.obj");
     vebs_mesh **a = malloc(n * sizeof *a);
-    for (uint32_t i = 0; i < n; i++)
-        a[i] = load(ctx, model, names[i]);
+    for (uint32_t i = 0; i < n; i++) {
+        char file[260];
+        snprintf(file, sizeof file, "%s.obj", names[i]);
+        a[i] = load_obj(ctx, model, file);
+    }
     int64_t nv64 = 0;
     vebs_mesh_get_i64(a0, VEBS_MESH_VERTEX_COUNT, &nv64);
     uint32_t nv = (uint32_t)nv64;
