@@ -35,14 +35,13 @@ const char *cli_arg_value(int argc, char **argv, int *i, const char *command)
     return argv[++*i];
 }
 
-const char *cli_option_value(int argc, char **argv, int *i, const char *command, const char *const *names,
-                             int count, int *which)
+int cli_option_take(int argc, char **argv, int *i, const char *command, const char *const *names, int count,
+                    int *which, const char **value)
 {
-    *which = -1;
-    for (int k = 0; k < count && *which < 0; k++)
-        if (strcmp(argv[*i], names[k]) == 0)
-            *which = k;
-    return *which < 0 ? NULL : cli_arg_value(argc, argv, i, command);
+    for (*which = 0; *which < count; ++*which)
+        if (strcmp(argv[*i], names[*which]) == 0)
+            return (*value = cli_arg_value(argc, argv, i, command)) != NULL ? 1 : 2;
+    return 0;
 }
 
 int cli_parse_f64(const char *text, double *out)

@@ -18,10 +18,11 @@ int cli_usage_error(const char *command, const char *format, ...);
 /* Option parsing: --name VALUE pairs. cli_arg_value returns argv[i+1] and advances *i, or NULL (after
  * printing an error) when the value is missing. */
 const char *cli_arg_value(int argc, char **argv, int *i, const char *command);
-/* An option of a table: when argv[*i] is one of the `count` names, sets *which to its index and returns
- * its value as cli_arg_value does (NULL when missing); otherwise sets *which to -1 and returns NULL. */
-const char *cli_option_value(int argc, char **argv, int *i, const char *command, const char *const *names,
-                             int count, int *which);
+/* An option of a table: when argv[*i] is one of the `count` names, sets *which to its index, takes its
+ * value into *value as cli_arg_value does and returns 1 (2 when the value is missing); returns 0 for
+ * any other argument. */
+int cli_option_take(int argc, char **argv, int *i, const char *command, const char *const *names, int count,
+                    int *which, const char **value);
 /* Strict numeric parsing: the whole string must be a number; returns 0 on success. */
 int cli_parse_f64(const char *text, double *out);
 int cli_parse_i32(const char *text, int32_t *out);

@@ -29,11 +29,10 @@ int cli_corr_parse(int argc, char **argv, int *i, const char *command, cli_corr_
     static const char *const names[] = {"--markers", "--source-vertices", "--schedule", "--w-smooth",
                                         "--w-identity", "--cutoff", "--centroid-threshold"};
     int which;
-    const char *v = cli_option_value(argc, argv, i, command, names, (int)(sizeof names / sizeof names[0]), &which);
-    if (which < 0)
-        return 0;
-    if (v == NULL)
-        return 2;
+    const char *v;
+    int taken = cli_option_take(argc, argv, i, command, names, (int)(sizeof names / sizeof names[0]), &which, &v);
+    if (taken != 1)
+        return taken;
     double *number[] = {&o->w_smooth, &o->w_identity, &o->cutoff, &o->threshold};
     switch (which) {
     case 0: o->markers_path = v; return 1;

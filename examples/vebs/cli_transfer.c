@@ -40,11 +40,10 @@ int cli_transfer_parse(int argc, char **argv, int *i, const char *command, cli_t
     static const char *const names[] = {"--ve",     "--ve-mode",    "--alpha",   "--eps",      "--tau-d", "--tau-f",
                                         "--thin",   "--per-vertex", "--threads", "--ve-edges", "--pins"};
     int which;
-    const char *v = cli_option_value(argc, argv, i, command, names, (int)(sizeof names / sizeof names[0]), &which);
-    if (which < 0)
-        return 0;
-    if (v == NULL)
-        return 2;
+    const char *v;
+    int taken = cli_option_take(argc, argv, i, command, names, (int)(sizeof names / sizeof names[0]), &which, &v);
+    if (taken != 1)
+        return taken;
     int bad = 0;
     switch (which) {
     case 0:
