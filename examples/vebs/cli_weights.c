@@ -16,18 +16,11 @@ void cli_weights_free(cli_weights_table *t)
     memset(t, 0, sizeof *t);
 }
 
-/* Splits a line in place at commas, trimming blanks; returns the number of fields and, in *fields, a
- * malloc'd array of pointers into the line (NULL when out of memory). */
-static uint32_t split(char *line, char ***fields)
+uint32_t cli_weights_split(char *line, char **fields, uint32_t capacity)
 {
-    uint32_t count = 1;
-    for (const char *p = line; *p; p++)
-        count += *p == ',';
-    *fields = malloc(count * sizeof **fields);
-    if (*fields == NULL)
-        return 0;
+    uint32_t count = 0;
     char *p = line;
-    for (uint32_t k = 0; k < count; k++) {
+    for (;;) {
         char *comma = strchr(p, ',');
         if (comma)
             *comma = '\0';
@@ -36,10 +29,24 @@ static uint32_t split(char *line, char ***fields)
         char *end = p + strlen(p);
         while (end > p && (end[-1] == ' ' || end[-1] == '\t' || end[-1] == '\r'))
             *--end = '\0';
-        (*fields)[k] = p;
-        p = comma ? comma + 1 : end;
+        if (count < capacity)
+            fields[count] = p;
+        count++;
+        if (!comma)
+            return count;
+        p = comma + 1;
     }
-    return count;
+}
+
+/* Splits a line as cli_weights_split does; returns the number of fields and, in *fields, a malloc'd
+ * array of pointers into the line (NULL when out of memory). */
+static uint32_t split(char *line, char ***fields)
+{
+    uint32_t count = 1;
+    for (const char *p = line; *p; p++)
+        count += *p == ',';
+    *fields = malloc(count * sizeof **fields);
+    return *fields ? cli_weights_split(line, *fields, count) : 0;
 }
 
 static int find_name(char *const *names, uint32_t count, const char *name)

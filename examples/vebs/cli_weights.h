@@ -18,6 +18,9 @@ typedef struct {
  * prints what is wrong (with the line and column) and returns an exit code. */
 int cli_weights_read(const char *command, const char *path, const char *key, cli_weights_table *out);
 void cli_weights_free(cli_weights_table *t);
+/* Splits a line in place at commas, trimming blanks (and a '\r'): stores the first `capacity` fields
+ * as pointers into the line and returns how many there are. */
+uint32_t cli_weights_split(char *line, char **fields, uint32_t capacity);
 /* Writes a table in the same format (values with 10 significant digits). Returns 0, or prints the
  * error and returns an exit code. */
 int cli_weights_write(const char *command, const char *path, const char *key, char *const *row_names,

@@ -17,6 +17,7 @@
  * reported.
  */
 #include "cli.h"
+#include "cli_weights.h" /* W.csv lines */
 
 #include <errno.h>
 #include <math.h>
@@ -247,29 +248,6 @@ static int load_shapes(state *s, const options *o)
 
 /* ---- weights CSV ------------------------------------------------------------------------------ */
 
-/* Splits a line in place at commas, trimming blanks; returns the field count (at most `capacity`). */
-static uint32_t split_fields(char *line, char **fields, uint32_t capacity)
-{
-    uint32_t count = 0;
-    char *p = line;
-    for (;;) {
-        char *comma = strchr(p, ',');
-        if (comma)
-            *comma = '\0';
-        while (*p == ' ' || *p == '\t')
-            p++;
-        char *end = p + strlen(p);
-        while (end > p && (end[-1] == ' ' || end[-1] == '\t' || end[-1] == '\r'))
-            *--end = '\0';
-        if (count < capacity)
-            fields[count] = p;
-        count++;
-        if (!comma)
-            return count;
-        p = comma + 1;
-    }
-}
-
 /* Reads W.csv: header "frame,<shape>,...", rows "<frame>,<w>,..."; shape columns are matched by name
  * (a template shape without a column gets 0). */
 static int read_weights(state *s, const char *path)
@@ -297,7 +275,7 @@ static int read_weights(state *s, const char *path)
             probe++;
         if (*probe == '\0')
             continue; /* blank line */
-        uint32_t count = split_fields(line, fields, field_capacity);
+        uint32_t count = cli_weights_split(line, fields, field_capacity);
         if (column_shape == NULL) {
             if (count > field_capacity || count < 1) {
                 fprintf(stderr, "vebs %s: %s line %u: the header has %u columns, but there are only %u template "
