@@ -68,6 +68,30 @@ double *test_positions(const vebs_mesh *mesh, uint32_t *count)
     return p;
 }
 
+vebs_mesh *test_quad_grid(uint32_t w, uint32_t h, int isolated)
+{
+    uint32_t n = (w + 1) * (h + 1) + (isolated ? 1 : 0);
+    double *p = calloc(3 * (size_t)n, sizeof *p);
+    uint32_t *sizes = malloc(w * h * sizeof *sizes), *idx = malloc(4 * w * h * sizeof *idx);
+    for (uint32_t y = 0; y <= h; y++)
+        for (uint32_t x = 0; x <= w; x++) {
+            uint32_t v = y * (w + 1) + x;
+            p[3 * v] = x, p[3 * v + 1] = y;
+        }
+    if (isolated)
+        p[3 * (n - 1)] = p[3 * (n - 1) + 1] = p[3 * (n - 1) + 2] = 10;
+    for (uint32_t y = 0, f = 0; y < h; y++)
+        for (uint32_t x = 0; x < w; x++, f++) {
+            uint32_t v = y * (w + 1) + x;
+            sizes[f] = 4;
+            idx[4 * f] = v, idx[4 * f + 1] = v + 1, idx[4 * f + 2] = v + w + 2, idx[4 * f + 3] = v + w + 1;
+        }
+    vebs_mesh *mesh = NULL;
+    CHECK_OK(vebs_mesh_create_polygons(NULL, p, n, 24, VEBS_TYPE_FLOAT64, sizes, w * h, idx, 4 * w * h, &mesh));
+    free(p), free(sizes), free(idx);
+    return mesh;
+}
+
 uint64_t test_rand_u64(uint64_t *state)
 {
     uint64_t x = *state ? *state : 0x9e3779b97f4a7c15ull;

@@ -32,6 +32,9 @@ vebs_mesh *test_load_obj(const char *path);
 char *test_tmp_path(const char *name);
 /* Copies all positions of a mesh as packed doubles (malloc'd). */
 double *test_positions(const vebs_mesh *mesh, uint32_t *count);
+/* A w x h grid of unit quads in z = 0 (counter-clockwise seen from +z), given as polygons, plus one
+ * isolated vertex at (10, 10, 10) when `isolated`; fails the test on error. */
+vebs_mesh *test_quad_grid(uint32_t w, uint32_t h, int isolated);
 /* Deterministic pseudo-random numbers (xorshift) for tests. */
 uint64_t test_rand_u64(uint64_t *state);
 double test_rand_uniform(uint64_t *state); /* [0, 1) */

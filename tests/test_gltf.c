@@ -341,32 +341,6 @@ static void glb_free(glb *g, uint8_t *bytes)
 /* Meshes and references                                                                           */
 /* ---------------------------------------------------------------------------------------------- */
 
-/* A w x h grid of unit quads in z = 0 (counter-clockwise seen from +z), given as polygons, plus one
- * isolated vertex at (10, 10, 10) when `isolated`. */
-static vebs_mesh *grid(uint32_t w, uint32_t h, int isolated)
-{
-    uint32_t n = (w + 1) * (h + 1) + (isolated ? 1 : 0);
-    double *p = calloc(3 * (size_t)n, sizeof *p);
-    uint32_t *sizes = malloc(w * h * sizeof *sizes), *idx = malloc(4 * w * h * sizeof *idx);
-    for (uint32_t y = 0; y <= h; y++)
-        for (uint32_t x = 0; x <= w; x++) {
-            uint32_t v = y * (w + 1) + x;
-            p[3 * v] = x, p[3 * v + 1] = y;
-        }
-    if (isolated)
-        p[3 * (n - 1)] = p[3 * (n - 1) + 1] = p[3 * (n - 1) + 2] = 10;
-    for (uint32_t y = 0, f = 0; y < h; y++)
-        for (uint32_t x = 0; x < w; x++, f++) {
-            uint32_t v = y * (w + 1) + x;
-            sizes[f] = 4;
-            idx[4 * f] = v, idx[4 * f + 1] = v + 1, idx[4 * f + 2] = v + w + 2, idx[4 * f + 3] = v + w + 1;
-        }
-    vebs_mesh *mesh = NULL;
-    CHECK_OK(vebs_mesh_create_polygons(NULL, p, n, 24, VEBS_TYPE_FLOAT64, sizes, w * h, idx, 4 * w * h, &mesh));
-    free(p), free(sizes), free(idx);
-    return mesh;
-}
-
 /* Rotation by `angle` about the unit axis u (Rodrigues): R x = x cos a + (u x x) sin a + u (u.x)(1 - cos a). */
 static void rotate(const double *u, double angle, const double *x, double *out)
 {
@@ -488,7 +462,7 @@ static void write_report_fixture(const char *stem, const double *p, uint32_t n, 
 static void test_morph_targets(void **state)
 {
     (void)state;
-    vebs_mesh *base = grid(4, 3, 1);
+    vebs_mesh *base = test_quad_grid(4, 3, 1);
     uint32_t n;
     double *b = test_positions(base, &n);
     uint32_t tri[3 * 24];
@@ -574,7 +548,7 @@ static void test_morph_targets(void **state)
 static void test_normals(void **state)
 {
     (void)state;
-    vebs_mesh *base = grid(3, 3, 1);
+    vebs_mesh *base = test_quad_grid(3, 3, 1);
     uint32_t n;
     double *b = test_positions(base, &n);
     uint32_t tri[3 * 18];
@@ -640,7 +614,7 @@ static void test_normals(void **state)
 static void test_lines_and_animation(void **state)
 {
     (void)state;
-    vebs_mesh *base = grid(6, 4, 0);
+    vebs_mesh *base = test_quad_grid(6, 4, 0);
     uint32_t n;
     double *b = test_positions(base, &n);
     vebs_gltf *gltf = NULL;
@@ -724,7 +698,7 @@ static void test_lines_and_animation(void **state)
 static void test_errors(void **state)
 {
     (void)state;
-    vebs_mesh *base = grid(2, 2, 0), *small = grid(1, 1, 0);
+    vebs_mesh *base = test_quad_grid(2, 2, 0), *small = test_quad_grid(1, 1, 0);
     uint32_t n;
     double *b = test_positions(base, &n);
     vebs_gltf *gltf = (vebs_gltf *)0x1;
@@ -848,7 +822,7 @@ static void failing_free(void *user, void *pointer)
 static void test_allocation_failures(void **state)
 {
     (void)state;
-    vebs_mesh *base = grid(3, 2, 0);
+    vebs_mesh *base = test_quad_grid(3, 2, 0);
     uint32_t n;
     double *b = test_positions(base, &n);
     const uint32_t pairs[4] = {0, 5, 2, 9};

@@ -6,29 +6,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* A w x h grid of quads in the plane z = 0, as polygons. */
-static vebs_mesh *grid(uint32_t w, uint32_t h)
-{
-    uint32_t n = (w + 1) * (h + 1);
-    double *p = malloc(3 * n * sizeof *p);
-    uint32_t *sizes = malloc(w * h * sizeof *sizes), *idx = malloc(4 * w * h * sizeof *idx);
-    for (uint32_t y = 0; y <= h; y++)
-        for (uint32_t x = 0; x <= w; x++) {
-            uint32_t v = y * (w + 1) + x;
-            p[3 * v] = x, p[3 * v + 1] = y, p[3 * v + 2] = 0;
-        }
-    for (uint32_t y = 0, f = 0; y < h; y++)
-        for (uint32_t x = 0; x < w; x++, f++) {
-            uint32_t v = y * (w + 1) + x;
-            sizes[f] = 4;
-            idx[4 * f] = v, idx[4 * f + 1] = v + 1, idx[4 * f + 2] = v + w + 2, idx[4 * f + 3] = v + w + 1;
-        }
-    vebs_mesh *mesh = NULL;
-    CHECK_OK(vebs_mesh_create_polygons(NULL, p, n, 24, VEBS_TYPE_FLOAT64, sizes, w * h, idx, 4 * w * h, &mesh));
-    free(p), free(sizes), free(idx);
-    return mesh;
-}
-
 static int64_t get(const vebs_mesh *mesh, int32_t key)
 {
     int64_t v = -1;
@@ -95,7 +72,7 @@ static void test_oddities(void **state)
 static void test_edges_against_brute_force(void **state)
 {
     (void)state;
-    vebs_mesh *mesh = grid(7, 5);
+    vebs_mesh *mesh = test_quad_grid(7, 5, 0);
     uint32_t n = 48;
     assert_int_equal(get(mesh, VEBS_MESH_VERTEX_COUNT), n);
     assert_int_equal(get(mesh, VEBS_MESH_POLYGON_COUNT), 35);
@@ -167,7 +144,7 @@ static void test_strides_and_types(void **state)
 static void test_subset(void **state)
 {
     (void)state;
-    vebs_mesh *mesh = grid(4, 4); /* 25 vertices, rows of 5 */
+    vebs_mesh *mesh = test_quad_grid(4, 4, 0); /* 25 vertices, rows of 5 */
     const uint32_t ranges[4] = {0, 9, 12, 14};
     uint32_t old[32];
     vebs_mesh *sub = NULL;
@@ -189,7 +166,7 @@ static void test_subset(void **state)
 static void test_with_positions(void **state)
 {
     (void)state;
-    vebs_mesh *mesh = grid(3, 3);
+    vebs_mesh *mesh = test_quad_grid(3, 3, 0);
     uint32_t n;
     double *p = test_positions(mesh, &n);
     for (uint32_t i = 0; i < 3 * n; i += 3)
