@@ -92,6 +92,14 @@ vebs_mesh *test_quad_grid(uint32_t w, uint32_t h, int isolated)
     return mesh;
 }
 
+uint64_t test_fnv(uint64_t h, const void *data, size_t size)
+{
+    const unsigned char *p = data;
+    for (size_t i = 0; i < size; i++)
+        h = (h ^ p[i]) * 0x100000001b3ull;
+    return h;
+}
+
 uint64_t test_rand_u64(uint64_t *state)
 {
     uint64_t x = *state ? *state : 0x9e3779b97f4a7c15ull;

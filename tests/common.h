@@ -35,6 +35,10 @@ double *test_positions(const vebs_mesh *mesh, uint32_t *count);
 /* A w x h grid of unit quads in z = 0 (counter-clockwise seen from +z), given as polygons, plus one
  * isolated vertex at (10, 10, 10) when `isolated`; fails the test on error. */
 vebs_mesh *test_quad_grid(uint32_t w, uint32_t h, int isolated);
+/* FNV-1a hashing of outputs, to compare runs: test_fnv continues the hash `h` (start from
+ * TEST_FNV_OFFSET) over `size` bytes of `data`. */
+#define TEST_FNV_OFFSET 0xcbf29ce484222325ull
+uint64_t test_fnv(uint64_t h, const void *data, size_t size);
 /* Deterministic pseudo-random numbers (xorshift) for tests. */
 uint64_t test_rand_u64(uint64_t *state);
 double test_rand_uniform(uint64_t *state); /* [0, 1) */

@@ -157,24 +157,16 @@ typedef struct {
     int64_t count;
 } snapshot;
 
-static uint64_t fnv(uint64_t h, const void *data, size_t size)
-{
-    const unsigned char *p = data;
-    for (size_t i = 0; i < size; i++)
-        h = (h ^ p[i]) * 0x100000001b3ull;
-    return h;
-}
-
 static snapshot take(demo *d, int op)
 {
-    snapshot s = {0xcbf29ce484222325ull, 0};
+    snapshot s = {TEST_FNV_OFFSET, 0};
     switch (op) {
     case OP_DETECT:
     case OP_THIN: {
         CHECK_OK(vebs_vedges_get_i64(d->ve, VEBS_VE_EDGE_COUNT, &s.count));
         uint32_t *pairs = malloc(2 * ((size_t)s.count + 1) * sizeof *pairs);
         CHECK_OK(vebs_vedges_copy_pairs(d->ve, pairs, (uint32_t)s.count));
-        s.hash = fnv(s.hash, pairs, 2 * (size_t)s.count * sizeof *pairs);
+        s.hash = test_fnv(s.hash, pairs, 2 * (size_t)s.count * sizeof *pairs);
         free(pairs);
         break;
     }
@@ -182,24 +174,24 @@ static snapshot take(demo *d, int op)
         int32_t assembled = 0;
         CHECK_OK(vebs_solver_get_i32(d->solver, VEBS_SOLVER_ASSEMBLED, &assembled));
         CHECK_OK(vebs_solver_get_i64(d->solver, VEBS_SOLVER_NONZERO_COUNT, &s.count));
-        s.hash = fnv(s.hash, &assembled, sizeof assembled);
+        s.hash = test_fnv(s.hash, &assembled, sizeof assembled);
         if (assembled) { /* the assembly in force solves as before */
             double *x = malloc(3 * (size_t)d->n * sizeof *x);
             CHECK_OK(vebs_solver_solve(d->solver, d->poses, d->n, 24, VEBS_TYPE_FLOAT64, NULL, x, d->n, 24,
                                        VEBS_TYPE_FLOAT64));
-            s.hash = fnv(s.hash, x, 3 * (size_t)d->n * sizeof *x);
+            s.hash = test_fnv(s.hash, x, 3 * (size_t)d->n * sizeof *x);
             free(x);
         }
         break;
     }
-    case OP_SOLVE: s.hash = fnv(s.hash, d->out, SHAPES * 3 * (size_t)d->n * sizeof(double)); break;
+    case OP_SOLVE: s.hash = test_fnv(s.hash, d->out, SHAPES * 3 * (size_t)d->n * sizeof(double)); break;
     case OP_INTERSECT: {
         uint64_t count = 0, written = 0;
         CHECK_OK(vebs_intersector_count(d->isect, -1, -1, 0, &count));
         uint32_t *pairs = malloc(2 * (count + 1) * sizeof *pairs);
         CHECK_OK(vebs_intersector_copy_pairs(d->isect, -1, -1, 0, pairs, count, &written));
         s.count = (int64_t)count;
-        s.hash = fnv(s.hash, pairs, 2 * count * sizeof *pairs);
+        s.hash = test_fnv(s.hash, pairs, 2 * count * sizeof *pairs);
         free(pairs);
         break;
     }
@@ -211,13 +203,14 @@ static snapshot take(demo *d, int op)
             int64_t pairs = 0;
             CHECK_OK(vebs_corr_get_i64(d->fit, VEBS_CORR_PAIR_COUNT, &pairs));
             CHECK_OK(vebs_corr_copy_vertex_points(d->fit, v, w, d->fit_n));
-            s.hash = fnv(fnv(fnv(s.hash, &pairs, sizeof pairs), v, 3 * (size_t)d->fit_n * sizeof *v), w,
-                         3 * (size_t)d->fit_n * sizeof *w);
+            s.hash = test_fnv(s.hash, &pairs, sizeof pairs);
+            s.hash = test_fnv(s.hash, v, 3 * (size_t)d->fit_n * sizeof *v);
+            s.hash = test_fnv(s.hash, w, 3 * (size_t)d->fit_n * sizeof *w);
             free(v), free(w);
         }
         break;
     }
-    case OP_RETARGET: s.hash = fnv(s.hash, d->weights, SHAPES * 4 * sizeof(double)); break;
+    case OP_RETARGET: s.hash = test_fnv(s.hash, d->weights, SHAPES * 4 * sizeof(double)); break;
     default: {
         int64_t rounds = 0;
         CHECK_OK(vebs_rig_get_i64(d->rig, VEBS_RIG_ROUNDS_RUN, &rounds));
@@ -226,10 +219,10 @@ static snapshot take(demo *d, int op)
             double *x = malloc(3 * (size_t)d->n * sizeof *x), w[4];
             for (uint32_t shape = 0; shape < 4; shape++) {
                 CHECK_OK(vebs_rig_copy_shape(d->rig, shape, x, d->n, 24, VEBS_TYPE_FLOAT64));
-                s.hash = fnv(s.hash, x, 3 * (size_t)d->n * sizeof *x);
+                s.hash = test_fnv(s.hash, x, 3 * (size_t)d->n * sizeof *x);
             }
             CHECK_OK(vebs_rig_copy_weights(d->rig, w, 4));
-            s.hash = fnv(s.hash, w, sizeof w);
+            s.hash = test_fnv(s.hash, w, sizeof w);
             free(x);
         }
         break;

@@ -26,11 +26,7 @@ typedef struct {
 
 static void add(outputs *o, int which, const void *data, size_t size)
 {
-    const unsigned char *p = data;
-    uint64_t h = o->size[which] ? o->hash[which] : 0xcbf29ce484222325ull;
-    for (size_t i = 0; i < size; i++)
-        h = (h ^ p[i]) * 0x100000001b3ull;
-    o->hash[which] = h;
+    o->hash[which] = test_fnv(o->size[which] ? o->hash[which] : TEST_FNV_OFFSET, data, size);
     o->size[which] += size;
 }
 

@@ -32,14 +32,6 @@ typedef struct {
     char what[160];  /* what differed or failed */
 } task;
 
-static uint64_t fnv(uint64_t h, const void *data, size_t size)
-{
-    const unsigned char *p = data;
-    for (size_t i = 0; i < size; i++)
-        h = (h ^ p[i]) * 0x100000001b3ull;
-    return h;
-}
-
 static void fail_task(task *t, int32_t status, const char *what)
 {
     if (t->what[0] == '\0') {
@@ -53,7 +45,7 @@ static int32_t pipeline(const shared *s, uint64_t *hash)
 {
     uint32_t n = s->n;
     size_t n3 = 3 * (size_t)n;
-    uint64_t h = 0xcbf29ce484222325ull;
+    uint64_t h = TEST_FNV_OFFSET;
     vebs_context *ctx = NULL;
     vebs_vedges *ve = NULL;
     vebs_corr *corr = NULL;
@@ -101,10 +93,10 @@ static int32_t pipeline(const shared *s, uint64_t *hash)
     STEP(vebs_gltf_write_memory(gltf, glb, size, &size));
 #undef STEP
     if (status >= 0) {
-        h = fnv(h, pairs, 2 * (size_t)m * sizeof *pairs);
-        h = fnv(h, out, SHAPES * n3 * sizeof *out);
-        h = fnv(h, &count, sizeof count);
-        h = fnv(h, glb, size);
+        h = test_fnv(h, pairs, 2 * (size_t)m * sizeof *pairs);
+        h = test_fnv(h, out, SHAPES * n3 * sizeof *out);
+        h = test_fnv(h, &count, sizeof count);
+        h = test_fnv(h, glb, size);
         *hash = h;
     }
     /* Parents first: the children keep them alive. */
