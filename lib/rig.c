@@ -1,7 +1,7 @@
 /* Example-based facial rigging (Li, Weise and Pauly 2010) with virtual edges: the handle, its
  * parameters, the blendshape step (a per-triangle fit in gradient space, then a rebuild of the
- * vertices by the transfer solver), the weight step (expression retargeting's exact bounded fit) and
- * the alternation. docs/rig.md states the method and its schedules. */
+ * vertices by the transfer solver) and the alternation; the weight step is rig_weights.c. docs/rig.md
+ * states the method and its schedules. */
 #include "rig.h"
 
 #include "local_frames.h"
@@ -184,8 +184,9 @@ VEBS_API int32_t vebs_rig_create(vebs_context *ctx, const vebs_solver *solver, c
     vebs__ref_inc(&((vebs_solver *)solver)->refs);
     rig->solver = (vebs_solver *)solver;
     rig->rounds = 10;
+    rig->weight_norm = VEBS_RIG_NORM_EDGES;
     rig->tolerance = 0;
-    rig->beta_start = 0.5, rig->beta_end = 0.1;
+    rig->beta_start = 0.5, rig->beta_end = 0.002;
     rig->eta_start = 10, rig->eta_end = 1;
     rig->kappa = 0.1, rig->theta = 2;
     rig->rounds_run = -1;
@@ -280,6 +281,13 @@ VEBS_API int32_t vebs_rig_set_i32(vebs_rig *rig, int32_t key, int32_t value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(rig);
+    if (key == VEBS_RIG_WEIGHT_NORM) {
+        if (value != VEBS_RIG_NORM_EDGES && value != VEBS_RIG_NORM_VERTICES)
+            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "VEBS_RIG_WEIGHT_NORM must be VEBS_RIG_NORM_EDGES (%d) or "
+                              "VEBS_RIG_NORM_VERTICES (%d), got %d", VEBS_RIG_NORM_EDGES, VEBS_RIG_NORM_VERTICES, value);
+        rig->weight_norm = value;
+        return VEBS_OK;
+    }
     if (key != VEBS_RIG_ROUNDS)
         return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_rig_set_i32: no integer parameter with key %d", key);
     if (value < 0 || value > MAX_ROUNDS)
@@ -311,9 +319,9 @@ VEBS_API int32_t vebs_rig_get_i32(const vebs_rig *rig, int32_t key, int32_t *val
     vebs__clear_error();
     VEBS__CHECK_NULL(rig);
     VEBS__CHECK_NULL(value);
-    if (key != VEBS_RIG_ROUNDS)
+    if (key != VEBS_RIG_ROUNDS && key != VEBS_RIG_WEIGHT_NORM)
         return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_rig_get_i32: no integer parameter with key %d", key);
-    *value = rig->rounds;
+    *value = key == VEBS_RIG_ROUNDS ? rig->rounds : rig->weight_norm;
     return VEBS_OK;
 }
 
@@ -767,43 +775,6 @@ static int32_t blendshape_step(const vebs_rig *rig, run_state *r, double beta, d
     return status;
 }
 
-/* Step 2b: per example, w_j = argmin_{0 <= w <= 1} ||S_j - B0 - sum_i w_i (B_i - B0)||^2 +
- * eta ||w - w_j(initial)||^2: expression retargeting's fit on the current shapes (its energy with
- * lambda = 0, mu = eta and the initial weights as the "previous frame"), solved exactly by the
- * active-set method of bounded_lsq.h. Returns the largest weight change in *change. */
-static int32_t weight_step(const vebs_rig *rig, run_state *r, double eta, double *change)
-{
-    const vebs_mesh *b0 = rig->solver->target;
-    uint32_t n = rig->shape_count, nt = b0->topo->vertex_count;
-    vebs_retarget *rt = NULL;
-    double *w = vebs__malloc_array(rig->ctx, n, sizeof *w);
-    if (w == NULL)
-        return vebs__out_of_memory("the weight step");
-    int32_t status = vebs_retarget_create(rig->ctx, b0, (const vebs_mesh *const *)r->results, n, &rt);
-    if (status == VEBS_OK && (status = vebs_retarget_set_f64(rt, VEBS_RETARGET_LAMBDA, 0)) == VEBS_OK)
-        status = vebs_retarget_set_f64(rt, VEBS_RETARGET_MU, eta);
-    *change = 0;
-    for (uint32_t j = 0; status >= 0 && j < rig->example_count; j++) {
-        status = vebs_retarget_fit(rt, 1, rig->examples[j]->positions, nt, 0, 24, VEBS_TYPE_FLOAT64,
-                                   rig->initial_weights + (size_t)j * n, w, n);
-        if (status < 0) {
-            char message[512];
-            snprintf(message, sizeof message, "%s", vebs_last_error_message());
-            status = vebs__fail(status, "the weight fit of example %u: %s", j, message);
-            break;
-        }
-        double *current = r->weights + (size_t)j * n;
-        for (uint32_t i = 0; i < n; i++) {
-            double d = fabs(w[i] - current[i]);
-            *change = d > *change ? d : *change;
-            current[i] = w[i];
-        }
-    }
-    vebs_retarget_destroy(rt);
-    vebs__free(rig->ctx, w);
-    return status < 0 ? status : VEBS_OK;
-}
-
 /* RMS over all example vertices of |S_j - (B0 + sum_i w_ji (B_i - B0))|. */
 static int32_t residual_rms(const vebs_rig *rig, const run_state *r, double *rms)
 {
@@ -825,10 +796,17 @@ static int32_t residual_rms(const vebs_rig *rig, const run_state *r, double *rms
     return status;
 }
 
-/* A schedule value of round k of `rounds`: linear from `start` (first round) to `end` (last round). */
+/* A schedule value of round k of `rounds`, from `start` (first round) to `end` (last round):
+ * geometric, start (end / start)^(k / (rounds - 1)), so that every round divides it by the same
+ * factor; linear when either value is 0 (eta may be). */
 static double schedule(double start, double end, int32_t k, int32_t rounds)
 {
-    return rounds <= 1 ? start : start + (end - start) * (double)k / (double)(rounds - 1);
+    if (rounds <= 1 || k == 0)
+        return start;
+    if (k == rounds - 1)
+        return end;
+    double f = (double)k / (double)(rounds - 1);
+    return start > 0 && end > 0 ? start * pow(end / start, f) : start + (end - start) * f;
 }
 
 static int32_t run_state_alloc(const vebs_rig *rig, run_state *r)
@@ -883,7 +861,9 @@ VEBS_API int32_t vebs_rig_run(vebs_rig *rig)
         double shape_change2 = 0, weight_change = 0;
         status = blendshape_step(rig, &r, schedule(rig->beta_start, rig->beta_end, done, rounds), &shape_change2);
         if (status >= 0)
-            status = weight_step(rig, &r, schedule(rig->eta_start, rig->eta_end, done, rounds), &weight_change);
+            status = vebs__rig_weight_step(rig, (const vebs_mesh *const *)r.results,
+                                           schedule(rig->eta_start, rig->eta_end, done, rounds), r.weights,
+                                           &weight_change);
         if (status < 0)
             break;
         double shape_change = sqrt(shape_change2 / vertices) / h;

@@ -16,7 +16,7 @@ struct vebs_rig {
     uint32_t example_count;      /* m */
     double *initial_weights;     /* m x n, example after example */
     /* Parameters. */
-    int32_t rounds;
+    int32_t rounds, weight_norm;
     double tolerance, beta_start, beta_end, eta_start, eta_end, kappa, theta;
     /* Fixed at creation: local frames (local_frames.h) M(A0) of the source rest triangles, M(B0) of
      * the target rest triangles and their inverses, the target triangles the fit covers (in the
@@ -67,5 +67,10 @@ void vebs__rig_offset(const vebs_rig *rig, const vebs__rig_fit *fit, uint32_t t,
  * several correspondence pairs on t, the mean of the pairs' G = M(A_i) M(A0)^-1 and of their
  * |M(A_i) - M(A0)|_F (an identity pair counts G = I, 0). */
 void vebs__rig_prior(const vebs_rig *rig, uint32_t t, uint32_t shape, double *p, double *c);
+/* The weight step (rig_weights.c) for the current blendshapes `shapes` (n, B0's topology) and `eta`:
+ * replaces `weights` (m x n, example after example; also the warm start) by the minimisers and puts
+ * the largest change in *change. On failure `weights` may be partly replaced. */
+int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shapes, double eta, double *weights,
+                              double *change);
 
 #endif

@@ -358,43 +358,90 @@ static void test_fit_matches_direct_solve(void **state)
     sheet_free(&s);
 }
 
-/* One round: every shape is the solver's rebuild from the gradients of the direct fit with the
- * initial weights and beta_start (the shape no example uses from its prior alone), and the weights
- * satisfy the KKT conditions of the weight step with eta_start. */
-static void check_weights_kkt(const sheet *s, const vebs_rig *rig, const double *examples, const double *w0,
-                              uint32_t m, double eta)
+/* The weight step's rows (lib/rig_weights.c), found here from the triangles: for the edge norm every
+ * undirected edge once (a, b), for the vertex norm every vertex (v, none). `rows` holds 2 per row. */
+static uint32_t weight_rows(const sheet *s, int32_t norm, uint32_t *rows)
 {
-    double *shape = malloc(3 * (size_t)s->nv * SHAPES * sizeof *shape), *w = malloc((size_t)m * SHAPES * sizeof *w);
-    assert_non_null(shape), assert_non_null(w);
+    uint32_t count = 0;
+    if (norm == VEBS_RIG_NORM_VERTICES) {
+        for (uint32_t v = 0; v < s->nv; v++)
+            rows[2 * count] = v, rows[2 * count++ + 1] = UINT32_MAX;
+        return count;
+    }
+    for (uint32_t t = 0; t < s->nt; t++)
+        for (int k = 0; k < 3; k++) {
+            uint32_t a = s->triangles[3 * t + k], b = s->triangles[3 * t + (k + 1) % 3], seen = 0;
+            for (uint32_t r = 0; r < count && !seen; r++)
+                seen = (rows[2 * r] == a && rows[2 * r + 1] == b) || (rows[2 * r] == b && rows[2 * r + 1] == a);
+            if (!seen)
+                rows[2 * count] = a, rows[2 * count++ + 1] = b;
+        }
+    return count;
+}
+
+/* Row r of the displacement x - B0: x_b - x_a - (B0_b - B0_a), or x_v - B0_v. */
+static void row_of(const sheet *s, const uint32_t *row, const double *x, double *out)
+{
+    for (int c = 0; c < 3; c++)
+        out[c] = row[1] == UINT32_MAX ? x[3 * row[0] + c] - s->pb0[3 * row[0] + c]
+                                      : x[3 * row[1] + c] - x[3 * row[0] + c] - s->pb0[3 * row[1] + c] +
+                                            s->pb0[3 * row[0] + c];
+}
+
+/* The weights satisfy the KKT conditions of the weight step with `eta` for the rig's shapes: per
+ * example, over [0, 1]^n, ||S_j - B0 - sum_i w_i (B_i - B0)||_N^2 + eta ||w - w0||^2 with the norm N
+ * a sum over the rows of |row|^2 / h^2 (h: the mean edge length of B0, computed here). */
+static void check_weights_kkt(const sheet *s, const vebs_rig *rig, const double *examples, const double *w0,
+                              uint32_t m, double eta, int32_t norm)
+{
+    uint32_t *rows = malloc(2 * 3 * (size_t)s->nt * sizeof *rows);
+    double *o = malloc(3 * 3 * (size_t)s->nt * SHAPES * sizeof *o), *w = malloc((size_t)m * SHAPES * sizeof *w);
+    double *shape = malloc(3 * (size_t)s->nv * sizeof *shape);
+    assert_non_null(rows), assert_non_null(o), assert_non_null(w), assert_non_null(shape);
+    uint32_t edge_count = weight_rows(s, VEBS_RIG_NORM_EDGES, rows);
+    double h = 0;
+    for (uint32_t r = 0; r < edge_count; r++) {
+        const double *a = s->pb0 + 3 * rows[2 * r], *b = s->pb0 + 3 * rows[2 * r + 1];
+        h += sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
+    }
+    h /= edge_count;
+    uint32_t count = weight_rows(s, norm, rows);
     for (uint32_t i = 0; i < SHAPES; i++) {
-        CHECK_OK(vebs_rig_copy_shape(rig, i, shape + 3 * (size_t)s->nv * i, s->nv, 24, VEBS_TYPE_FLOAT64));
-        for (size_t k = 0; k < 3 * (size_t)s->nv; k++)
-            shape[3 * (size_t)s->nv * i + k] -= s->pb0[k];
+        CHECK_OK(vebs_rig_copy_shape(rig, i, shape, s->nv, 24, VEBS_TYPE_FLOAT64));
+        for (uint32_t r = 0; r < count; r++)
+            row_of(s, rows + 2 * r, shape, o + 3 * ((size_t)i * count + r));
     }
     CHECK_OK(vebs_rig_copy_weights(rig, w, (uint64_t)m * SHAPES));
     for (uint32_t j = 0; j < m; j++) {
-        const double *sj = examples + (size_t)j * 3 * s->nv, *wj = w + (size_t)j * SHAPES;
+        const double *wj = w + (size_t)j * SHAPES;
         for (uint32_t i = 0; i < SHAPES; i++) {
-            /* g_i = O_i . (sum_k w_k O_k - (S_j - B0)) + eta (w_i - w0_i), O_i = B_i - B0. */
+            /* g_i = sum_r o_ir . (sum_k w_k o_kr - y_jr) / h^2 + eta (w_i - w0_i). */
             double g = eta * (wj[i] - w0[(size_t)j * SHAPES + i]), scale = eta;
-            const double *oi = shape + 3 * (size_t)s->nv * i;
-            for (size_t k = 0; k < 3 * (size_t)s->nv; k++) {
-                double r = -(sj[k] - s->pb0[k]);
-                for (uint32_t q = 0; q < SHAPES; q++)
-                    r += wj[q] * shape[3 * (size_t)s->nv * q + k];
-                g += oi[k] * r;
-                scale += fabs(oi[k]) * (fabs(sj[k] - s->pb0[k]) + 1);
+            for (uint32_t r = 0; r < count; r++) {
+                double y[3];
+                row_of(s, rows + 2 * r, examples + (size_t)j * 3 * s->nv, y);
+                for (int c = 0; c < 3; c++) {
+                    double res = -y[c];
+                    for (uint32_t q = 0; q < SHAPES; q++)
+                        res += wj[q] * o[3 * ((size_t)q * count + r) + c];
+                    g += o[3 * ((size_t)i * count + r) + c] * res / (h * h);
+                    scale += fabs(o[3 * ((size_t)i * count + r) + c]) * (fabs(y[c]) + 1) / (h * h);
+                }
             }
             assert_true(wj[i] >= 0 && wj[i] <= 1);
             double tol = 1e-9 * scale;
             if ((wj[i] > 0 && wj[i] < 1 && fabs(g) > tol) || (wj[i] == 0 && g < -tol) || (wj[i] == 1 && g > tol))
-                fail_msg("example %u, shape %u: weight %.17g with gradient %g breaks the KKT conditions (tol %g)", j,
-                         i, wj[i], g, tol);
+                fail_msg("norm %d, example %u, shape %u: weight %.17g with gradient %g breaks the KKT conditions "
+                         "(tol %g)", norm, j, i, wj[i], g, tol);
         }
     }
-    free(shape), free(w);
+    free(rows), free(o), free(w), free(shape);
 }
 
+/* One round: every shape is the solver's rebuild from the gradients of the direct fit with the
+ * initial weights and beta_start (the shape no example uses from its prior alone), and the weights
+ * satisfy the KKT conditions of the weight step with eta_start, for both norms (the blendshape step
+ * does not depend on the norm). */
 static void test_one_round(void **state)
 {
     (void)state;
@@ -409,22 +456,29 @@ static void test_one_round(void **state)
     vebs_mesh **ex = make_examples(&s, w, m, 0.02, &positions);
     for (size_t k = 0; k < (size_t)m * SHAPES; k++)
         w0[k] = w[k] != 0 ? fmin(1, fmax(0, w[k] + (k % 3 == 0 ? 0.15 : -0.1))) : 0;
-    vebs_rig *rig = make_rig(&s, NULL, ex, m, w0);
-    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 1));
-    CHECK_OK(vebs_rig_run(rig));
-    int64_t rounds = 0;
-    CHECK_OK(vebs_rig_get_i64(rig, VEBS_RIG_ROUNDS_RUN, &rounds));
-    assert_int_equal(rounds, 1);
     ref_offsets(&s, positions, w0, m, 0.5, 0.1, 2, ref);
-    for (uint32_t i = 0; i < SHAPES; i++) {
-        ref_rebuild(&s, ref, i, expected);
-        CHECK_OK(vebs_rig_copy_shape(rig, i, got, s.nv, 24, VEBS_TYPE_FLOAT64));
-        double d = max_abs_difference(got, expected, 3 * (size_t)s.nv);
-        if (d > 1e-9)
-            fail_msg("shape %u differs from the rebuild of the direct fit by %g", i, d);
+    static const int32_t norms[2] = {VEBS_RIG_NORM_EDGES, VEBS_RIG_NORM_VERTICES};
+    for (int k = 0; k < 2; k++) {
+        vebs_rig *rig = make_rig(&s, NULL, ex, m, w0);
+        int32_t norm = 0;
+        CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_WEIGHT_NORM, &norm));
+        assert_int_equal(norm, VEBS_RIG_NORM_EDGES);
+        CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, norms[k]));
+        CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 1));
+        CHECK_OK(vebs_rig_run(rig));
+        int64_t rounds = 0;
+        CHECK_OK(vebs_rig_get_i64(rig, VEBS_RIG_ROUNDS_RUN, &rounds));
+        assert_int_equal(rounds, 1);
+        for (uint32_t i = 0; i < SHAPES; i++) {
+            ref_rebuild(&s, ref, i, expected);
+            CHECK_OK(vebs_rig_copy_shape(rig, i, got, s.nv, 24, VEBS_TYPE_FLOAT64));
+            double d = max_abs_difference(got, expected, 3 * (size_t)s.nv);
+            if (d > 1e-9)
+                fail_msg("shape %u differs from the rebuild of the direct fit by %g", i, d);
+        }
+        check_weights_kkt(&s, rig, positions, w0, m, 10, norms[k]);
+        vebs_rig_destroy(rig);
     }
-    check_weights_kkt(&s, rig, positions, w0, m, 10);
-    vebs_rig_destroy(rig);
     free_examples(ex, m, positions);
     free(w), free(w0), free(ref), free(expected), free(got);
     sheet_free(&s);
@@ -451,11 +505,11 @@ static void test_schedule_last_round(void **state)
     CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_ETA_END, 0.5));
     CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 1));
     CHECK_OK(vebs_rig_run(rig));
-    check_weights_kkt(&s, rig, positions, w, m, 30);
+    check_weights_kkt(&s, rig, positions, w, m, 30, VEBS_RIG_NORM_EDGES);
     CHECK_OK(vebs_rig_copy_weights(rig, w1, (uint64_t)m * SHAPES));
     CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 2));
     CHECK_OK(vebs_rig_run(rig));
-    check_weights_kkt(&s, rig, positions, w, m, 0.5);
+    check_weights_kkt(&s, rig, positions, w, m, 0.5, VEBS_RIG_NORM_EDGES);
     ref_offsets(&s, positions, w1, m, 0.05, 0.1, 2, ref);
     for (uint32_t i = 0; i < SHAPES; i++) {
         ref_rebuild(&s, ref, i, expected);
@@ -761,7 +815,7 @@ static void test_parameters(void **state)
         int32_t key;
         double value, min_value, max_value;
     } real[] = {
-        {VEBS_RIG_TOLERANCE, 0, 0, 1e9},       {VEBS_RIG_BETA_START, 0.5, 1e-9, 1e9}, {VEBS_RIG_BETA_END, 0.1, 1e-9, 1e9},
+        {VEBS_RIG_TOLERANCE, 0, 0, 1e9},       {VEBS_RIG_BETA_START, 0.5, 1e-9, 1e9}, {VEBS_RIG_BETA_END, 0.002, 1e-9, 1e9},
         {VEBS_RIG_ETA_START, 10, 0, 1e12},     {VEBS_RIG_ETA_END, 1, 0, 1e12},        {VEBS_RIG_KAPPA, 0.1, 1e-9, 1e9},
         {VEBS_RIG_THETA, 2, 0, 16},
     };
@@ -786,6 +840,15 @@ static void test_parameters(void **state)
     assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, -1), VEBS_ERROR_INVALID_ARGUMENT);
     assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 10001), VEBS_ERROR_INVALID_ARGUMENT);
     CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 10000));
+    int32_t norm = 0;
+    CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_WEIGHT_NORM, &norm));
+    assert_int_equal(norm, VEBS_RIG_NORM_EDGES);
+    assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, 0), VEBS_ERROR_INVALID_ARGUMENT);
+    assert_true(strstr(vebs_last_error_message(), "VEBS_RIG_WEIGHT_NORM") != NULL);
+    assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, 3), VEBS_ERROR_INVALID_ARGUMENT);
+    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, VEBS_RIG_NORM_VERTICES));
+    CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_WEIGHT_NORM, &norm));
+    assert_int_equal(norm, VEBS_RIG_NORM_VERTICES);
     assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_KAPPA, 1), VEBS_ERROR_UNKNOWN_KEY);
     assert_int_equal(vebs_rig_set_f64(rig, VEBS_RIG_ROUNDS, 1), VEBS_ERROR_UNKNOWN_KEY);
     assert_int_equal(vebs_rig_set_f64(rig, VEBS_RIG_CHANGE, 1), VEBS_ERROR_UNKNOWN_KEY);

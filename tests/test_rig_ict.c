@@ -3,8 +3,9 @@
  * - With the true weights known and held, the refined blendshapes of the shapes the examples use are
  *   within half of plain transfer's RMS error, and the others no worse than plain transfer.
  * - From noisy initial weights with the default schedules, the rig lowers the error of the used
- *   shapes below plain transfer's, leaves the unused ones no worse, and fits the examples better
- *   than the transfer with the initial weights did.
+ *   shapes below 0.6 of plain transfer's, brings every weight within 0.1 of the truth (the guesses
+ *   are up to 0.2 off), leaves the unused shapes no worse, and fits the examples better than the
+ *   transfer with the initial weights did.
  * - With virtual edges on the thin-cheeked target, no refined shape has a skin against mouth-socket
  *   pair its template shape lacks (a shape whose template has such pairs has no more than it), though
  *   the examples themselves penetrate.
@@ -279,7 +280,10 @@ static void test_noisy_weights(void **state)
                   "x%.4f); examples' residual %.5f -> %.5f; largest weight error %.3f\n",
                   e.rig_used, e.plain_used, e.rig_used / e.plain_used, e.rig_unused, e.plain_unused,
                   e.worst_unused_ratio, before, after, worst_w);
-    assert_true(e.rig_used < e.plain_used);
+    /* Measured: 0.561 of plain transfer's error, largest weight error 0.073 (the initial guesses are
+     * up to 0.198 off); the vertex norm leaves it at 0.32 (docs/rig.md). */
+    assert_true(e.rig_used < 0.6 * e.plain_used);
+    assert_true(worst_w < 0.1);
     assert_true(e.worst_unused_ratio <= 1.0);
     assert_true(after < before);
     assert_true(fabs(after - reported) <= 1e-9 * after);

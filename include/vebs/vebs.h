@@ -737,8 +737,11 @@ VEBS_API int32_t vebs_blend_shapes(const vebs_mesh *rest, const vebs_mesh *const
  *      rebuilt by vebs_solver_solve_gradients from the gradients M(B_i) M(B0)^-1 (the solver's
  *      virtual-edge and anchor terms included, the template shape A_i as their source pose);
  *   b. a weight step per example: w_j = argmin over [0, 1]^n of
- *      ||S_j - B0 - sum_i w_ij (B_i - B0)||^2 + eta ||w_j - w_j(initial)||^2 (exact).
- * beta and eta run linearly from their start to their end value over the rounds.
+ *      ||S_j - B0 - sum_i w_ij (B_i - B0)||_N^2 + eta ||w_j - w_j(initial)||^2 (exact), the norm N
+ *      over the target's edges (default) or vertices, in units of its mean edge length
+ *      (VEBS_RIG_WEIGHT_NORM).
+ * beta and eta run geometrically from their start to their end value over the rounds (linearly
+ * when one of them is 0).
  *
  * Threads: vebs_rig_run uses the rig context's worker threads (and the solver's, for its solves); it
  * must not run concurrently with anything else on the rig. After a run the const queries may be
@@ -752,11 +755,18 @@ typedef struct vebs_rig vebs_rig;
 #define VEBS_RIG_TOLERANCE 2   /**< f64: stop after a round whose change (VEBS_RIG_CHANGE) is below it
                                     (0..1e9; default 0: every round runs) */
 #define VEBS_RIG_BETA_START 3  /**< f64: prior weight beta in the first round (1e-9..1e9; default 0.5) */
-#define VEBS_RIG_BETA_END 4    /**< f64: beta in the last round (1e-9..1e9; default 0.1) */
+#define VEBS_RIG_BETA_END 4    /**< f64: beta in the last round (1e-9..1e9; default 0.002) */
 #define VEBS_RIG_ETA_START 5   /**< f64: weight prior eta in the first round (0..1e12; default 10) */
 #define VEBS_RIG_ETA_END 6     /**< f64: eta in the last round (0..1e12; default 1) */
 #define VEBS_RIG_KAPPA 7       /**< f64: kappa of the prior's stiffness c_i (1e-9..1e9; default 0.1) */
 #define VEBS_RIG_THETA 8       /**< f64: exponent theta of c_i (0..16; default 2) */
+#define VEBS_RIG_WEIGHT_NORM 9 /**< i32: the weight step's norm: VEBS_RIG_NORM_EDGES (default) or
+                                    VEBS_RIG_NORM_VERTICES */
+/** Norms of the rig's weight step (pinned): sums over the target's edges of the squared change of the
+ * edge vector, or over its vertices of the squared displacement, both over h^2 (h: the target's mean
+ * edge length). */
+#define VEBS_RIG_NORM_EDGES 1
+#define VEBS_RIG_NORM_VERTICES 2
 /** Rig queries (pinned). */
 #define VEBS_RIG_SHAPE_COUNT 32   /**< i64: template blendshapes n */
 #define VEBS_RIG_EXAMPLE_COUNT 33 /**< i64: example poses m */
@@ -774,8 +784,8 @@ typedef struct vebs_rig vebs_rig;
  * (`weight_count` = example_count * shape_count; zeros are allowed). Keeps the solver and the
  * meshes alive; the weights are copied. The solver need not be assembled yet, but must be (and not
  * stale) when vebs_rig_run is called; its settings (virtual edges, alpha, eps, mode, pins) are used
- * as they are then. Defaults: 10 rounds, tolerance 0, beta 0.5 -> 0.1, eta 10 -> 1, kappa 0.1,
- * theta 2. Release with vebs_rig_destroy.
+ * as they are then. Defaults: 10 rounds, tolerance 0, beta 0.5 -> 0.002, eta 10 -> 1, kappa 0.1,
+ * theta 2, the edge norm. Release with vebs_rig_destroy.
  */
 VEBS_API int32_t vebs_rig_create(vebs_context *ctx, const vebs_solver *solver, const vebs_mesh *const *shapes,
                                  uint32_t shape_count, const vebs_mesh *const *examples, uint32_t example_count,
@@ -791,9 +801,8 @@ VEBS_API int32_t vebs_rig_bounds_f64(int32_t key, double *min_value, double *max
 /**
  * Runs the method from the start (the transfer of every template shape) with the current parameters.
  * Reports progress in VEBS_STAGE_RIG (0 before the transfer, then after the transfer and after each
- * round) and may be cancelled; its solves and weight fits report VEBS_STAGE_SOLVE and
- * VEBS_STAGE_RETARGET too. On success the refined shapes and fitted weights replace those of a
- * previous run; on any error they are unchanged. Returns VEBS_ERROR_NOT_ASSEMBLED / VEBS_ERROR_STALE
+ * round) and may be cancelled; its solves report VEBS_STAGE_SOLVE too. On success the refined
+ * shapes and fitted weights replace those of a previous run; on any error they are unchanged. Returns VEBS_ERROR_NOT_ASSEMBLED / VEBS_ERROR_STALE
  * when the solver is not freshly assembled, VEBS_WARNING_NOT_CONVERGED (results kept) when a positive
  * tolerance was not reached within the rounds.
  */
