@@ -732,34 +732,6 @@ static void test_cancel(void **state)
 
 /* Allocation failures: the k-th allocation of the rig's context fails, for every k until a run
  * succeeds; each failure is VEBS_ERROR_OUT_OF_MEMORY and nothing leaks. */
-typedef struct {
-    int64_t live, count, fail_at;
-} failing;
-
-static void *failing_malloc(void *user, uint64_t size)
-{
-    failing *f = user;
-    if (++f->count == f->fail_at)
-        return NULL;
-    f->live++;
-    return malloc((size_t)size);
-}
-
-static void *failing_realloc(void *user, void *p, uint64_t size)
-{
-    failing *f = user;
-    if (++f->count == f->fail_at)
-        return NULL;
-    return realloc(p, (size_t)size);
-}
-
-static void failing_free(void *user, void *p)
-{
-    failing *f = user;
-    f->live--;
-    free(p);
-}
-
 static void test_allocation_failures(void **state)
 {
     (void)state;
@@ -772,10 +744,9 @@ static void test_allocation_failures(void **state)
     vebs_mesh **ex = make_examples(&s, w, m, 0.03, &positions);
     int succeeded = 0;
     for (int64_t k = 1; !succeeded && k < 100000; k++) {
-        failing f = {0, 0, k};
-        vebs_context *ctx = NULL;
-        CHECK_OK(vebs_context_create(&ctx));
-        CHECK_OK(vebs_context_set_allocator(ctx, failing_malloc, failing_realloc, failing_free, &f));
+        test_allocator a;
+        test_allocator_init(&a, k - 1);
+        vebs_context *ctx = test_allocator_context(&a, 0);
         vebs_rig *rig = NULL;
         int32_t status = vebs_rig_create(ctx, s.solver, (const vebs_mesh *const *)s.shapes, SHAPES,
                                          (const vebs_mesh *const *)ex, m, w, (uint64_t)m * SHAPES, &rig);
@@ -787,11 +758,11 @@ static void test_allocation_failures(void **state)
             fail_msg("allocation %lld failing gave %s: %s", (long long)k, vebs_status_string(status),
                      vebs_last_error_message());
         succeeded = status == VEBS_OK;
-        assert_true(succeeded || f.count >= k);
+        assert_true(succeeded || a.calls >= k);
         vebs_rig_destroy(rig);
         vebs_context_destroy(ctx);
-        if (f.live != 0)
-            fail_msg("allocation %lld failing: %lld allocations leaked", (long long)k, (long long)f.live);
+        if (a.live != 0)
+            fail_msg("allocation %lld failing: %lld allocations leaked", (long long)k, (long long)a.live);
     }
     assert_true(succeeded);
     free_examples(ex, m, positions);

@@ -9,15 +9,16 @@
  * - With virtual edges on the thin-cheeked target, no refined shape has a skin against mouth-socket
  *   pair its template shape lacks (a shape whose template has such pairs has no more than it), though
  *   the examples themselves penetrate.
- * - `vebs rig` end to end: OBJs and weights.csv equal the library's results for the same options,
- *   absent W.csv rows and columns read as 0, bad files are refused with the line named. */
+ * - `vebs rig` end to end: OBJs and weights.csv equal the library's results for the same options
+ *   (--weight-norm vertices too), absent W.csv rows and columns read as 0, bad files are refused with
+ *   the line named and a bad --weight-norm as a usage error. */
 #define _POSIX_C_SOURCE 200809L /* symlink */
 #include "common.h"
 
 #include "ict_skin_socket.h"
+#include "ict_expressions.h"
 #include "rig_examples.h"
 
-#include <dirent.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -33,14 +34,12 @@
 typedef struct {
     vebs_context *ctx;
     vebs_mesh *a0m, *am[MAX_SHAPES];
-    char *names[MAX_SHAPES];
+    char **names;
     double *a0, *a[MAX_SHAPES];
     uint32_t n, nv;
 } template_set;
 
 static template_set T;
-
-static int compare_names(const void *x, const void *y) { return strcmp(*(char *const *)x, *(char *const *)y); }
 
 /* The 57 template blendshapes: FaceXModel's OBJs but the neutral and the identity components. */
 static int load_template(void **state)
@@ -52,21 +51,9 @@ static int load_template(void **state)
     CHECK_OK(vebs_context_create(&T.ctx));
     CHECK_OK(vebs_context_set_i32(T.ctx, VEBS_CONTEXT_THREADS, 0));
     char *dir = test_ict_path("FaceXModel");
-    DIR *d = opendir(dir);
-    assert_non_null(d);
-    for (struct dirent *e; (e = readdir(d)) != NULL;) {
-        size_t len = strlen(e->d_name);
-        if (len < 5 || strcmp(e->d_name + len - 4, ".obj") != 0 || strncmp(e->d_name, "identity", 8) == 0 ||
-            strcmp(e->d_name, "generic_neutral_mesh.obj") == 0)
-            continue;
-        assert_true(T.n < MAX_SHAPES);
-        T.names[T.n] = malloc(len - 3);
-        assert_non_null(T.names[T.n]);
-        memcpy(T.names[T.n], e->d_name, len - 4);
-        T.names[T.n++][len - 4] = '\0';
-    }
-    closedir(d);
-    qsort(T.names, T.n, sizeof *T.names, compare_names);
+    T.names = ict_expressions_list(dir, &T.n);
+    assert_non_null(T.names);
+    assert_true(T.n <= MAX_SHAPES);
     char path[4096];
     snprintf(path, sizeof path, "%s/generic_neutral_mesh.obj", dir);
     T.a0m = test_load_obj(path);
@@ -85,8 +72,9 @@ static int free_template(void **state)
     (void)state;
     for (uint32_t i = 0; i < T.n; i++) {
         vebs_mesh_destroy(T.am[i]);
-        free(T.a[i]), free(T.names[i]);
+        free(T.a[i]);
     }
+    ict_expressions_free(T.names, T.n);
     vebs_mesh_destroy(T.a0m);
     free(T.a0);
     vebs_context_destroy(T.ctx);
@@ -404,6 +392,46 @@ static char *format(const char *fmt, ...)
     return text;
 }
 
+/* The OBJs and weights.csv that vebs rig wrote into `out` equal the rig's results. */
+static void expect_cli_results(const vebs_rig *rig, const char *out, const char *const *shapes,
+                               const char *const *example_names)
+{
+    double *expected = malloc(3 * (size_t)T.nv * sizeof *expected);
+    assert_non_null(expected);
+    for (int k = 0; k < CLI_SHAPES; k++) {
+        char *path = format("%s/%s.obj", out, shapes[k]);
+        vebs_mesh *written = test_load_obj(path);
+        double *got = test_positions(written, NULL);
+        CHECK_OK(vebs_rig_copy_shape(rig, (uint32_t)k, expected, T.nv, 24, VEBS_TYPE_FLOAT64));
+        for (size_t q = 0; q < 3 * (size_t)T.nv; q++)
+            if (fabs(got[q] - expected[q]) > 1e-8 * fmax(1, fabs(expected[q])))
+                fail_msg("%s: coordinate %zu is %.17g in the file, %.17g from the library", shapes[k], q, got[q],
+                         expected[q]);
+        free(got), free(path);
+        vebs_mesh_destroy(written);
+    }
+    /* weights.csv: every example and every shape, in the folders' name order. */
+    double fitted[CLI_EXAMPLES * CLI_SHAPES];
+    CHECK_OK(vebs_rig_copy_weights(rig, fitted, CLI_EXAMPLES * CLI_SHAPES));
+    char *csv = format("%s/weights.csv", out), line[4096];
+    FILE *f = fopen(csv, "r");
+    assert_non_null(f);
+    assert_non_null(fgets(line, sizeof line, f));
+    assert_string_equal(line, "example,browInnerUp_L,eyeBlink_L,jawOpen,mouthPucker\n");
+    for (int j = 0; j < CLI_EXAMPLES; j++) {
+        assert_non_null(fgets(line, sizeof line, f));
+        char *field = strtok(line, ",\n");
+        assert_string_equal(field, example_names[j]);
+        for (int k = 0; k < CLI_SHAPES; k++) {
+            field = strtok(NULL, ",\n");
+            assert_non_null(field);
+            assert_true(fabs(strtod(field, NULL) - fitted[j * CLI_SHAPES + k]) <= 1e-9);
+        }
+    }
+    fclose(f);
+    free(expected), free(csv);
+}
+
 static void test_cli(void **state)
 {
     (void)state;
@@ -483,41 +511,32 @@ static void test_cli(void **state)
     CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 2));
     CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_ETA_END, 2));
     CHECK_OK(vebs_rig_run(rig));
-    double *expected = malloc(3 * (size_t)T.nv * sizeof *expected);
-    assert_non_null(expected);
-    for (int k = 0; k < CLI_SHAPES; k++) {
-        char *path = format("%s/%s.obj", out, shapes[k]);
-        vebs_mesh *written = test_load_obj(path);
-        double *got = test_positions(written, NULL);
-        CHECK_OK(vebs_rig_copy_shape(rig, (uint32_t)k, expected, T.nv, 24, VEBS_TYPE_FLOAT64));
-        for (size_t q = 0; q < 3 * (size_t)T.nv; q++)
-            if (fabs(got[q] - expected[q]) > 1e-8 * fmax(1, fabs(expected[q])))
-                fail_msg("%s: coordinate %zu is %.17g in the file, %.17g from the library", shapes[k], q, got[q],
-                         expected[q]);
-        free(got), free(path);
-        vebs_mesh_destroy(written);
-    }
-    /* weights.csv: every example and every shape, in the folders' name order. */
-    double fitted[CLI_EXAMPLES * CLI_SHAPES];
-    CHECK_OK(vebs_rig_copy_weights(rig, fitted, CLI_EXAMPLES * CLI_SHAPES));
-    char *csv = format("%s/weights.csv", out), line[4096];
-    FILE *f = fopen(csv, "r");
-    assert_non_null(f);
-    assert_non_null(fgets(line, sizeof line, f));
-    assert_string_equal(line, "example,browInnerUp_L,eyeBlink_L,jawOpen,mouthPucker\n");
-    for (int j = 0; j < CLI_EXAMPLES; j++) {
-        assert_non_null(fgets(line, sizeof line, f));
-        char *field = strtok(line, ",\n");
-        assert_string_equal(field, example_names[j]);
-        for (int k = 0; k < CLI_SHAPES; k++) {
-            field = strtok(NULL, ",\n");
-            assert_non_null(field);
-            assert_true(fabs(strtod(field, NULL) - fitted[j * CLI_SHAPES + k]) <= 1e-9);
-        }
-    }
-    fclose(f);
+    expect_cli_results(rig, out, shapes, example_names);
     assert_true(log_contains(report, "\"rounds_run\": 2"));
     assert_true(log_contains(report, "\"name\": \"ex_c\""));
+    assert_true(log_contains(report, "\"weight_norm\": \"edges\""));
+
+    /* --weight-norm vertices: the library's results with VEBS_RIG_NORM_VERTICES, which differ from the
+     * edge norm's, and the norm in the report. */
+    double edge_weights[CLI_EXAMPLES * CLI_SHAPES], vertex_weights[CLI_EXAMPLES * CLI_SHAPES];
+    CHECK_OK(vebs_rig_copy_weights(rig, edge_weights, CLI_EXAMPLES * CLI_SHAPES));
+    char *norm_args = format("%s --weight-norm vertices", args);
+    assert_int_equal(run_cli(norm_args, log), 0);
+    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, VEBS_RIG_NORM_VERTICES));
+    CHECK_OK(vebs_rig_run(rig));
+    expect_cli_results(rig, out, shapes, example_names);
+    CHECK_OK(vebs_rig_copy_weights(rig, vertex_weights, CLI_EXAMPLES * CLI_SHAPES));
+    double largest_change = 0;
+    for (int k = 0; k < CLI_EXAMPLES * CLI_SHAPES; k++)
+        largest_change = fmax(largest_change, fabs(vertex_weights[k] - edge_weights[k]));
+    print_message("vebs rig: the vertex norm moves the fitted weights by up to %.4f\n", largest_change);
+    assert_true(largest_change > 1e-6);
+    assert_true(log_contains(report, "\"weight_norm\": \"vertices\""));
+    free(norm_args);
+    norm_args = format("%s --weight-norm bogus", args);
+    assert_int_equal(run_cli(norm_args, log), 2);
+    assert_true(log_contains(log, "--weight-norm is edges or vertices, not 'bogus'"));
+    free(norm_args);
 
     /* Refusals, each naming what is wrong. */
     static const struct {
@@ -543,6 +562,7 @@ static void test_cli(void **state)
     assert_true(log_contains(log, "--examples"));
     assert_int_equal(run_cli("--help", log), 0);
     assert_true(log_contains(log, "--beta-start"));
+    assert_true(log_contains(log, "--weight-norm"));
 
     vebs_rig_destroy(rig);
     vebs_solver_destroy(solver);
@@ -552,8 +572,8 @@ static void test_cli(void **state)
     for (int j = 0; j < CLI_EXAMPLES; j++)
         vebs_mesh_destroy(examples[j]);
     vebs_mesh_destroy(b0m);
-    free(b0), free(pose), free(expected), free(root), free(setup), free(src), free(exdir), free(out), free(target);
-    free(weights), free(report), free(log), free(source_rest), free(args), free(csv);
+    free(b0), free(pose), free(root), free(setup), free(src), free(exdir), free(out), free(target);
+    free(weights), free(report), free(log), free(source_rest), free(args);
 }
 
 int main(void)

@@ -36,9 +36,12 @@ static void usage(FILE *f)
             "rig options (the defaults are the library's):\n"
             "  --rounds N            rounds of the alternation (default 10)\n"
             "  --tolerance T         stop after a round whose change is below T (default 0: every round)\n"
-            "  --beta-start B, --beta-end B   prior weight of the blendshape step (default 0.5 -> 0.1)\n"
+            "  --beta-start B, --beta-end B   prior weight of the blendshape step (default 0.5 -> 0.002)\n"
             "  --eta-start E, --eta-end E     prior weight of the weight step (default 10 -> 1)\n"
+            "                        (both geometric over the rounds; linear when a start or end is 0)\n"
             "  --kappa K, --theta T  the prior's stiffness c = ((1 + d) / (K + d))^T (default 0.1, 2)\n"
+            "  --weight-norm N       the weight step's norm: edges (the target's edge vectors, default) or\n"
+            "                        vertices (its vertex positions), in units of its mean edge length\n"
             "transfer options:\n%s",
             CLI_TRANSFER_USAGE);
 }
@@ -58,8 +61,8 @@ static const struct {
 typedef struct {
     const char *source_rest, *source_dir, *target, *examples, *weights, *out, *report;
     cli_transfer_options transfer;
-    int32_t rounds;
-    int have_rounds;
+    int32_t rounds, weight_norm;
+    int have_rounds, have_weight_norm;
     double values[RIG_OPTION_COUNT];
     int given[RIG_OPTION_COUNT];
 } options;
@@ -101,6 +104,15 @@ static int parse(int argc, char **argv, options *o)
             if (cli_parse_i32(v, &o->rounds) != 0)
                 return cli_usage_error(COMMAND, "--rounds needs a count, not '%s'", v);
             o->have_rounds = matched = 1;
+        }
+        if (!matched && strcmp(a, "--weight-norm") == 0) {
+            if (strcmp(v, "edges") == 0)
+                o->weight_norm = VEBS_RIG_NORM_EDGES;
+            else if (strcmp(v, "vertices") == 0)
+                o->weight_norm = VEBS_RIG_NORM_VERTICES;
+            else
+                return cli_usage_error(COMMAND, "--weight-norm is edges or vertices, not '%s'", v);
+            o->have_weight_norm = matched = 1;
         }
         if (!matched)
             return cli_usage_error(COMMAND, "unknown option %s (see vebs rig --help)", a);
@@ -160,21 +172,6 @@ static void run_free(run *r)
     vebs_context_destroy(r->ctx);
 }
 
-static int same_file(const char *a, const char *b)
-{
-    char *x = realpath(a, NULL), *y = realpath(b, NULL);
-    int same = x && y && strcmp(x, y) == 0;
-    free(x), free(y);
-    return same;
-}
-
-static uint32_t vertex_count(const vebs_mesh *m)
-{
-    int64_t n = 0;
-    vebs_mesh_get_i64(m, VEBS_MESH_VERTEX_COUNT, &n);
-    return (uint32_t)n;
-}
-
 /* The OBJs of `dir` (except `skip`, when given) with their stems; each must have `vertices` vertices. */
 static int load_folder(run *r, const char *dir, const char *skip, uint32_t vertices, const char *what,
                        vebs_mesh ***meshes, char ***names, uint32_t *count)
@@ -191,7 +188,7 @@ static int load_folder(run *r, const char *dir, const char *skip, uint32_t verti
     *names = calloc(listed + 1, sizeof **names);
     int rc = !*meshes || !*names ? cli_usage_error(COMMAND, "out of memory listing %s", dir) : 0;
     for (uint32_t k = 0; rc == 0 && k < listed; k++) {
-        if (skip && same_file(files[k], skip))
+        if (skip && cli_same_file(files[k], skip))
             continue;
         vebs_mesh *mesh = NULL;
         int32_t status = vebs_obj_read(r->ctx, files[k], &mesh);
@@ -201,9 +198,9 @@ static int load_folder(run *r, const char *dir, const char *skip, uint32_t verti
         }
         (*meshes)[*count] = mesh;
         (*names)[(*count)++] = cli_stem(files[k]);
-        if (vertex_count(mesh) != vertices) {
-            fprintf(stderr, "vebs %s: %s has %u vertices, but the %s has %u\n", COMMAND, files[k], vertex_count(mesh),
-                    what, vertices);
+        if (cli_vertex_count(mesh) != vertices) {
+            fprintf(stderr, "vebs %s: %s has %u vertices, but the %s has %u\n", COMMAND, files[k],
+                    cli_vertex_count(mesh), what, vertices);
             rc = 1;
         }
     }
@@ -271,8 +268,8 @@ static int load(run *r)
         return cli_fail(COMMAND, o->source_rest, status);
     if ((status = vebs_obj_read(r->ctx, o->target, &r->target)) < 0)
         return cli_fail(COMMAND, o->target, status);
-    r->nt = vertex_count(r->target);
-    if (load_folder(r, o->source_dir, o->source_rest, vertex_count(r->source_rest), "template rest", &r->shapes,
+    r->nt = cli_vertex_count(r->target);
+    if (load_folder(r, o->source_dir, o->source_rest, cli_vertex_count(r->source_rest), "template rest", &r->shapes,
                     &r->shape_names, &r->n) != 0 ||
         load_folder(r, o->examples, NULL, r->nt, "target", &r->examples, &r->example_names, &r->m) != 0)
         return 1;
@@ -312,6 +309,8 @@ static int rig(run *r)
         return cli_fail(COMMAND, "rig", status);
     if (o->have_rounds && (status = vebs_rig_set_i32(r->rig, VEBS_RIG_ROUNDS, o->rounds)) < 0)
         return cli_fail(COMMAND, "--rounds", status);
+    if (o->have_weight_norm && (status = vebs_rig_set_i32(r->rig, VEBS_RIG_WEIGHT_NORM, o->weight_norm)) < 0)
+        return cli_fail(COMMAND, "--weight-norm", status);
     for (size_t k = 0; k < RIG_OPTION_COUNT; k++)
         if (o->given[k] && (status = vebs_rig_set_f64(r->rig, RIG_OPTIONS[k].key, o->values[k])) < 0)
             return cli_fail(COMMAND, RIG_OPTIONS[k].name, status);
@@ -378,7 +377,7 @@ static double rms_distance(const double *a, const double *b, uint32_t vertices)
 static int write_report(run *r)
 {
     const options *o = &r->o;
-    uint32_t ns = vertex_count(r->source_rest), n = r->n, nt = r->nt;
+    uint32_t ns = cli_vertex_count(r->source_rest), n = r->n, nt = r->nt;
     double *source = malloc(3 * (size_t)ns * n * sizeof *source);
     double *blend = malloc(3 * (size_t)nt * sizeof *blend), *example = malloc(3 * (size_t)nt * sizeof *example);
     r->transferred = malloc(3 * (size_t)nt * n * sizeof *r->transferred);
@@ -435,6 +434,9 @@ static int write_report(run *r)
     int32_t rounds = 0;
     vebs_rig_get_i32(r->rig, VEBS_RIG_ROUNDS, &rounds);
     cli_json_integer(&j, "rounds", rounds);
+    int32_t norm = 0;
+    vebs_rig_get_i32(r->rig, VEBS_RIG_WEIGHT_NORM, &norm);
+    cli_json_string(&j, "weight_norm", norm == VEBS_RIG_NORM_VERTICES ? "vertices" : "edges");
     for (size_t k = 0; k < RIG_OPTION_COUNT; k++) {
         double value = 0;
         vebs_rig_get_f64(r->rig, RIG_OPTIONS[k].key, &value);

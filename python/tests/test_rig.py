@@ -30,3 +30,31 @@ def test_rig_starts_from_the_transfer(demo):
         rig.residual_rms = 0
     with pytest.raises(ValueError):
         vebs.Rig(solver, template, examples, weights[:2])
+
+
+def test_rig_weight_norm(demo):
+    src, tgt = demo["source_rest"], demo["target"]
+    names = ["jawOpen", "mouthSmile", "eyeBlink_L"]
+    solver = vebs.Solver(src, tgt)
+    solver.assemble()
+    template = [src.with_positions(demo["shapes"][k]) for k in names]
+    # examples the transfer cannot reproduce exactly: blends of the template's own offsets
+    b0, a0 = tgt.positions, src.positions
+    true_weights = np.array([[0.7, 0.1, 0.0], [0.0, 0.6, 0.4], [0.3, 0.0, 0.9]])
+    examples = [tgt.with_positions(b0 + np.einsum("s,svc->vc", w, np.stack([demo["shapes"][k] for k in names]) - a0))
+                for w in true_weights]
+    initial = np.clip(true_weights + 0.15, 0, 1)
+    edges = vebs.Rig(solver, template, examples, initial, rounds=2)
+    assert edges.weight_norm == "edges"
+    vertices = vebs.Rig(solver, template, examples, initial, rounds=2, weight_norm="vertices")
+    assert vertices.weight_norm == "vertices"
+    assert edges.run() == 0 and vertices.run() == 0
+    assert np.max(np.abs(edges.weights - vertices.weights)) > 1e-6
+    vertices.weight_norm = 1  # the pinned number works too
+    assert vertices.weight_norm == "edges" and vertices.run() == 0
+    np.testing.assert_array_equal(vertices.weights, edges.weights)
+    with pytest.raises(ValueError):
+        vertices.weight_norm = "faces"
+    with pytest.raises(vebs.Error):
+        vertices.weight_norm = 3
+    assert vertices.weight_norm == "edges"

@@ -65,6 +65,27 @@ class Handle:
         return v.value
 
 
+def enum_property(getter, setter, key, names, what, doc):
+    """A property for the i32 parameter `key` whose pinned values are named by `names` (name -> number):
+    it reads as the name (the number when it has none) and is set by name (case-insensitive, '-' for
+    '_'; ValueError naming `what` for an unknown name) or by number (the library checks it)."""
+    numbers = {v: k for k, v in names.items()}
+
+    def fget(self):
+        number = self._query(getter, key, ctypes.c_int32)
+        return numbers.get(number, number)
+
+    def fset(self, value):
+        if isinstance(value, str):
+            try:
+                value = names[value.lower().replace("-", "_")]
+            except KeyError:
+                raise ValueError("unknown %s %r (have %s)" % (what, value, ", ".join(names))) from None
+        n.call(setter, self, key, int(value))
+
+    return property(fget, fset, doc=doc)
+
+
 def _point_rows(array, name):
     a = np.asarray(array)
     if a.dtype not in _POSITION_TYPES:

@@ -5,7 +5,7 @@ from ctypes import POINTER as P, c_double, c_int32, c_int64, c_uint32, c_uint64,
 import numpy as np
 
 from . import _native as n
-from ._handles import FLOAT64, Handle, context_arg, double_array
+from ._handles import FLOAT64, Handle, context_arg, double_array, enum_property
 from .retarget import _mesh_pointers
 
 _PROTOTYPES = {
@@ -27,6 +27,9 @@ AVAILABLE = n.declare(_PROTOTYPES, optional=True) == set(_PROTOTYPES)
 # Parameters (pinned numbers of vebs.h): name -> (key, is_real)
 PARAMETERS = {"rounds": (1, False), "tolerance": (2, True), "beta_start": (3, True), "beta_end": (4, True),
               "eta_start": (5, True), "eta_end": (6, True), "kappa": (7, True), "theta": (8, True)}
+#: Norms of the weight step (pinned numbers of vebs.h), over the target's edges or its vertices.
+WEIGHT_NORMS = {"edges": 1, "vertices": 2}
+WEIGHT_NORM = 9
 I64_QUERIES = {"shape_count": 32, "example_count": 33, "rounds_run": 34}
 F64_QUERIES = {"change": 35, "residual_rms": 36}
 
@@ -41,8 +44,9 @@ class Rig(Handle):
 
     `template_shapes` and `examples` are lists of Mesh (the template's and the target's topology);
     `initial_weights` is (examples, shapes) in [0, 1]. Parameters (rounds, tolerance, beta_start,
-    beta_end, eta_start, eta_end, kappa, theta) and queries (shape_count, example_count, rounds_run,
-    change, residual_rms) are attributes."""
+    beta_end, eta_start, eta_end, kappa, theta, and weight_norm: "edges" (default) or "vertices", the
+    norm of the weight step) and queries (shape_count, example_count, rounds_run, change,
+    residual_rms) are attributes."""
 
     _destroy = "vebs_rig_destroy"
 
@@ -81,6 +85,9 @@ class Rig(Handle):
             raise AttributeError("%s is a query" % name)
         else:
             super().__setattr__(name, value)
+
+    weight_norm = enum_property("vebs_rig_get_i32", "vebs_rig_set_i32", WEIGHT_NORM, WEIGHT_NORMS, "weight norm",
+                                "The weight step's norm as its name (\"edges\" or \"vertices\").")
 
     def run(self):
         """Runs the method from the start; returns the status (0, or VEBS_WARNING_NOT_CONVERGED (2)

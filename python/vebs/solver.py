@@ -6,8 +6,8 @@ from ctypes import POINTER as P, c_double, c_int32, c_int64, c_uint32, c_uint64,
 import numpy as np
 
 from . import _native as n
-from ._handles import Handle, context_arg, double_array, index_array, positions_arg, positions_out, stack_arg, \
-    stack_out
+from ._handles import Handle, context_arg, double_array, enum_property, index_array, positions_arg, positions_out, \
+    stack_arg, stack_out
 from .corr import Correspondence
 
 _PROTOTYPES = {
@@ -45,15 +45,6 @@ def parameter_bounds(name):
     lo, hi = c_double(), c_double()
     n.call("vebs_solver_bounds_f64", {"alpha": ALPHA, "eps": EPS}[name], ctypes.byref(lo), ctypes.byref(hi))
     return lo.value, hi.value
-
-
-def _mode_number(mode):
-    if isinstance(mode, str):
-        try:
-            return MODES[mode.lower().replace("-", "_")]
-        except KeyError:
-            raise ValueError("unknown virtual-edge mode %r (have %s)" % (mode, ", ".join(MODES))) from None
-    return int(mode)
 
 
 class Solver(Handle):
@@ -106,15 +97,8 @@ class Solver(Handle):
     def eps(self, value):
         n.call("vebs_solver_set_f64", self, EPS, float(value))
 
-    @property
-    def mode(self):
-        """The virtual-edge target mode as its name."""
-        number = self._query("vebs_solver_get_i32", VE_MODE, c_int32)
-        return {v: k for k, v in MODES.items()}.get(number, number)
-
-    @mode.setter
-    def mode(self, value):
-        n.call("vebs_solver_set_i32", self, VE_MODE, _mode_number(value))
+    mode = enum_property("vebs_solver_get_i32", "vebs_solver_set_i32", VE_MODE, MODES, "virtual-edge mode",
+                         "The virtual-edge target mode as its name.")
 
     def set_vedges(self, vedges):
         """Uses the current edges of a VirtualEdges (copied now), or none for None."""
