@@ -53,6 +53,17 @@ static inline void check(int32_t status, const char *what)
 }
 
 /* dir/name, newly allocated (exits when out of memory). */
+/* malloc that exits with a message when memory runs out. */
+static inline void *xmalloc(size_t size)
+{
+    void *p = malloc(size ? size : 1);
+    if (p == NULL) {
+        fprintf(stderr, "%s: out of memory (%zu bytes)\n", program_invocation_short_name, size);
+        exit(1);
+    }
+    return p;
+}
+
 static inline char *join(const char *dir, const char *name)
 {
     size_t n = strlen(dir) + strlen(name) + 2;

@@ -1,8 +1,10 @@
 /* Example-based facial rigging on the ICT head against the known answer (a person's true blendshapes
  * are B0 + (A_i - A0); 20 examples of 3 to 6 true offsets, noisy initial weights: tests/rig_examples.h):
- * - identity_b: RMS vertex error of plain transfer, virtual-edge transfer and the rig (without virtual
- *   edges with the default schedules and with the true weights held; with virtual edges, the product
- *   setting), over the shapes some example uses and the others, and the fitted weights' errors;
+ * - identity_b: RMS vertex error of plain transfer, virtual-edge transfer and the rig, over the shapes
+ *   some example uses and the others, and the fitted weights' errors. The rig without virtual edges:
+ *   the true weights held (with the default beta schedule and with beta ending at the issue's 0.1),
+ *   the defaults (10 and 20 rounds), the vertex norm in the weight step, beta ending at 0.1; with
+ *   virtual edges, the product setting, 10 and 20 rounds;
  * - the time of 20 rounds for 57 shapes and 20 examples with virtual edges, per round too (the machine
  *   is shared, so per-round times show the spread), also as a ratio to one batch transfer of the 57
  *   shapes; once as configured and once with OpenBLAS's own threads off;
@@ -10,6 +12,7 @@
  *   both transfers and the rig with virtual edges.
  * Virtual edges are vebs rig's defaults: the automatic tau_d, every detected edge.
  * Usage: bench_rig [ICT_DIR]  (or VEBS_ICT_DIR). Environment: BENCH_RIG_THREADS (default 0 = all). */
+#include "ict_expressions.h"
 #include "ict_skin_socket.h"
 #include "rig_examples.h"
 #include "bench_common.h"
@@ -17,7 +20,6 @@
 
 #include <cblas.h> /* openblas_set_num_threads: the second timing without OpenBLAS's own threads */
 
-#include <dirent.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -27,59 +29,6 @@
 #define EXAMPLES 20
 #define SEED 20100725u
 #define MAX_ROUNDS 64
-
-static void *xmalloc(size_t size)
-{
-    void *p = malloc(size ? size : 1);
-    if (p == NULL) {
-        fprintf(stderr, "bench_rig: out of memory\n");
-        exit(1);
-    }
-    return p;
-}
-
-static int compare_names(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
-
-/* The template's 57 blendshapes: FaceXModel's OBJs but the neutral and the identity components. */
-static char **shape_names(const char *dir, uint32_t *count)
-{
-    DIR *d = opendir(dir);
-    if (d == NULL) {
-        fprintf(stderr, "bench_rig: cannot open %s\n", dir);
-        exit(1);
-    }
-    char **names = xmalloc(256 * sizeof *names);
-    uint32_t n = 0;
-    for (struct dirent *e; (e = readdir(d)) != NULL && n < 256;) {
-        size_t len = strlen(e->d_name);
-        if (len < 5 || strcmp(e->d_name + len - 4, ".obj") != 0 || strncmp(e->d_name, "identity", 8) == 0 ||
-            strcmp(e->d_name, "generic_neutral_mesh.obj") == 0)
-            continue;
-        names[n] = xmalloc(len - 3);
-        memcpy(names[n], e->d_name, len - 4);
-        names[n++][len - 4] = '\0';
-    }
-    closedir(d);
-    qsort(names, n, sizeof *names, compare_names);
-    *count = n;
-    return names;
-}
-
-static vebs_mesh *load(vebs_context *ctx, const char *dir, const char *file)
-{
-    char path[2048];
-    snprintf(path, sizeof path, "%s/%s", dir, file);
-    vebs_mesh *m = NULL;
-    check(vebs_obj_read(ctx, path, &m), path);
-    return m;
-}
-
-static double *positions(const vebs_mesh *m, uint32_t nv)
-{
-    double *p = xmalloc(3 * (size_t)nv * sizeof *p);
-    check(vebs_mesh_copy_positions(m, p, nv, 24, VEBS_TYPE_FLOAT64), "copy positions");
-    return p;
-}
 
 /* Per-round times from the progress hook: VEBS_STAGE_RIG reports after the transfer and each round. */
 typedef struct {
@@ -200,22 +149,31 @@ static void weight_errors(const context *c, const double *w, double *max_error, 
     }
 }
 
-/* One rig run: its row of the accuracy table, and its times. `held` holds the true weights (eta at its
- * bound) with the prior nearly off. Leaves the refined shapes in `out`. */
-static void rig_row(context *c, const char *label, vebs_solver *solver, const double *transfer_rms, int32_t rounds,
-                    int held, double batch_seconds, double **out)
+/* A rig run's settings: 0 keeps the library's default. `held` starts from the true weights and holds
+ * them (eta at its bound). */
+typedef struct {
+    int32_t rounds, held, norm;
+    double beta_end;
+} rig_settings;
+
+/* One rig run: its row of the accuracy table, and its times. Leaves the refined shapes in `out`. */
+static void rig_row(context *c, const char *label, vebs_solver *solver, const double *transfer_rms,
+                    rig_settings settings, double batch_seconds, double **out)
 {
+    int32_t rounds = settings.rounds, held = settings.held;
     vebs_rig *rig = NULL;
     check(vebs_rig_create(c->ctx, solver, (const vebs_mesh *const *)c->am, c->n, (const vebs_mesh *const *)c->examples,
                           EXAMPLES, held ? c->truth_w : c->initial_w, (uint64_t)EXAMPLES * c->n, &rig),
           "rig");
     check(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, rounds), "rounds");
     if (held) {
-        static const int32_t keys[4] = {VEBS_RIG_BETA_START, VEBS_RIG_BETA_END, VEBS_RIG_ETA_START, VEBS_RIG_ETA_END};
-        static const double values[4] = {1e-4, 1e-4, 1e12, 1e12};
-        for (int k = 0; k < 4; k++)
-            check(vebs_rig_set_f64(rig, keys[k], values[k]), "held weights");
+        check(vebs_rig_set_f64(rig, VEBS_RIG_ETA_START, 1e12), "held weights");
+        check(vebs_rig_set_f64(rig, VEBS_RIG_ETA_END, 1e12), "held weights");
     }
+    if (settings.beta_end > 0)
+        check(vebs_rig_set_f64(rig, VEBS_RIG_BETA_END, settings.beta_end), "beta_end");
+    if (settings.norm)
+        check(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, settings.norm), "weight norm");
     c->tl->count = 0;
     double t0 = now();
     check(vebs_rig_run(rig), "rig run");
@@ -251,12 +209,12 @@ static void run_target(vebs_context *ctx, timeline *tl, const char *ict, const c
 {
     char targets[1024];
     snprintf(targets, sizeof targets, "%s/targets", ict);
-    vebs_mesh *b0m = load(ctx, targets, target_file);
-    context c = {ctx, tl, am, NULL, positions(b0m, nv), positions(a0m, nv), xmalloc(n * sizeof(double *)), NULL, NULL,
+    vebs_mesh *b0m = load_obj(ctx, targets, target_file);
+    context c = {ctx, tl, am, NULL, copy_positions(b0m, NULL), copy_positions(a0m, NULL), xmalloc(n * sizeof(double *)), NULL, NULL,
                  calloc(n, 1), n, nv, xmalloc(n * sizeof(double)), xmalloc(n * sizeof(double)), 0};
     double *a_packed = xmalloc(3 * (size_t)nv * n * sizeof *a_packed), *packed = xmalloc(3 * (size_t)nv * n * sizeof *packed);
     for (uint32_t i = 0; i < n; i++) {
-        c.a[i] = positions(am[i], nv);
+        c.a[i] = copy_positions(am[i], NULL);
         memcpy(a_packed + 3 * (size_t)nv * i, c.a[i], 3 * (size_t)nv * sizeof(double));
     }
     printf("\n== %s: %u template shapes, %d examples ==\n", target_file, n, EXAMPLES);
@@ -324,20 +282,31 @@ static void run_target(vebs_context *ctx, timeline *tl, const char *ict, const c
            1.0, "", wmax, wmean);
     printf("%-30s %9.5f %9.5f %9.3f %9.3f\n", "VE transfer", e_ve.used, e_ve.unused, e_ve.used / e_plain.used, 1.0);
     if (!penetration) {
-        rig_row(&c, "rig, no VE, true weights held", plain, c.plain_rms, 1, 1, plain_seconds, rig_out);
-        rig_row(&c, "rig, no VE, defaults", plain, c.plain_rms, 10, 0, plain_seconds, rig_out);
-        rig_row(&c, "rig, VE, defaults", constrained, c.ve_rms, 10, 0, ve_seconds, rig_out);
-        rig_row(&c, "rig, VE, 20 rounds", constrained, c.ve_rms, 20, 0, ve_seconds, rig_out);
+        /* The true weights held: what the blendshape step alone reaches with the default schedule, and
+         * with beta ending at the issue's 0.1. */
+        rig_row(&c, "no VE, true w held", plain, c.plain_rms, (rig_settings){10, 1, 0, 0}, plain_seconds, rig_out);
+        rig_row(&c, "no VE, true w held, b->0.1", plain, c.plain_rms, (rig_settings){10, 1, 0, 0.1}, plain_seconds,
+                rig_out);
+        rig_row(&c, "no VE, defaults", plain, c.plain_rms, (rig_settings){10, 0, 0, 0}, plain_seconds, rig_out);
+        rig_row(&c, "no VE, 20 rounds", plain, c.plain_rms, (rig_settings){20, 0, 0, 0}, plain_seconds, rig_out);
+        rig_row(&c, "no VE, vertex norm", plain, c.plain_rms, (rig_settings){10, 0, VEBS_RIG_NORM_VERTICES, 0},
+                plain_seconds, rig_out);
+        rig_row(&c, "no VE, vertex norm, b->0.1", plain, c.plain_rms,
+                (rig_settings){10, 0, VEBS_RIG_NORM_VERTICES, 0.1}, plain_seconds, rig_out);
+        rig_row(&c, "no VE, b->0.1", plain, c.plain_rms, (rig_settings){10, 0, 0, 0.1}, plain_seconds, rig_out);
+        rig_row(&c, "VE, defaults", constrained, c.ve_rms, (rig_settings){10, 0, 0, 0}, ve_seconds, rig_out);
+        rig_row(&c, "VE, 20 rounds", constrained, c.ve_rms, (rig_settings){20, 0, 0, 0}, ve_seconds, rig_out);
         /* OpenBLAS's worker threads spin between its multithreaded calls (the solver's), taking a core
          * from the rig's own workers on this 2-core machine: the same run with them off. */
         int blas_threads = openblas_get_num_threads();
         openblas_set_num_threads(1);
-        rig_row(&c, "same, OpenBLAS 1 thread", constrained, c.ve_rms, 20, 0, ve_seconds, rig_out);
+        rig_row(&c, "same, OpenBLAS 1 thread", constrained, c.ve_rms, (rig_settings){20, 0, 0, 0}, ve_seconds,
+                rig_out);
         openblas_set_num_threads(blas_threads);
         printf("(worst unus.: the largest ratio of an unused shape's error to its transfer's with the same\n"
                " solver, plain or VE; residual: the examples' RMS distance from their fitted blends)\n");
     } else {
-        rig_row(&c, "rig, VE, defaults", constrained, c.ve_rms, 10, 0, ve_seconds, rig_out);
+        rig_row(&c, "VE, defaults", constrained, c.ve_rms, (rig_settings){10, 0, 0, 0}, ve_seconds, rig_out);
         /* Per shape: the template shape's own skin-socket pairs, and the pairs of the true offset pose,
          * of both transfers and of the rig that the template shape lacks (same topology, so pairs compare
          * by triangle indices); for the rig also all its pairs (a shape whose template has pairs may have
@@ -405,8 +374,12 @@ int main(int argc, char **argv)
     char model[1024];
     snprintf(model, sizeof model, "%s/FaceXModel", ict);
     uint32_t n = 0;
-    char **names = shape_names(model, &n);
-    vebs_mesh *a0m = load(ctx, model, "generic_neutral_mesh.obj");
+    char **names = ict_expressions_list(model, &n);
+    if (names == NULL) {
+        fprintf(stderr, "bench_rig: cannot open %s\n", model);
+        exit(1);
+    }
+    vebs_mesh *a0m = load_obj(ctx, model, "generic_neutral_mesh.obj");
     int64_t nv64 = 0;
     vebs_mesh_get_i64(a0m, VEBS_MESH_VERTEX_COUNT, &nv64);
     uint32_t nv = (uint32_t)nv64;
@@ -414,14 +387,15 @@ int main(int argc, char **argv)
     for (uint32_t i = 0; i < n; i++) {
         char file[512];
         snprintf(file, sizeof file, "%s.obj", names[i]);
-        am[i] = load(ctx, model, file);
+        am[i] = load_obj(ctx, model, file);
     }
     printf("bench_rig: ICT head, %u vertices, %u template shapes, threads setting %d\n", nv, n, threads);
     run_target(ctx, &tl, ict, "identity_b.obj", a0m, am, names, n, nv, 0);
     run_target(ctx, &tl, ict, "thin_cheek_a.obj", a0m, am, names, n, nv, 1);
     for (uint32_t i = 0; i < n; i++)
-        vebs_mesh_destroy(am[i]), free(names[i]);
-    free(am), free(names);
+        vebs_mesh_destroy(am[i]);
+    free(am);
+    ict_expressions_free(names, n);
     vebs_mesh_destroy(a0m);
     vebs_context_destroy(ctx);
     return 0;

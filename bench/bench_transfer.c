@@ -32,16 +32,6 @@
 static const char *VARIANT_NAMES[VARIANTS] = {"plain", "gradient", "src-rel", "close-rel"};
 static vebs_context *g_ctx; /* all cores */
 
-static void *xmalloc(size_t size)
-{
-    void *p = malloc(size ? size : 1);
-    if (p == NULL) {
-        fprintf(stderr, "bench_transfer: out of memory (%zu bytes)\n", size);
-        exit(1);
-    }
-    return p;
-}
-
 static long vm_hwm_kb(void)
 {
     FILE *f = fopen("/proc/self/status", "r");
