@@ -438,6 +438,21 @@ static void check_weights_kkt(const sheet *s, const vebs_rig *rig, const double 
     free(rows), free(o), free(w), free(shape);
 }
 
+/* Every shape of the rig is the rebuild (ref_rebuild) of the reference offsets `ref`. */
+static void check_rebuilds(const sheet *s, const vebs_rig *rig, const double *ref, const char *what)
+{
+    double *expected = malloc(3 * (size_t)s->nv * sizeof *expected), *got = malloc(3 * (size_t)s->nv * sizeof *got);
+    assert_non_null(expected), assert_non_null(got);
+    for (uint32_t i = 0; i < SHAPES; i++) {
+        ref_rebuild(s, ref, i, expected);
+        CHECK_OK(vebs_rig_copy_shape(rig, i, got, s->nv, 24, VEBS_TYPE_FLOAT64));
+        double d = max_abs_difference(got, expected, 3 * (size_t)s->nv);
+        if (d > 1e-9)
+            fail_msg("shape %u differs from %s by %g", i, what, d);
+    }
+    free(expected), free(got);
+}
+
 /* One round: every shape is the solver's rebuild from the gradients of the direct fit with the
  * initial weights and beta_start (the shape no example uses from its prior alone), and the weights
  * satisfy the KKT conditions of the weight step with eta_start, for both norms (the blendshape step
@@ -449,9 +464,8 @@ static void test_one_round(void **state)
     sheet_init(&s, 1);
     uint32_t m = 4;
     double *w = malloc((size_t)m * SHAPES * sizeof *w), *w0 = malloc((size_t)m * SHAPES * sizeof *w0), *positions;
-    double *ref = malloc(9 * SHAPES * (size_t)s.nt * sizeof *ref), *expected = malloc(3 * (size_t)s.nv * sizeof(double));
-    double *got = malloc(3 * (size_t)s.nv * sizeof(double));
-    assert_non_null(w), assert_non_null(w0), assert_non_null(ref), assert_non_null(expected), assert_non_null(got);
+    double *ref = malloc(9 * SHAPES * (size_t)s.nt * sizeof *ref);
+    assert_non_null(w), assert_non_null(w0), assert_non_null(ref);
     example_weights(5, m, w);
     vebs_mesh **ex = make_examples(&s, w, m, 0.02, &positions);
     for (size_t k = 0; k < (size_t)m * SHAPES; k++)
@@ -469,18 +483,12 @@ static void test_one_round(void **state)
         int64_t rounds = 0;
         CHECK_OK(vebs_rig_get_i64(rig, VEBS_RIG_ROUNDS_RUN, &rounds));
         assert_int_equal(rounds, 1);
-        for (uint32_t i = 0; i < SHAPES; i++) {
-            ref_rebuild(&s, ref, i, expected);
-            CHECK_OK(vebs_rig_copy_shape(rig, i, got, s.nv, 24, VEBS_TYPE_FLOAT64));
-            double d = max_abs_difference(got, expected, 3 * (size_t)s.nv);
-            if (d > 1e-9)
-                fail_msg("shape %u differs from the rebuild of the direct fit by %g", i, d);
-        }
+        check_rebuilds(&s, rig, ref, "the rebuild of the direct fit");
         check_weights_kkt(&s, rig, positions, w0, m, 10, norms[k]);
         vebs_rig_destroy(rig);
     }
     free_examples(ex, m, positions);
-    free(w), free(w0), free(ref), free(expected), free(got);
+    free(w), free(w0), free(ref);
     sheet_free(&s);
 }
 
@@ -493,9 +501,8 @@ static void test_schedule_last_round(void **state)
     sheet_init(&s, 1);
     uint32_t m = 5;
     double *w = malloc((size_t)m * SHAPES * sizeof *w), *w1 = malloc((size_t)m * SHAPES * sizeof *w1), *positions;
-    double *ref = malloc(9 * SHAPES * (size_t)s.nt * sizeof *ref), *expected = malloc(3 * (size_t)s.nv * sizeof(double));
-    double *got = malloc(3 * (size_t)s.nv * sizeof(double));
-    assert_non_null(w), assert_non_null(w1), assert_non_null(ref), assert_non_null(expected), assert_non_null(got);
+    double *ref = malloc(9 * SHAPES * (size_t)s.nt * sizeof *ref);
+    assert_non_null(w), assert_non_null(w1), assert_non_null(ref);
     example_weights(8, m, w);
     vebs_mesh **ex = make_examples(&s, w, m, 0.02, &positions);
     vebs_rig *rig = make_rig(&s, NULL, ex, m, w);
@@ -511,16 +518,10 @@ static void test_schedule_last_round(void **state)
     CHECK_OK(vebs_rig_run(rig));
     check_weights_kkt(&s, rig, positions, w, m, 0.5, VEBS_RIG_NORM_EDGES);
     ref_offsets(&s, positions, w1, m, 0.05, 0.1, 2, ref);
-    for (uint32_t i = 0; i < SHAPES; i++) {
-        ref_rebuild(&s, ref, i, expected);
-        CHECK_OK(vebs_rig_copy_shape(rig, i, got, s.nv, 24, VEBS_TYPE_FLOAT64));
-        double d = max_abs_difference(got, expected, 3 * (size_t)s.nv);
-        if (d > 1e-9)
-            fail_msg("round 2, shape %u differs from the rebuild with beta_end by %g", i, d);
-    }
+    check_rebuilds(&s, rig, ref, "round 2's rebuild with beta_end");
     vebs_rig_destroy(rig);
     free_examples(ex, m, positions);
-    free(w), free(w1), free(ref), free(expected), free(got);
+    free(w), free(w1), free(ref);
     sheet_free(&s);
 }
 
@@ -746,7 +747,7 @@ static void test_allocation_failures(void **state)
     for (int64_t k = 1; !succeeded && k < 100000; k++) {
         test_allocator a;
         test_allocator_init(&a, k - 1);
-        vebs_context *ctx = test_allocator_context(&a, 0);
+        vebs_context *ctx = test_allocator_context(&a, 1);
         vebs_rig *rig = NULL;
         int32_t status = vebs_rig_create(ctx, s.solver, (const vebs_mesh *const *)s.shapes, SHAPES,
                                          (const vebs_mesh *const *)ex, m, w, (uint64_t)m * SHAPES, &rig);
