@@ -56,6 +56,9 @@ void *vebs__malloc_array(vebs_context *ctx, size_t count, size_t size);
 
 /* Sets the thread's error message and returns `status` (so: return vebs__fail(...);). */
 int32_t vebs__fail(int32_t status, const char *format, ...) VEBS_PRINTF(2, 3);
+/* Puts the formatted context and ": " before the thread's current error message (which an inner
+ * call set) and returns `status`: how a caller names the item an inner failure was about. */
+int32_t vebs__fail_within(int32_t status, const char *format, ...) VEBS_PRINTF(2, 3);
 int32_t vebs__out_of_memory(const char *what);
 /* Clears the thread's error message (called at the start of public calls that can fail). */
 void vebs__clear_error(void);

@@ -208,9 +208,7 @@ VEBS_API int32_t vebs_obj_read(vebs_context *ctx, const char *path, vebs_mesh **
     status = read_obj_text(file.ctx, file.text, file.size, out);
     vebs__text_file_free(&file);
     if (status == VEBS_ERROR_PARSE) {
-        char message[1024];
-        snprintf(message, sizeof message, "%s", vebs_last_error_message());
-        status = vebs__fail(status, "%s: %s", path, message);
+        status = vebs__fail_within(status, "%s", path);
     }
     return status;
 }

@@ -7,7 +7,6 @@
 
 #include <cblas.h>
 #include <math.h>
-#include <stdio.h>
 #include <string.h>
 
 #define DEFAULT_LAMBDA 1e-7
@@ -405,9 +404,7 @@ int32_t vebs__retarget_solve(const vebs_retarget *rt, uint32_t frame_count, cons
             *iterations += steps;
         if (status < 0 || (status > 0 && result == VEBS_OK)) {
             /* Named by its frame: an error ends the sequence, the first warning is kept and it goes on. */
-            char message[512];
-            snprintf(message, sizeof message, "%s", vebs_last_error_message());
-            int32_t named = vebs__fail(status, "frame %u: %s", first_frame + f, message);
+            int32_t named = vebs__fail_within(status, "frame %u", first_frame + f);
             if (status < 0)
                 return named;
             result = named;

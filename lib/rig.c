@@ -11,7 +11,6 @@
 
 #include <math.h>
 #include <stddef.h>
-#include <stdio.h>
 #include <string.h>
 
 /* LAPACK (OpenBLAS): Cholesky factorisation and solve of a symmetric positive definite system with

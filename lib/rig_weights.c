@@ -36,7 +36,6 @@
 #include <cblas.h>
 
 #include <math.h>
-#include <stdio.h>
 #include <string.h>
 
 /* Rows per block: a packed block of the n shapes and m examples takes 3 ROW_BLOCK (n + m) doubles
@@ -76,7 +75,7 @@ static void block_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker
     for (uint32_t block = begin; block < end; block++) {
         uint32_t first = block * ROW_BLOCK;
         uint32_t count = job->rows - first < ROW_BLOCK ? job->rows - first : ROW_BLOCK;
-        int k = (int)(3 * count), ld = (int)(3 * count);
+        int k = (int)(3 * count); /* the rows of the packed block, also its leading dimension */
         /* Column i (< n): shape i's rows; column n + j: example j's. */
         for (uint32_t col = 0; col < n + m; col++) {
             const double *x = col < n ? job->shapes[col]->positions : job->examples[col - n]->positions;
@@ -84,10 +83,10 @@ static void block_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker
             for (uint32_t r = 0; r < count; r++)
                 row_offset(job, x, first + r, column + 3 * (size_t)r);
         }
-        cblas_dsyrk(CblasColMajor, CblasUpper, CblasTrans, (int)n, k, 1.0, packed, ld, 0.0,
+        cblas_dsyrk(CblasColMajor, CblasUpper, CblasTrans, (int)n, k, 1.0, packed, k, 0.0,
                     job->block_gram + (size_t)block * n * n, (int)n);
-        cblas_dgemm(CblasColMajor, CblasTrans, CblasNoTrans, (int)n, (int)m, k, 1.0, packed, ld,
-                    packed + (size_t)n * 3 * count, ld, 0.0, job->block_products + (size_t)block * n * m, (int)n);
+        cblas_dgemm(CblasColMajor, CblasTrans, CblasNoTrans, (int)n, (int)m, k, 1.0, packed, k,
+                    packed + (size_t)n * 3 * count, k, 0.0, job->block_products + (size_t)block * n * m, (int)n);
     }
 }
 
@@ -134,10 +133,8 @@ int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shape
             memcpy(w, current, n * sizeof *w);
             status = vebs__bounded_lsq_solve(n, gram, eta, linear, w, work, NULL);
             if (status < 0) {
-                char message[512];
-                snprintf(message, sizeof message, "%s", vebs_last_error_message());
-                status = vebs__fail(status, "the weight fit of example %u: %s%s", j, message,
-                                    eta == 0 ? " (with eta = 0 every blendshape must change the mesh)" : "");
+                status = vebs__fail_within(status, "the weight fit of example %u%s", j,
+                                           eta == 0 ? " (with eta = 0 every blendshape must change the mesh)" : "");
                 break;
             }
             for (uint32_t i = 0; i < n; i++) {

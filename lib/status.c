@@ -15,6 +15,19 @@ int32_t vebs__fail(int32_t status, const char *format, ...)
     return status;
 }
 
+int32_t vebs__fail_within(int32_t status, const char *format, ...)
+{
+    char inner[sizeof t_message];
+    memcpy(inner, t_message, sizeof inner);
+    va_list args;
+    va_start(args, format);
+    int n = vsnprintf(t_message, sizeof t_message, format, args);
+    va_end(args);
+    if (n >= 0 && (size_t)n < sizeof t_message)
+        snprintf(t_message + n, sizeof t_message - (size_t)n, ": %s", inner);
+    return status;
+}
+
 int32_t vebs__out_of_memory(const char *what)
 {
     return vebs__fail(VEBS_ERROR_OUT_OF_MEMORY, "out of memory while allocating %s", what);
