@@ -100,17 +100,6 @@ uint64_t test_fnv(uint64_t h, const void *data, size_t size)
     return h;
 }
 
-uint64_t test_rand_u64(uint64_t *state)
-{
-    uint64_t x = *state ? *state : 0x9e3779b97f4a7c15ull;
-    x ^= x << 13;
-    x ^= x >> 7;
-    x ^= x << 17;
-    return *state = x;
-}
-
-double test_rand_uniform(uint64_t *state) { return (double)(test_rand_u64(state) >> 11) * 0x1.0p-53; }
-
 static void *test_allocator_malloc(void *user, uint64_t size)
 {
     test_allocator *a = user;

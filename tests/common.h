@@ -8,6 +8,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "test_rand.h"
+
 #include "vebs/vebs.h"
 
 /* Fails the test with the library's message when a call does not return VEBS_OK. */
@@ -39,9 +41,6 @@ vebs_mesh *test_quad_grid(uint32_t w, uint32_t h, int isolated);
  * TEST_FNV_OFFSET) over `size` bytes of `data`. */
 #define TEST_FNV_OFFSET 0xcbf29ce484222325ull
 uint64_t test_fnv(uint64_t h, const void *data, size_t size);
-/* Deterministic pseudo-random numbers (xorshift) for tests. */
-uint64_t test_rand_u64(uint64_t *state);
-double test_rand_uniform(uint64_t *state); /* [0, 1) */
 
 /* A host allocator for tests of allocation failures and leaks: counts calls (malloc and realloc)
  * and live blocks, and makes call number `fail_at` (0-based; -1 never) return NULL. Thread-safe

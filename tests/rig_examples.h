@@ -12,16 +12,7 @@
 #include <stdint.h>
 #include <string.h>
 
-static uint64_t rig_examples_next(uint64_t *state)
-{
-    uint64_t x = *state ? *state : 0x9e3779b97f4a7c15ull;
-    x ^= x << 13;
-    x ^= x >> 7;
-    x ^= x << 17;
-    return *state = x;
-}
-
-static double rig_examples_uniform(uint64_t *state) { return (double)(rig_examples_next(state) >> 11) * 0x1.0p-53; }
+#include "test_rand.h"
 
 /* True and initial weights of `m` examples over `n` (>= 6) shapes, example after example (m x n each). */
 static void rig_examples_weights(uint64_t seed, uint32_t m, uint32_t n, double *truth, double *initial)
@@ -30,13 +21,13 @@ static void rig_examples_weights(uint64_t seed, uint32_t m, uint32_t n, double *
     memset(truth, 0, (size_t)m * n * sizeof *truth);
     memset(initial, 0, (size_t)m * n * sizeof *initial);
     for (uint32_t j = 0; j < m; j++) {
-        uint32_t count = 3 + (uint32_t)(rig_examples_next(&state) % 4);
+        uint32_t count = 3 + (uint32_t)(test_rand_u64(&state) % 4);
         for (uint32_t k = 0; k < count;) {
-            uint32_t i = (uint32_t)(rig_examples_next(&state) % n);
+            uint32_t i = (uint32_t)(test_rand_u64(&state) % n);
             if (truth[(size_t)j * n + i] != 0)
                 continue;
-            double w = 0.3 + 0.7 * rig_examples_uniform(&state);
-            double guess = w + 0.4 * rig_examples_uniform(&state) - 0.2;
+            double w = 0.3 + 0.7 * test_rand_uniform(&state);
+            double guess = w + 0.4 * test_rand_uniform(&state) - 0.2;
             truth[(size_t)j * n + i] = w;
             initial[(size_t)j * n + i] = guess < 0 ? 0 : guess > 1 ? 1 : guess;
             k++;

@@ -8,22 +8,12 @@
 #include <stdint.h>
 #include <string.h>
 
-static uint64_t perf_rand_u64(uint64_t *state)
-{
-    uint64_t x = *state ? *state : 0x9e3779b97f4a7c15ull;
-    x ^= x << 13;
-    x ^= x >> 7;
-    x ^= x << 17;
-    return *state = x;
-}
-
-/* Uniform in [0, 1). */
-static double perf_rand_uniform(uint64_t *state) { return (double)(perf_rand_u64(state) >> 11) * 0x1.0p-53; }
+#include "test_rand.h"
 
 /* Standard normal (Box-Muller). */
 static double perf_rand_normal(uint64_t *state)
 {
-    double u = perf_rand_uniform(state), v = perf_rand_uniform(state);
+    double u = test_rand_uniform(state), v = test_rand_uniform(state);
     return sqrt(-2.0 * log(1.0 - u)) * cos(6.283185307179586 * v);
 }
 
@@ -37,10 +27,10 @@ static void perf_weights(uint64_t seed, uint32_t frames, uint32_t shapes, uint32
     uint64_t state = seed;
     memset(w, 0, (size_t)frames * shapes * sizeof *w);
     for (uint32_t p = 0; p < pulses; p++) {
-        uint32_t shape = (uint32_t)(perf_rand_u64(&state) % shapes);
-        double centre = perf_rand_uniform(&state) * frames;
-        double half = 20 + 20 * perf_rand_uniform(&state);
-        double height = 0.3 + 0.7 * perf_rand_uniform(&state);
+        uint32_t shape = (uint32_t)(test_rand_u64(&state) % shapes);
+        double centre = test_rand_uniform(&state) * frames;
+        double half = 20 + 20 * test_rand_uniform(&state);
+        double height = 0.3 + 0.7 * test_rand_uniform(&state);
         for (uint32_t f = 0; f < frames; f++) {
             double t = ((double)f - centre) / half;
             if (fabs(t) < 1)
