@@ -831,7 +831,10 @@ static void check_against_brute_force(const vebs_corr *corr, const soup *source,
         sum += hit.distance, max = fmax(max, hit.distance);
     }
     assert_true(fabs(get_f64(corr, VEBS_CORR_TARGET_MEAN_DISTANCE) - sum / target->n) < 1e-12);
-    assert_true(get_f64(corr, VEBS_CORR_TARGET_MAX_DISTANCE) == max);
+    /* The library finds each closest point through its tree, this test by brute force: the same
+     * point, its distance computed by another sequence of operations. On this unit-sized mesh a few
+     * thousand ulps of 1 (1e-12) bound the difference, as for the mean above. */
+    assert_true(fabs(get_f64(corr, VEBS_CORR_TARGET_MAX_DISTANCE) - max) < 1e-12);
     /* Residuals: fitted source vertices to the target surface, no restriction. */
     double s1 = 0, s2 = 0, smax = 0;
     for (uint32_t v = 0; v < source->n; v++) {
@@ -841,7 +844,7 @@ static void check_against_brute_force(const vebs_corr *corr, const soup *source,
     }
     assert_true(fabs(get_f64(corr, VEBS_CORR_FIT_MEAN_DISTANCE) - s1 / source->n) < 1e-12);
     assert_true(fabs(get_f64(corr, VEBS_CORR_FIT_RMS_DISTANCE) - sqrt(s2 / source->n)) < 1e-12);
-    assert_true(get_f64(corr, VEBS_CORR_FIT_MAX_DISTANCE) == smax);
+    assert_true(fabs(get_f64(corr, VEBS_CORR_FIT_MAX_DISTANCE) - smax) < 1e-12);
     free(fit), free(sn), free(tn), free(expected), free(got), free(pv), free(pw), free(normals);
     vebs_mesh_destroy(fitted), vebs_mesh_destroy(mt);
 }

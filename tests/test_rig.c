@@ -540,11 +540,19 @@ static void test_zero_rounds_is_transfer(void **state)
     vebs_rig *rig = make_rig(&s, NULL, ex, m, w);
     CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 0));
     CHECK_OK(vebs_rig_run(rig));
+    /* The rig solves all shapes in one batch, this test each shape alone: the same factor, but the
+     * triangular solves of one right-hand side and of many go through different BLAS kernels (which
+     * ones depends on OPENBLAS_CORETYPE), so the last bits differ. Both are backward stable: on this
+     * well-conditioned sheet 1e-10 of the shape's extent bounds the difference (seen: 4.5e-16). */
     for (uint32_t i = 0; i < SHAPES; i++) {
         CHECK_OK(vebs_solver_solve_batch(s.solver, 1, s.pa[i], s.nv, 0, 24, VEBS_TYPE_FLOAT64, NULL, expected, s.nv, 0,
                                          24, VEBS_TYPE_FLOAT64));
         CHECK_OK(vebs_rig_copy_shape(rig, i, got, s.nv, 24, VEBS_TYPE_FLOAT64));
-        assert_memory_equal(got, expected, 3 * (size_t)s.nv * sizeof(double));
+        double extent = 0, worst = 0;
+        for (size_t k = 0; k < 3 * (size_t)s.nv; k++)
+            extent = fmax(extent, fabs(expected[k])), worst = fmax(worst, fabs(got[k] - expected[k]));
+        if (!(worst <= 1e-10 * extent))
+            fail_msg("shape %u: the rig's zero-round shape is %g from its own solve (extent %g)", i, worst, extent);
     }
     CHECK_OK(vebs_rig_copy_weights(rig, wout, (uint64_t)m * SHAPES));
     assert_memory_equal(wout, w, (size_t)m * SHAPES * sizeof *w);
