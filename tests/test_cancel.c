@@ -1,10 +1,13 @@
-/* Cancellation through the progress hook, on the demo head with two worker threads: for each long
+/* Cancellation through the progress hook, on the demo head, with one thread and with two: for each long
  * call (detection, thinning, assembly, a batch solve, intersector update, marker correspondence,
  * retargeting fit, rig run) the hook returns nonzero at its k-th call, for every k the uncancelled
  * call reaches (or a spread of them when there are many). The call must return VEBS_ERROR_CANCELLED
  * with a message, call the hook no more after it cancelled (it stops within one progress step),
  * call it only from the calling thread, free what it allocated, keep the handle's previous state,
- * and the handle must give the uncancelled results bit for bit when the call is made again. */
+ * and the handle must give the uncancelled results bit for bit when the call is made again.
+ * With one thread every hook call comes in the same order on every run, so every chosen k must be
+ * reached; with two, the calling thread's share of the work varies with timing, so a run may end
+ * before hook call k, and only what a cancelled run did is checked (no verdict depends on load). */
 #include "common.h"
 
 #include <pthread.h>
@@ -53,11 +56,11 @@ typedef struct {
     double *poses, *out, *weights;
 } demo;
 
-static void demo_make(demo *d)
+static void demo_make(demo *d, int32_t threads)
 {
     memset(d, 0, sizeof *d);
     test_allocator_init(&d->alloc, -1);
-    d->ctx = test_allocator_context(&d->alloc, 2);
+    d->ctx = test_allocator_context(&d->alloc, threads);
     d->h.cancel_at = -1;
     d->h.caller = pthread_self();
     CHECK_OK(vebs_context_set_progress(d->ctx, progress, &d->h));
@@ -232,8 +235,8 @@ static snapshot take(demo *d, int op)
 }
 
 /* Runs `op` once uncancelled (returning its hook calls and result), then cancelled at hook call k for
- * every chosen k, checking each time. */
-static void check_op(demo *d, int op)
+ * every chosen k, checking each time; `deterministic` (one thread) requires every k to be reached. */
+static void check_op(demo *d, int op, int deterministic)
 {
     hook *h = &d->h;
     h->calls = 0, h->cancel_at = -1, h->cancelled = 0, h->after_cancel = 0;
@@ -254,6 +257,8 @@ static void check_op(demo *d, int op)
         if (!h->cancelled && status >= 0) {
             /* With worker threads the calling thread's share of the work, and so its number of hook
              * calls, varies from run to run: this run ended before hook call k. */
+            if (deterministic)
+                fail_msg("%s on one thread made %ld hook calls, then ended before call %ld", g_op_names[op], calls, k);
             unreached++;
             continue;
         }
@@ -285,34 +290,47 @@ static void check_op(demo *d, int op)
     print_message("  %-24s %3ld progress calls; cancelled at %ld of them (%ld not reached in that run): "
                   "VEBS_ERROR_CANCELLED, no call after, state kept, nothing leaked\n",
                   g_op_names[op], calls, tried, unreached);
-    assert_true(tried > unreached);
 }
 
-static void test_cancel_every_long_call(void **state)
+static void cancel_every_long_call(int32_t threads)
 {
-    (void)state;
     demo d;
-    demo_make(&d);
-    check_op(&d, OP_DETECT);
-    check_op(&d, OP_THIN);
+    demo_make(&d, threads);
+    int deterministic = threads == 1;
+    print_message("  %d thread%s:\n", threads, threads == 1 ? "" : "s");
+    check_op(&d, OP_DETECT, deterministic);
+    check_op(&d, OP_THIN, deterministic);
     CHECK_OK(vebs_solver_set_vedges(d.solver, d.ve));
-    check_op(&d, OP_ASSEMBLE);
-    check_op(&d, OP_SOLVE);
-    check_op(&d, OP_INTERSECT);
-    check_op(&d, OP_CORRESPOND);
-    check_op(&d, OP_RETARGET);
+    check_op(&d, OP_ASSEMBLE, deterministic);
+    check_op(&d, OP_SOLVE, deterministic);
+    check_op(&d, OP_INTERSECT, deterministic);
+    check_op(&d, OP_CORRESPOND, deterministic);
+    check_op(&d, OP_RETARGET, deterministic);
     const vebs_mesh *examples[1] = {d.target};
     const double initial[4] = {0.2, 0, 0, 0};
     CHECK_OK(vebs_rig_create(d.ctx, d.solver, (const vebs_mesh *const *)d.shapes, 4, examples, 1, initial, 4, &d.rig));
     CHECK_OK(vebs_rig_set_i32(d.rig, VEBS_RIG_ROUNDS, 2));
-    check_op(&d, OP_RIG);
+    check_op(&d, OP_RIG, deterministic);
     demo_free(&d);
+}
+
+static void test_cancel_every_long_call_one_thread(void **state)
+{
+    (void)state;
+    cancel_every_long_call(1);
+}
+
+static void test_cancel_every_long_call_two_threads(void **state)
+{
+    (void)state;
+    cancel_every_long_call(2);
 }
 
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_cancel_every_long_call),
+        cmocka_unit_test(test_cancel_every_long_call_one_thread),
+        cmocka_unit_test(test_cancel_every_long_call_two_threads),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
