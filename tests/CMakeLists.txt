@@ -1,12 +1,21 @@
 # Unit tests: every tests/test_*.c is one cmocka program and one ctest test, linked statically so that
 # it may also check internals. Tests that need the ICT-FaceKit data find it through VEBS_ICT_DIR, which
-# the ict_data fixture fills by unpacking ${VEBS_DATA_DIR}/ict-facekit once per build tree.
+# the ict_data fixture fills by unpacking ${VEBS_DATA_DIR}/ict-facekit once per build tree. Without
+# VEBS_DATA_DIR, VEBS_ICT_DIR is not set at all: those tests skip (cmocka's skip inside a program,
+# exit status 77 = ctest's "Skipped" for a program or check that runs on the data alone).
 find_library(CMOCKA_LIBRARY cmocka REQUIRED)
 find_path(CMOCKA_INCLUDE_DIR cmocka.h REQUIRED)
 find_package(Python3 COMPONENTS Interpreter)
 
-set(VEBS_ICT_DIR ${CMAKE_BINARY_DIR}/ict)
+set(VEBS_TEST_ENV "VEBS_DATA_DIR=${VEBS_DATA_DIR}" "VEBS_CLI=$<TARGET_FILE:vebs_cli>")
 if(VEBS_DATA_DIR)
+  if(NOT EXISTS ${VEBS_DATA_DIR}/ict-facekit/expand.py)
+    message(FATAL_ERROR "VEBS_DATA_DIR=${VEBS_DATA_DIR} holds no ict-facekit/expand.py: give the folder that "
+                        "holds ict-facekit/ (in this project's layout, ../shared/data), or leave it empty to "
+                        "skip the tests on the ICT-FaceKit data")
+  endif()
+  set(VEBS_ICT_DIR ${CMAKE_BINARY_DIR}/ict)
+  list(APPEND VEBS_TEST_ENV "VEBS_ICT_DIR=${VEBS_ICT_DIR}")
   add_test(NAME ict_data COMMAND ${Python3_EXECUTABLE} ${VEBS_DATA_DIR}/ict-facekit/expand.py ${VEBS_ICT_DIR})
   set_tests_properties(ict_data PROPERTIES FIXTURES_SETUP ict_data)
 endif()
@@ -22,9 +31,8 @@ foreach(src ${VEBS_TESTS})
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE vebs_test_common)
   add_test(NAME ${name} COMMAND ${name})
-  set_tests_properties(${name} PROPERTIES
-    ENVIRONMENT "VEBS_ICT_DIR=${VEBS_ICT_DIR};VEBS_DATA_DIR=${VEBS_DATA_DIR};VEBS_CLI=$<TARGET_FILE:vebs_cli>;VEBS_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp"
-    TIMEOUT 900)
+  set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900
+    ENVIRONMENT "${VEBS_TEST_ENV};VEBS_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp")
   if(VEBS_DATA_DIR)
     set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED ict_data)
   endif()
@@ -35,8 +43,8 @@ file(GLOB VEBS_CHECKS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/check_*.sh)
 foreach(script ${VEBS_CHECKS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME ${name} COMMAND bash ${script} ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
-  set_tests_properties(${name} PROPERTIES TIMEOUT 1800
-    ENVIRONMENT "VEBS_ICT_DIR=${VEBS_ICT_DIR};VEBS_DATA_DIR=${VEBS_DATA_DIR};VEBS_CLI=$<TARGET_FILE:vebs_cli>;VEBS_LIBRARY=$<TARGET_FILE:vebs>")
+  set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800
+    ENVIRONMENT "${VEBS_TEST_ENV};VEBS_LIBRARY=$<TARGET_FILE:vebs>")
   if(VEBS_DATA_DIR)
     set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED ict_data)
   endif()

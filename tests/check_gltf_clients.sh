@@ -13,7 +13,7 @@ if ! command -v node > /dev/null || ! command -v npm > /dev/null; then
     echo "node and npm are required in CI (.ci/setup installs nodejs and npm)"; exit 1
   fi
   echo "SKIPPED: node or npm is not installed here, so the glTF clients cannot run (install nodejs and npm)"
-  exit 0
+  exit 77
 fi
 work=$build/check_gltf_clients
 rm -rf "$work"; mkdir -p "$work"

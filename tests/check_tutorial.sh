@@ -16,7 +16,11 @@ for file in $(sed -n 's/^<!-- file: \(.*\) -->$/\1/p' "$src/docs/tutorial.md"); 
   blocks=$((blocks + 1))
 done
 [ $blocks -eq 2 ] || { echo "docs/tutorial.md shows $blocks example files, expected 2"; exit 1; }
-[ -n "${VEBS_ICT_DIR:-}" ] || { echo "VEBS_ICT_DIR is not set: the tutorial runs on the ICT head"; exit 1; }
+if [ -z "${VEBS_ICT_DIR:-}" ]; then
+  echo "docs/tutorial.md's code equals the example files; SKIPPED: running them needs the ICT-FaceKit data" \
+       "(configure with -DVEBS_DATA_DIR=DIR, DIR holding ict-facekit/)"
+  exit 77
+fi
 face=$VEBS_ICT_DIR/FaceXModel target=$VEBS_ICT_DIR/targets/thin_cheek_a.obj
 mkdir -p "$tmp/c" "$tmp/py"
 shapes=(jawOpen mouthPucker mouthLeft eyeBlink_L browInnerUp_R cheekPuff_L)

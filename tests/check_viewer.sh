@@ -13,7 +13,7 @@ if ! command -v node > /dev/null || ! command -v npm > /dev/null || [ ! -x /usr/
     echo "node, npm and /usr/bin/chromium are required in CI (.ci/setup installs nodejs, npm and chromium)"; exit 1
   fi
   echo "SKIPPED: the viewer check needs node, npm and Debian's chromium (/usr/bin/chromium), missing here"
-  exit 0
+  exit 77
 fi
 work=$build/check_viewer
 rm -rf "$work"; mkdir -p "$work"

@@ -18,10 +18,20 @@ const char *test_require_ict(void)
 {
     const char *dir = test_ict_dir();
     if (dir == NULL) {
-        print_message("VEBS_DATA_DIR was not configured: skipping a test on the ICT-FaceKit data\n");
+        print_message("VEBS_DATA_DIR was not configured: skipping a test on the ICT-FaceKit data "
+                      "(configure with -DVEBS_DATA_DIR=DIR, DIR holding ict-facekit/)\n");
         skip();
     }
     return dir;
+}
+
+int test_ict_program_skipped(void)
+{
+    if (test_ict_dir() != NULL)
+        return 0;
+    print_message("SKIPPED: every test of this program runs on the ICT-FaceKit data, and VEBS_DATA_DIR was not "
+                  "configured (configure with -DVEBS_DATA_DIR=DIR, DIR holding ict-facekit/)\n");
+    return 1;
 }
 
 char *test_ict_path(const char *relative)

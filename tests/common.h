@@ -25,6 +25,11 @@
 const char *test_ict_dir(void);
 /* Skips the calling test unless the ICT data is there; returns the folder. */
 const char *test_require_ict(void);
+/* The exit status that ctest reports as a skipped test (SKIP_RETURN_CODE in tests/CMakeLists.txt). */
+#define TEST_SKIPPED 77
+/* For a program whose every test needs the ICT data: nonzero, after saying what is missing, when the
+ * data is not there; main then returns TEST_SKIPPED instead of running the group. */
+int test_ict_program_skipped(void);
 /* A path under the ICT folder: test_ict_path("FaceXModel/jawOpen.obj"). Static buffer per call site
  * is not needed: returns a newly allocated string that the caller frees. */
 char *test_ict_path(const char *relative);

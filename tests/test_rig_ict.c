@@ -45,8 +45,6 @@ static template_set T;
 static int load_template(void **state)
 {
     (void)state;
-    if (test_ict_dir() == NULL)
-        return 0;
     memset(&T, 0, sizeof T);
     CHECK_OK(vebs_context_create(&T.ctx));
     CHECK_OK(vebs_context_set_i32(T.ctx, VEBS_CONTEXT_THREADS, 0));
@@ -201,7 +199,6 @@ static errors compare_with_transfer(const target_set *s, const vebs_rig *rig)
 static void test_known_weights(void **state)
 {
     (void)state;
-    test_require_ict();
     target_set s;
     target_load(&s, "identity_b.obj", 0);
     vebs_rig *rig = make_rig(&s, s.plain, s.truth_w);
@@ -241,7 +238,6 @@ static double examples_residual(const target_set *s, double *const *shapes, cons
 static void test_noisy_weights(void **state)
 {
     (void)state;
-    test_require_ict();
     target_set s;
     target_load(&s, "identity_b.obj", 0);
     vebs_rig *rig = make_rig(&s, s.plain, s.initial_w);
@@ -286,7 +282,6 @@ static void test_noisy_weights(void **state)
 static void test_thin_cheek_penetration(void **state)
 {
     (void)state;
-    test_require_ict();
     target_set s;
     target_load(&s, "thin_cheek_a.obj", 1);
     vebs_rig *rig = make_rig(&s, s.constrained, s.initial_w);
@@ -435,7 +430,7 @@ static void expect_cli_results(const vebs_rig *rig, const char *out, const char 
 static void test_cli(void **state)
 {
     (void)state;
-    const char *ict = test_require_ict();
+    const char *ict = test_ict_dir();
     static const char *const shapes[CLI_SHAPES] = {"browInnerUp_L", "eyeBlink_L", "jawOpen", "mouthPucker"};
     uint32_t index[CLI_SHAPES];
     for (int k = 0; k < CLI_SHAPES; k++) {
@@ -584,5 +579,7 @@ int main(void)
         cmocka_unit_test(test_thin_cheek_penetration),
         cmocka_unit_test(test_cli),
     };
+    if (test_ict_program_skipped())
+        return TEST_SKIPPED;
     return cmocka_run_group_tests(tests, load_template, free_template);
 }

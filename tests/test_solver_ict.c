@@ -206,8 +206,7 @@ static int setup(void **state)
     (void)state;
     if (vebs_context_create(&g_ctx) != VEBS_OK || vebs_context_set_i32(g_ctx, VEBS_CONTEXT_THREADS, 0) != VEBS_OK)
         return -1;
-    if (test_ict_dir() != NULL)
-        g_head = load_head();
+    g_head = load_head();
     return 0;
 }
 
@@ -223,14 +222,12 @@ static int teardown(void **state)
 static void test_thin_cheek(void **state)
 {
     (void)state;
-    test_require_ict();
     check_target(&g_head, "thin_cheek_a");
 }
 
 static void test_identity_b(void **state)
 {
     (void)state;
-    test_require_ict();
     check_target(&g_head, "identity_b");
 }
 
@@ -239,7 +236,6 @@ static void test_identity_b(void **state)
 static void test_cli(void **state)
 {
     (void)state;
-    test_require_ict();
     const char *cli = getenv("VEBS_CLI");
     if (cli == NULL || cli[0] == '\0')
         skip();
@@ -310,5 +306,7 @@ int main(void)
         cmocka_unit_test(test_identity_b),
         cmocka_unit_test(test_cli),
     };
+    if (test_ict_program_skipped())
+        return TEST_SKIPPED;
     return cmocka_run_group_tests(tests, setup, teardown);
 }

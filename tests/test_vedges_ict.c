@@ -238,5 +238,7 @@ int main(void)
         cmocka_unit_test(test_regions_at_issue_thresholds),
         cmocka_unit_test(test_auto_tau_d),
     };
+    if (test_ict_program_skipped())
+        return TEST_SKIPPED;
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
