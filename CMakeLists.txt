@@ -12,7 +12,6 @@ list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 option(VEBS_BUILD_TESTS "Build the tests" ON)
 option(VEBS_BUILD_BENCH "Build the benchmark programs" ON)
 option(VEBS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(VEBS_SLOW_CHECKS "Register the checks that build other trees (sanitizers, install, ABI)" ON)
 set(VEBS_DATA_DIR "$ENV{VEBS_DATA_DIR}" CACHE PATH "Folder holding ict-facekit/ (shared/data)")
 
 include(GNUInstallDirs)
@@ -62,26 +61,49 @@ target_compile_definitions(vebs_cli PRIVATE _GNU_SOURCE)
 # The other example hosts (engine importer, tutorial program): examples/CMakeLists.txt.
 add_subdirectory(examples)
 
-# Installation: headers, both libraries, pkg-config file and CMake package.
-install(TARGETS vebs vebs_static vebs_cli EXPORT vebsTargets
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(FILES include/vebs/vebs.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vebs)
+# Installation, in the components that the Debian packages take (cmake/packaging.cmake): runtime
+# (libvebs.so.1), dev (header, libvebs.so, libvebs.a, vebs.pc, CMake package), cli (the vebs program
+# and its viewer) and python (the ctypes package).
+install(TARGETS vebs EXPORT vebsTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT runtime NAMELINK_COMPONENT dev)
+install(TARGETS vebs_static EXPORT vebsTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev)
+install(TARGETS vebs_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT cli)
+install(FILES include/vebs/vebs.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vebs COMPONENT dev)
 # The .pc file finds its prefix from its own location, so the installed tree is relocatable.
 file(RELATIVE_PATH VEBS_PC_PREFIX_FROM_PCDIR "/p/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/p")
 set(VEBS_PC_LIBDIR "\${prefix}/${CMAKE_INSTALL_LIBDIR}")
 set(VEBS_PC_INCLUDEDIR "\${prefix}/${CMAKE_INSTALL_INCLUDEDIR}")
 configure_file(pkgconfig/vebs.pc.in ${CMAKE_CURRENT_BINARY_DIR}/vebs.pc @ONLY)
-install(FILES ${CMAKE_CURRENT_BINARY_DIR}/vebs.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/vebs.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig COMPONENT dev)
 include(CMakePackageConfigHelpers)
 set(VEBS_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/vebs)
 configure_package_config_file(cmake/vebsConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/vebsConfig.cmake
                               INSTALL_DESTINATION ${VEBS_CMAKE_DIR})
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/vebsConfigVersion.cmake
                                  COMPATIBILITY SameMajorVersion)
-install(EXPORT vebsTargets NAMESPACE vebs:: DESTINATION ${VEBS_CMAKE_DIR})
+install(EXPORT vebsTargets NAMESPACE vebs:: DESTINATION ${VEBS_CMAKE_DIR} COMPONENT dev)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/vebsConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/vebsConfigVersion.cmake
-              cmake/FindSuiteSparse.cmake cmake/FindOpenBLAS.cmake DESTINATION ${VEBS_CMAKE_DIR})
+              cmake/FindSuiteSparse.cmake cmake/FindOpenBLAS.cmake DESTINATION ${VEBS_CMAKE_DIR} COMPONENT dev)
+
+# The viewer that `vebs view` serves, at share/vebs/viewer (where it looks from bin/): the page and its
+# script, and the three.js files it imports once tests/gltf/setup.sh has staged them from npm into
+# build/viewer (ctest's glTF checks run it; without it the viewer folder lacks three/ and `vebs view`
+# says so).
+install(FILES docs/viewer/index.html docs/viewer/viewer.js DESTINATION ${CMAKE_INSTALL_DATADIR}/vebs/viewer COMPONENT cli)
+install(DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/viewer/three DESTINATION ${CMAKE_INSTALL_DATADIR}/vebs/viewer
+        COMPONENT cli OPTIONAL)
+
+# The Python package, into VEBS_PYTHON_DIR under the prefix (Debian's dist-packages: on python3's path
+# for the prefix /usr; elsewhere add PREFIX/lib/python3/dist-packages to PYTHONPATH). The generated
+# _location.py tells it where the library is installed, relative to the package, so the installed
+# package loads the installed libvebs.so.1 without VEBS_LIBRARY.
+set(VEBS_PYTHON_DIR lib/python3/dist-packages CACHE STRING "Where cmake --install puts the Python package, under the prefix")
+file(RELATIVE_PATH VEBS_PY_LIBRARY_FROM_PACKAGE "/p/${VEBS_PYTHON_DIR}/vebs" "/p/${CMAKE_INSTALL_LIBDIR}/libvebs.so.${PROJECT_VERSION_MAJOR}")
+configure_file(python/_location.py.in ${CMAKE_CURRENT_BINARY_DIR}/python/_location.py @ONLY)
+install(DIRECTORY python/vebs DESTINATION ${VEBS_PYTHON_DIR} COMPONENT python
+        FILES_MATCHING PATTERN "*.py" PATTERN "__pycache__" EXCLUDE)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/python/_location.py DESTINATION ${VEBS_PYTHON_DIR}/vebs COMPONENT python)
+include(cmake/packaging.cmake)
 
 if(VEBS_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs into a scratch prefix and builds a tiny consumer against it both ways: pkg-config (shared
-# and static) and find_package(vebs) (vebs::vebs and vebs::vebs_static); runs each.
+# and static) and find_package(vebs) (vebs::vebs and vebs::vebs_static); runs each. The installed
+# Python package loads the installed library with no VEBS_LIBRARY, and the installed `vebs view`
+# finds the installed viewer.
 set -euo pipefail
 src=$1 build=$2
 work=$build/check_install
@@ -43,4 +45,15 @@ cmake --build "$work/consumer/build" >> "$work/consumer.log"
 "$work/consumer/build/shared_consumer"
 "$work/consumer/build/static_consumer"
 ldd "$work/consumer/build/static_consumer" | grep -q libvebs && { echo "static consumer links libvebs.so"; exit 1; }
-echo "installed tree works through pkg-config and find_package, shared and static"
+libdir=$(dirname "$(find "$work/prefix" -name libvebs.so.1 | head -n 1)")
+loaded=$(cd "$work" && env -u VEBS_LIBRARY PYTHONPATH="$work/prefix/lib/python3/dist-packages" /usr/bin/python3 -c \
+  'import vebs, vebs._native as n; print(vebs.__file__, n.lib._name)')
+[ "$loaded" = "$work/prefix/lib/python3/dist-packages/vebs/__init__.py $libdir/libvebs.so.1" ] ||
+  { echo "the installed Python package loaded: $loaded"; exit 1; }
+[ -f "$work/prefix/share/vebs/viewer/index.html" ] || { echo "the viewer was not installed"; exit 1; }
+if [ -d "$build/viewer/three" ]; then  # staged by tests/gltf/setup.sh (the glTF checks)
+  printf 'glTF' > "$work/shape.glb"
+  LD_LIBRARY_PATH=$libdir env -u VEBS_VIEWER_DIR "$work/prefix/bin/vebs" view "$work/shape.glb" --out "$work/view" > "$work/view.log"
+  [ -f "$work/view/three/build/three.module.js" ] || { echo "the installed vebs view did not find its viewer"; exit 1; }
+fi
+echo "installed tree works through pkg-config and find_package, shared and static; Python and the viewer from the prefix"

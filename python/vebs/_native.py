@@ -1,7 +1,8 @@
 """Loading libvebs and declaring the C functions the package calls (pure ctypes, nothing compiled).
 
 The library is looked for, in order: the VEBS_LIBRARY environment variable (a path), next to this
-package (libvebs.so.1 copied or linked there), then the system's library path.
+package (libvebs.so.1 copied or linked there), where `cmake --install` put it (the package installed
+by it carries _location.py), then the system's library path.
 """
 import ctypes
 import ctypes.util
@@ -27,6 +28,12 @@ def _candidates():
     here = os.path.dirname(os.path.abspath(__file__))
     for name in ("libvebs.so.1", "libvebs.so"):
         yield os.path.join(here, name)
+    try:
+        from . import _location
+    except ImportError:  # the source tree, or a package installed by pip: no install location
+        pass
+    else:
+        yield os.path.normpath(os.path.join(here, _location.LIBRARY_FROM_PACKAGE))
     found = ctypes.util.find_library("vebs")
     if found:
         yield found
