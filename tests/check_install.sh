@@ -7,6 +7,10 @@ set -euo pipefail
 src=$1 build=$2
 work=$build/check_install
 rm -rf "$work"; mkdir -p "$work/consumer"
+# The viewer's three.js files come from npm (tests/gltf/setup.sh, as for the glTF checks): staged first,
+# so that the install takes them whatever the order the checks run in.
+viewer=0
+if command -v npm > /dev/null; then bash "$src/tests/gltf/setup.sh" "$src" "$build"; viewer=1; fi
 cmake --install "$build" --prefix "$work/prefix" > "$work/install.log"
 cat > "$work/consumer/main.c" <<'C'
 #include <stdio.h>
@@ -51,7 +55,7 @@ loaded=$(cd "$work" && env -u VEBS_LIBRARY PYTHONPATH="$work/prefix/lib/python3/
 [ "$loaded" = "$work/prefix/lib/python3/dist-packages/vebs/__init__.py $libdir/libvebs.so.1" ] ||
   { echo "the installed Python package loaded: $loaded"; exit 1; }
 [ -f "$work/prefix/share/vebs/viewer/index.html" ] || { echo "the viewer was not installed"; exit 1; }
-if [ -d "$build/viewer/three" ]; then  # staged by tests/gltf/setup.sh (the glTF checks)
+if [ $viewer = 1 ]; then
   printf 'glTF' > "$work/shape.glb"
   LD_LIBRARY_PATH=$libdir env -u VEBS_VIEWER_DIR "$work/prefix/bin/vebs" view "$work/shape.glb" --out "$work/view" > "$work/view.log"
   [ -f "$work/view/three/build/three.module.js" ] || { echo "the installed vebs view did not find its viewer"; exit 1; }
