@@ -40,7 +40,8 @@ def demo_cli_out(cli, tmp_path_factory):
 def ict_dir():
     d = os.environ.get("VEBS_ICT_DIR")
     if not d:
-        pytest.skip("VEBS_ICT_DIR is not set (the ICT-FaceKit data is unpacked by ctest's ict_data fixture)")
+        pytest.skip("no ICT-FaceKit data: VEBS_DATA_DIR was not configured (configure with -DVEBS_DATA_DIR=DIR, "
+                    "DIR holding ict-facekit/; ctest then unpacks it and sets VEBS_ICT_DIR)")
     assert os.path.exists(os.path.join(d, "FaceXModel", "generic_neutral_mesh.obj")), \
         "VEBS_ICT_DIR=%s holds no FaceXModel/generic_neutral_mesh.obj" % d
     return d
