@@ -25,9 +25,9 @@ if grep -q '^E: ' "$work/lintian.log"; then
   echo "lintian found errors:"; grep '^E: ' "$work/lintian.log"; exit 1
 fi
 echo "lintian: $(grep -c '^W: ' "$work/lintian.log" || true) warnings, no errors"
-dpkg-deb -f "$work"/build/libvebs1_*.deb Depends | grep -q libcholmod || { echo "libvebs1 does not depend on CHOLMOD"; exit 1; }
-dpkg-deb -f "$work"/build/vebs_*.deb Depends | grep -q 'libvebs1 (= ' || { echo "vebs does not depend on libvebs1"; exit 1; }
-dpkg-deb -f "$work"/build/python3-vebs_*.deb Depends | grep -q 'python3-numpy' || { echo "python3-vebs lacks python3-numpy"; exit 1; }
+grep -q libcholmod <<< "$(dpkg-deb -f "$work"/build/libvebs1_*.deb Depends)" || { echo "libvebs1 does not depend on CHOLMOD"; exit 1; }
+grep -q 'libvebs1 (= ' <<< "$(dpkg-deb -f "$work"/build/vebs_*.deb Depends)" || { echo "vebs does not depend on libvebs1"; exit 1; }
+grep -q 'python3-numpy' <<< "$(dpkg-deb -f "$work"/build/python3-vebs_*.deb Depends)" || { echo "python3-vebs lacks python3-numpy"; exit 1; }
 for d in "${debs[@]}"; do dpkg-deb -x "$d" "$work/root"; done
 root=$work/root
 libdir=$(dirname "$(find "$root/usr/lib" -name 'libvebs.so.1' | head -n 1)")

@@ -17,5 +17,6 @@ rm -rf "$work/python/tests" "$work/python/vebs/__pycache__"
 got=$(cd "$work" && "$work/venv/bin/python" -c 'import vebs; print(vebs.__file__); print(vebs.version())')
 case "$got" in "$work/venv/lib/python3"*"/site-packages/vebs/__init__.py"*) ;;
   *) echo "the package imported from elsewhere: $got"; exit 1 ;; esac
-"$work/venv/bin/pip" show vebs | grep -qx 'Version: 1.0.0' || { echo "pip does not know vebs 1.0.0"; exit 1; }
+shown=$("$work/venv/bin/pip" show vebs)  # whole, not piped into grep -q (pip fails on a closed pipe)
+grep -qx 'Version: 1.0.0' <<< "$shown" || { echo "pip does not know vebs 1.0.0: $shown"; exit 1; }
 echo "pip installed vebs into a venv: $(echo "$got" | tr '\n' ' ')"
