@@ -28,8 +28,14 @@ if(VEBS_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-# The library: one object set, linked as libvebs.so.1 and libvebs.a.
-file(GLOB VEBS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/lib/*.c)
+# The library: one object set, linked as libvebs.so.1 and libvebs.a. lib/ holds one folder per
+# capability, lowest layer first (docs/architecture.md; tests/check_layers.sh checks the includes).
+set(VEBS_LIB_FOLDERS base geometry numeric vedges corr transfer retarget rig measure io demo)
+set(VEBS_SOURCES)
+foreach(folder ${VEBS_LIB_FOLDERS})
+  file(GLOB folder_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/lib/${folder}/*.c)
+  list(APPEND VEBS_SOURCES ${folder_sources})
+endforeach()
 add_library(vebs_objects OBJECT ${VEBS_SOURCES})
 set_target_properties(vebs_objects PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
 target_include_directories(vebs_objects PUBLIC

@@ -6,11 +6,11 @@
  * same way (same topology as the template), and compares them: surface-to-surface RMS distance both
  * ways per shape, and skin-vs-mouth-socket intersecting pairs that the rest pose does not have.
  * Usage: bench_corr [ICT_DIR]  (or VEBS_ICT_DIR). */
-#include "bvh.h"
-#include "closest_point.h"
-#include "corr_pairs.h"
+#include "geometry/bvh.h"
+#include "geometry/closest_point.h"
+#include "corr/corr_pairs.h"
 #include "ict_expressions.h"
-#include "mesh.h"
+#include "geometry/mesh.h"
 #include "bench_common.h"
 #include "vebs/vebs.h"
 

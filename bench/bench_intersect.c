@@ -3,9 +3,9 @@
  * pair for the neutral and jawOpen.
  * Usage: bench_intersect [ICT_DIR [PARTS.txt]]  (or VEBS_ICT_DIR, and VEBS_DATA_DIR/ict-facekit/parts.txt). */
 #include "bench_common.h"
-#include "bvh.h"
+#include "geometry/bvh.h"
 #include "ict_expressions.h"
-#include "mesh.h"
+#include "geometry/mesh.h"
 
 #include <stdio.h>
 #include <stdlib.h>

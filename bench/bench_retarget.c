@@ -6,7 +6,7 @@
 #include "bench_common.h"
 #include "ict_expressions.h"
 #include "ict_skin_socket.h"
-#include "retarget.h"
+#include "retarget/retarget.h"
 #include "synthetic_performance.h"
 
 #include <cblas.h>

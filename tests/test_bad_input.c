@@ -10,7 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "cholmod_factor.h"
+#include "numeric/cholmod_factor.h"
 
 /* Asserts the status of a call, and for an error that the message is set and contains `needle`
  * (NULL: any message). */

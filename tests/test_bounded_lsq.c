@@ -3,7 +3,7 @@
  * any warm start, and its failure on singular systems. */
 #include "common.h"
 
-#include "bounded_lsq.h"
+#include "numeric/bounded_lsq.h"
 
 #include <math.h>
 #include <stdlib.h>

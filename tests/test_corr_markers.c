@@ -6,8 +6,8 @@
  * allocation failures; and the ICT face onto its remeshed target. */
 #include "common.h"
 
-#include "bvh.h"
-#include "closest_point.h"
+#include "geometry/bvh.h"
+#include "geometry/closest_point.h"
 
 #include <math.h>
 #include <stdio.h>

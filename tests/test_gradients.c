@@ -4,9 +4,9 @@
  * triangle counts), and the vertex-corner incidence against brute force. */
 #include "common.h"
 
-#include "core.h"
-#include "gradients.h"
-#include "incidence.h"
+#include "base/core.h"
+#include "geometry/gradients.h"
+#include "geometry/incidence.h"
 
 #include <math.h>
 #include <stdlib.h>

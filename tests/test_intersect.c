@@ -4,7 +4,7 @@
  * poses, bad input, cancellation, and the `vebs check` command against the library. */
 #include "common.h"
 
-#include "tri_tri.h"
+#include "geometry/tri_tri.h"
 
 #include <math.h>
 #include <stdio.h>

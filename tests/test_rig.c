@@ -6,7 +6,7 @@
  * allocation failures; parameters and every failure. The ICT head is in test_rig_ict.c. */
 #include "common.h"
 
-#include "rig.h"
+#include "rig/rig.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -5,8 +5,8 @@
  * modes' targets against hand computations; degenerate and collapsed triangles; pins; statuses. */
 #include "common.h"
 
-#include "core.h"
-#include "solver.h"
+#include "base/core.h"
+#include "transfer/solver.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -2,7 +2,7 @@
  * with its distance to the last bit, for random clouds, subsets, coincident points, radii larger than
  * the cloud, and cell sizes small enough to force the cell-count limit. */
 #include "common.h"
-#include "spatial_grid.h"
+#include "geometry/spatial_grid.h"
 
 #include <math.h>
 #include <stdlib.h>

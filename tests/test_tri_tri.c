@@ -10,8 +10,8 @@
  *   overlapping and disjoint, exact duplicates, degenerate triangles, and symmetry. */
 #include "common.h"
 
-#include "predicates.h"
-#include "tri_tri.h"
+#include "geometry/predicates.h"
+#include "geometry/tri_tri.h"
 
 #include <math.h>
 #include <stdlib.h>

@@ -7,9 +7,9 @@
  *  - thinning against a direct transcription of the procedure, and its spacing property;
  *  - thread-count independence, cancellation, the bounded Dijkstra, queries, the edges file and bad input. */
 #include "common.h"
-#include "geodesic.h"
+#include "geometry/geodesic.h"
 #include "test_vedges_reference.h"
-#include "vedges.h"
+#include "vedges/vedges.h"
 
 #include <math.h>
 #include <pthread.h>

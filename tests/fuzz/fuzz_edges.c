@@ -16,7 +16,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "vedges.h"
+#include "vedges/vedges.h"
 
 /* A decimal integer token [p, end) with an optional sign whose digits fit int64. */
 static int reference_integer(const char *p, const char *end, int64_t *out)

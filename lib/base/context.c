@@ -1,0 +1,207 @@
+/* The context: the host's allocator, log and progress hooks and thread count, shared by every handle
+ * made from it and kept alive by reference counts. */
+#include "base/core.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+static void *default_malloc(void *user, uint64_t size)
+{
+    (void)user;
+    return malloc((size_t)size);
+}
+
+static void *default_realloc(void *user, void *pointer, uint64_t size)
+{
+    (void)user;
+    return realloc(pointer, (size_t)size);
+}
+
+static void default_free(void *user, void *pointer)
+{
+    (void)user;
+    free(pointer);
+}
+
+/* The default context is never freed: its count starts high and handles only add and drop refs. */
+static vebs_context g_default_context = {1 << 30, default_malloc, default_realloc, default_free,
+                                         NULL, NULL, NULL, VEBS_LOG_WARNING, NULL, NULL, 1};
+
+vebs_context *vebs__default_context(void) { return &g_default_context; }
+
+vebs_context *vebs__context_or_default(vebs_context *ctx) { return ctx ? ctx : &g_default_context; }
+
+void vebs__ref_inc(int32_t *refs) { __atomic_add_fetch(refs, 1, __ATOMIC_RELAXED); }
+
+int vebs__ref_dec(int32_t *refs) { return __atomic_sub_fetch(refs, 1, __ATOMIC_ACQ_REL) == 0; }
+
+void vebs__context_retain(vebs_context *ctx) { vebs__ref_inc(&ctx->refs); }
+
+void vebs__context_release(vebs_context *ctx)
+{
+    if (ctx != &g_default_context && vebs__ref_dec(&ctx->refs))
+        free(ctx);
+}
+
+int32_t vebs__context_threads(const vebs_context *ctx)
+{
+    if (ctx->threads > 0)
+        return ctx->threads;
+    long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    return cores > 0 ? (int32_t)(cores < 256 ? cores : 256) : 1;
+}
+
+void *vebs__malloc(vebs_context *ctx, size_t size)
+{
+    return ctx->malloc_fn(ctx->alloc_user, size ? (uint64_t)size : 1u);
+}
+
+void *vebs__malloc_array(vebs_context *ctx, size_t count, size_t size)
+{
+    if (size != 0 && count > SIZE_MAX / size)
+        return NULL;
+    return vebs__malloc(ctx, count * size);
+}
+
+void *vebs__calloc(vebs_context *ctx, size_t count, size_t size)
+{
+    void *p = vebs__malloc_array(ctx, count, size);
+    if (p)
+        memset(p, 0, count * size);
+    return p;
+}
+
+void *vebs__realloc(vebs_context *ctx, void *pointer, size_t size)
+{
+    if (pointer == NULL)
+        return vebs__malloc(ctx, size);
+    return ctx->realloc_fn(ctx->alloc_user, pointer, size ? (uint64_t)size : 1u);
+}
+
+void vebs__free(vebs_context *ctx, void *pointer)
+{
+    if (pointer)
+        ctx->free_fn(ctx->alloc_user, pointer);
+}
+
+void vebs__log(const vebs_context *ctx, int32_t level, const char *format, ...)
+{
+    if (ctx->log_fn == NULL || level > ctx->log_level)
+        return;
+    char message[1024];
+    va_list args;
+    va_start(args, format);
+    vsnprintf(message, sizeof message, format, args);
+    va_end(args);
+    ctx->log_fn(ctx->log_user, level, message);
+}
+
+int32_t vebs__progress(const vebs_context *ctx, int32_t stage, double fraction)
+{
+    if (ctx->progress_fn && ctx->progress_fn(ctx->progress_user, stage, fraction) != 0)
+        return vebs__fail(VEBS_ERROR_CANCELLED, "cancelled by the progress callback (stage %d, %.0f%% done)",
+                          stage, 100.0 * fraction);
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_version_number(void) { return VEBS_VERSION_NUMBER; }
+
+VEBS_API int32_t vebs_context_create(vebs_context **out)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(out);
+    *out = NULL;
+    vebs_context *ctx = malloc(sizeof *ctx);
+    if (ctx == NULL)
+        return vebs__out_of_memory("a context");
+    *ctx = g_default_context;
+    ctx->refs = 1;
+    *out = ctx;
+    return VEBS_OK;
+}
+
+/* A context made by vebs_context_create was allocated with malloc; moving it under a host allocator
+ * would free it with the wrong hook, so the struct itself always stays on malloc. */
+VEBS_API int32_t vebs_context_set_allocator(vebs_context *ctx, vebs_malloc_fn malloc_fn,
+                                            vebs_realloc_fn realloc_fn, vebs_free_fn free_fn, void *user)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(ctx);
+    if ((malloc_fn == NULL) != (free_fn == NULL) || (malloc_fn == NULL) != (realloc_fn == NULL))
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                          "vebs_context_set_allocator: give all three hooks, or none for the default");
+    if (__atomic_load_n(&ctx->refs, __ATOMIC_ACQUIRE) != 1)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                          "vebs_context_set_allocator: handles already use this context's allocator; "
+                          "set it before creating any");
+    ctx->malloc_fn = malloc_fn ? malloc_fn : default_malloc;
+    ctx->realloc_fn = realloc_fn ? realloc_fn : default_realloc;
+    ctx->free_fn = free_fn ? free_fn : default_free;
+    ctx->alloc_user = user;
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_context_set_log(vebs_context *ctx, vebs_log_fn log_fn, void *user)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(ctx);
+    ctx->log_fn = log_fn;
+    ctx->log_user = user;
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_context_set_progress(vebs_context *ctx, vebs_progress_fn progress_fn, void *user)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(ctx);
+    ctx->progress_fn = progress_fn;
+    ctx->progress_user = user;
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_context_set_i32(vebs_context *ctx, int32_t key, int32_t value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(ctx);
+    switch (key) {
+    case VEBS_CONTEXT_THREADS:
+        if (value < 0 || value > 256)
+            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                              "VEBS_CONTEXT_THREADS must be 0 (all cores) to 256, got %d", value);
+        ctx->threads = value;
+        return VEBS_OK;
+    case VEBS_CONTEXT_LOG_LEVEL:
+        if (value < 0 || value > VEBS_LOG_DEBUG)
+            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "VEBS_CONTEXT_LOG_LEVEL must be 0 to %d, got %d",
+                              VEBS_LOG_DEBUG, value);
+        ctx->log_level = value;
+        return VEBS_OK;
+    default:
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_context_set_i32: no parameter with key %d", key);
+    }
+}
+
+VEBS_API int32_t vebs_context_get_i32(const vebs_context *ctx, int32_t key, int32_t *value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(ctx);
+    VEBS__CHECK_NULL(value);
+    switch (key) {
+    case VEBS_CONTEXT_THREADS:
+        *value = ctx->threads;
+        return VEBS_OK;
+    case VEBS_CONTEXT_LOG_LEVEL:
+        *value = ctx->log_level;
+        return VEBS_OK;
+    default:
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_context_get_i32: no parameter with key %d", key);
+    }
+}
+
+VEBS_API void vebs_context_destroy(vebs_context *ctx)
+{
+    if (ctx)
+        vebs__context_release(ctx);
+}

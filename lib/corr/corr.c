@@ -1,0 +1,167 @@
+/* Correspondences: the struct every transfer reads, its validating builder, the identity
+ * correspondence for source and target of one topology, and the public queries. */
+#include "corr/corr.h"
+
+#include <math.h>
+#include <string.h>
+
+static void corr_free(vebs_corr *c)
+{
+    vebs_context *ctx = c->ctx;
+    vebs_mesh_destroy(c->source);
+    vebs_mesh_destroy(c->target);
+    vebs__free(ctx, c->pairs);
+    vebs__free(ctx, c->point_vertices);
+    vebs__free(ctx, c->point_weights);
+    vebs__corr_fit_free(ctx, c->fit);
+    vebs__free(ctx, c);
+    vebs__context_release(ctx);
+}
+
+static int32_t check_parts(const vebs_mesh *source, const vebs_mesh *target, const uint32_t *pairs,
+                           uint32_t pair_count, const uint32_t *point_vertices, const double *point_weights)
+{
+    uint32_t ns = source->topo->vertex_count, ms = source->topo->triangle_count;
+    uint32_t nt = target->topo->vertex_count, mt = target->topo->triangle_count;
+    for (uint32_t i = 0; i < pair_count; i++) {
+        uint32_t s = pairs[2 * (size_t)i], t = pairs[2 * (size_t)i + 1];
+        if (s != VEBS__CORR_IDENTITY_SOURCE && s >= ms)
+            return vebs__fail(VEBS_ERROR_OUT_OF_RANGE,
+                              "correspondence pair %u names source triangle %u, but the source has %u", i, s, ms);
+        if (t >= mt)
+            return vebs__fail(VEBS_ERROR_OUT_OF_RANGE,
+                              "correspondence pair %u names target triangle %u, but the target has %u", i, t, mt);
+    }
+    for (uint32_t v = 0; v < nt; v++) {
+        double sum = 0;
+        for (int k = 0; k < 3; k++) {
+            uint32_t s = point_vertices[3 * (size_t)v + k];
+            double w = point_weights[3 * (size_t)v + k];
+            if (s >= ns)
+                return vebs__fail(VEBS_ERROR_OUT_OF_RANGE,
+                                  "target vertex %u corresponds to source vertex %u, but the source has %u", v,
+                                  s, ns);
+            if (!isfinite(w))
+                return vebs__fail(VEBS_ERROR_NON_FINITE, "target vertex %u has a non-finite weight", v);
+            sum += w;
+        }
+        if (fabs(sum - 1) > 1e-9)
+            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                              "the weights of target vertex %u sum to %.17g instead of 1", v, sum);
+    }
+    return VEBS_OK;
+}
+
+int32_t vebs__corr_build(vebs_context *ctx, const vebs_mesh *source, const vebs_mesh *target,
+                         const uint32_t *pairs, uint32_t pair_count, const uint32_t *point_vertices,
+                         const double *point_weights, vebs_corr **out)
+{
+    *out = NULL;
+    if (pair_count == 0)
+        return vebs__fail(VEBS_ERROR_EMPTY, "a correspondence needs at least one triangle pair");
+    int32_t status = check_parts(source, target, pairs, pair_count, point_vertices, point_weights);
+    if (status != VEBS_OK)
+        return status;
+    uint32_t nt = target->topo->vertex_count;
+    vebs_corr *c = vebs__calloc(ctx, 1, sizeof *c);
+    if (c == NULL)
+        return vebs__out_of_memory("a correspondence");
+    c->refs = 1;
+    c->ctx = ctx;
+    vebs__context_retain(ctx);
+    vebs__mesh_retain(source);
+    vebs__mesh_retain(target);
+    c->source = (vebs_mesh *)source;
+    c->target = (vebs_mesh *)target;
+    c->pair_count = pair_count;
+    c->pairs = vebs__malloc_array(ctx, 2 * (size_t)pair_count, sizeof *c->pairs);
+    c->point_vertices = vebs__malloc_array(ctx, 3 * (size_t)nt, sizeof *c->point_vertices);
+    c->point_weights = vebs__malloc_array(ctx, 3 * (size_t)nt, sizeof *c->point_weights);
+    if (!c->pairs || !c->point_vertices || !c->point_weights) {
+        corr_free(c);
+        return vebs__out_of_memory("the correspondence's pairs and points");
+    }
+    memcpy(c->pairs, pairs, 2 * (size_t)pair_count * sizeof *pairs);
+    memcpy(c->point_vertices, point_vertices, 3 * (size_t)nt * sizeof *point_vertices);
+    memcpy(c->point_weights, point_weights, 3 * (size_t)nt * sizeof *point_weights);
+    *out = c;
+    return VEBS_OK;
+}
+
+/* p_v = sum_k w_k s_{i_k}: the barycentric combination of up to three source vertices. */
+void vebs__corr_point(const vebs_corr *corr, const double *source_positions, uint32_t v, double *xyz)
+{
+    const uint32_t *i = corr->point_vertices + 3 * (size_t)v;
+    const double *w = corr->point_weights + 3 * (size_t)v;
+    for (int c = 0; c < 3; c++)
+        xyz[c] = w[0] * source_positions[3 * (size_t)i[0] + c] + w[1] * source_positions[3 * (size_t)i[1] + c] +
+                 w[2] * source_positions[3 * (size_t)i[2] + c];
+}
+
+/* Identity: triangle t of the source to triangle t of the target; target vertex v corresponds to
+ * source vertex v with weight 1. */
+VEBS_API int32_t vebs_corr_identity(vebs_context *ctx, const vebs_mesh *source_rest,
+                                    const vebs_mesh *target_rest, vebs_corr **out)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(out);
+    *out = NULL;
+    VEBS__CHECK_NULL(source_rest);
+    VEBS__CHECK_NULL(target_rest);
+    ctx = vebs__context_or_default(ctx);
+    if (!vebs__same_topology(source_rest, target_rest))
+        return vebs__fail(VEBS_ERROR_MISMATCH,
+                          "vebs_corr_identity: the source (%u vertices, %u triangles) and the target (%u "
+                          "vertices, %u triangles) do not share one topology; use a marker correspondence",
+                          source_rest->topo->vertex_count, source_rest->topo->triangle_count,
+                          target_rest->topo->vertex_count, target_rest->topo->triangle_count);
+    uint32_t n = target_rest->topo->vertex_count, m = target_rest->topo->triangle_count;
+    uint32_t *pairs = vebs__malloc_array(ctx, 2 * (size_t)m, sizeof *pairs);
+    uint32_t *vertices = vebs__malloc_array(ctx, 3 * (size_t)n, sizeof *vertices);
+    double *weights = vebs__malloc_array(ctx, 3 * (size_t)n, sizeof *weights);
+    int32_t status = VEBS_OK;
+    if (!pairs || !vertices || !weights) {
+        status = vebs__out_of_memory("the identity correspondence");
+    } else {
+        for (uint32_t t = 0; t < m; t++)
+            pairs[2 * (size_t)t] = pairs[2 * (size_t)t + 1] = t;
+        for (uint32_t v = 0; v < n; v++) {
+            vertices[3 * (size_t)v] = vertices[3 * (size_t)v + 1] = vertices[3 * (size_t)v + 2] = v;
+            weights[3 * (size_t)v] = 1, weights[3 * (size_t)v + 1] = weights[3 * (size_t)v + 2] = 0;
+        }
+        status = vebs__corr_build(ctx, source_rest, target_rest, pairs, m, vertices, weights, out);
+    }
+    vebs__free(ctx, pairs);
+    vebs__free(ctx, vertices);
+    vebs__free(ctx, weights);
+    return status;
+}
+
+VEBS_API void vebs_corr_destroy(vebs_corr *corr)
+{
+    if (corr && vebs__ref_dec(&corr->refs))
+        corr_free(corr);
+}
+
+VEBS_API int32_t vebs_corr_get_i64(const vebs_corr *corr, int32_t key, int64_t *value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(corr);
+    VEBS__CHECK_NULL(value);
+    switch (key) {
+    case VEBS_CORR_PAIR_COUNT: *value = corr->pair_count; return VEBS_OK;
+    default: return vebs__corr_fit_get_i64(corr, key, value);
+    }
+}
+
+VEBS_API int32_t vebs_corr_copy_pairs(const vebs_corr *corr, uint32_t *out, uint32_t capacity)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(corr);
+    VEBS__CHECK_NULL(out);
+    if (capacity < corr->pair_count)
+        return vebs__fail(VEBS_ERROR_BUFFER_TOO_SMALL, "vebs_corr_copy_pairs: %u pairs do not fit in %u",
+                          corr->pair_count, capacity);
+    memcpy(out, corr->pairs, 2 * (size_t)corr->pair_count * sizeof *out);
+    return VEBS_OK;
+}

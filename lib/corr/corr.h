@@ -1,0 +1,54 @@
+/* Correspondence between a source (template) and a target mesh: the (source triangle, target triangle)
+ * pairs the transfer energy sums over, and for every target vertex its corresponding point on the
+ * source (up to three source vertices with barycentric weights). The identity correspondence
+ * (same topology) fills it trivially; marker correspondence (Sumner and Popovic 2004, section 5)
+ * fills the same struct through vebs__corr_build. The solver reads only this struct, so it does not
+ * care which of them made it. */
+#ifndef VEBS_CORR_H
+#define VEBS_CORR_H
+
+#include "geometry/mesh.h"
+
+/* A pair whose source is this value asks for the identity deformation (S = I) on its target
+ * triangle: how a correspondence keeps target triangles that no source triangle matched from
+ * floating. */
+#define VEBS__CORR_IDENTITY_SOURCE UINT32_MAX
+
+typedef struct vebs__corr_fit vebs__corr_fit;
+
+struct vebs_corr {
+    int32_t refs;
+    vebs_context *ctx;
+    vebs_mesh *source;      /* retained */
+    vebs_mesh *target;      /* retained */
+    uint32_t pair_count;
+    uint32_t *pairs;        /* 2 per pair: source triangle (or VEBS__CORR_IDENTITY_SOURCE), target triangle */
+    /* Per target vertex v: its corresponding source point p_v = sum_k point_weights[3v+k] *
+     * source_vertex(point_vertices[3v+k]), k = 0..2. Unused slots have weight 0. */
+    uint32_t *point_vertices;
+    double *point_weights;
+    vebs__corr_fit *fit; /* marker correspondence: the fit behind it (corr_markers.c); else NULL */
+};
+
+/* Builds a correspondence from its parts (copied). Validates every index and weight: source
+ * triangles below the source triangle count (or VEBS__CORR_IDENTITY_SOURCE), target triangles below
+ * the target triangle count, point vertices below the source vertex count, finite weights summing
+ * to 1 within 1e-9. Retains both meshes. */
+int32_t vebs__corr_build(vebs_context *ctx, const vebs_mesh *source, const vebs_mesh *target,
+                         const uint32_t *pairs, uint32_t pair_count, const uint32_t *point_vertices,
+                         const double *point_weights, vebs_corr **out);
+
+/* The corresponding source point of target vertex v in `source_positions` (packed xyz). */
+void vebs__corr_point(const vebs_corr *corr, const double *source_positions, uint32_t v, double *xyz);
+
+/* The fit's record (corr_markers.c): freed with the correspondence; queries beyond the pair count. */
+void vebs__corr_fit_free(vebs_context *ctx, vebs__corr_fit *fit);
+int32_t vebs__corr_fit_get_i64(const vebs_corr *corr, int32_t key, int64_t *value);
+
+/* A marker file (markers.c) parsed from `size` bytes of `text` (need not end in a NUL) as
+ * vebs_markers_read does; `name` stands for the file in messages. The memory entry behind
+ * vebs_markers_read, fuzzed by tests/fuzz/fuzz_markers.c. */
+int32_t vebs__markers_parse(const char *text, size_t size, const char *name, uint32_t *out, uint32_t capacity,
+                            uint32_t *count);
+
+#endif

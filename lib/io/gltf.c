@@ -1,0 +1,840 @@
+/* glTF 2.0 export as GLB (the binary container of glTF 2.0, section "Binary glTF Layout" of the
+ * specification): a 12-byte header, a JSON chunk describing the scene, and a BIN chunk holding the
+ * arrays the JSON's accessors point into. No dependency: the JSON is written by hand.
+ *
+ * What is written, accessor by accessor (one bufferView each, in this order, all 4-byte aligned):
+ *   base POSITION (float VEC3, with min/max), base NORMAL (when normals are on), triangle indices
+ *   (uint32), line indices (uint32, when lines are set), then per morph target its POSITION deltas
+ *   (float VEC3, with min/max) and NORMAL deltas (when normals are on), then the animation's times
+ *   (float, with min/max) and weights (float, frame_count * morph_count).
+ * One node holds one mesh with one triangle primitive (the library's triangulation of the host's
+ * polygons, in the library's triangle order, so reports that name triangles refer to the file's) and
+ * optionally a LINES primitive on the same vertices and morph targets (the spec requires every
+ * primitive of a mesh to have the same morph targets). Target names go in mesh.extras.targetNames. */
+#include "io/gltf.h"
+
+#include "base/text.h"
+
+#include <float.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#define GLB_MAGIC 0x46546C67u      /* "glTF" little-endian */
+#define GLB_VERSION 2u
+#define GLB_CHUNK_JSON 0x4E4F534Au /* "JSON" */
+#define GLB_CHUNK_BIN 0x004E4942u  /* "BIN\0" */
+#define GL_UNSIGNED_INT 5125
+#define GL_FLOAT 5126
+#define GL_ARRAY_BUFFER 34962
+#define GL_ELEMENT_ARRAY_BUFFER 34963
+#define GL_LINES 1
+#define GL_TRIANGLES 4
+
+/* ---------------------------------------------------------------------------------------------- */
+/* Checks on host input                                                                            */
+/* ---------------------------------------------------------------------------------------------- */
+
+/* Byte offset of the first invalid UTF-8 sequence in s (overlong forms, surrogates and code points
+ * above U+10FFFF are invalid, as JSON text must be Unicode), or -1 when all of s is valid. */
+static long utf8_error_offset(const char *s)
+{
+    const unsigned char *p = (const unsigned char *)s, *start = p;
+    while (*p) {
+        unsigned c = *p;
+        int extra = c < 0x80 ? 0 : (c & 0xE0) == 0xC0 ? 1 : (c & 0xF0) == 0xE0 ? 2 : (c & 0xF8) == 0xF0 ? 3 : -1;
+        if (extra < 0)
+            return (long)(p - start);
+        uint32_t code = extra == 0 ? c : extra == 1 ? (c & 0x1F) : extra == 2 ? (c & 0x0F) : (c & 0x07);
+        for (int k = 1; k <= extra; k++) {
+            if ((p[k] & 0xC0) != 0x80)
+                return (long)(p - start);
+            code = code << 6 | (p[k] & 0x3F);
+        }
+        static const uint32_t least[4] = {0, 0x80, 0x800, 0x10000};
+        if (code < least[extra] || code > 0x10FFFF || (code >= 0xD800 && code <= 0xDFFF))
+            return (long)(p - start);
+        p += 1 + extra;
+    }
+    return -1;
+}
+
+/* A copy of a name for the JSON: non-empty valid UTF-8. `what` names it in messages. */
+static int32_t copy_name(vebs_context *ctx, const char *name, const char *what, char **out)
+{
+    if (name[0] == '\0')
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s is empty", what);
+    long bad = utf8_error_offset(name);
+    if (bad >= 0)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s is not valid UTF-8 (byte %ld)", what, bad);
+    size_t n = strlen(name) + 1;
+    *out = vebs__malloc(ctx, n);
+    if (*out == NULL)
+        return vebs__out_of_memory(what);
+    memcpy(*out, name, n);
+    return VEBS_OK;
+}
+
+/* ---------------------------------------------------------------------------------------------- */
+/* Normals                                                                                         */
+/* ---------------------------------------------------------------------------------------------- */
+
+/* Area-weighted vertex normals: n_v = N_v / |N_v| with N_v = sum over the triangles (a, b, c) around v
+ * of (b - a) x (c - a), whose length is twice the triangle's area, so each triangle counts by its
+ * area. Where N_v vanishes (an isolated vertex, or only collapsed triangles around it) the normal is
+ * taken from `fallback` (the base mesh's normals) or, without one, +z: glTF requires unit normals. */
+static void vertex_normals(const vebs_topology *t, const double *p, const double *fallback, double *out)
+{
+    memset(out, 0, 3 * (size_t)t->vertex_count * sizeof *out);
+    for (uint32_t f = 0; f < t->triangle_count; f++) {
+        const uint32_t *tri = t->triangles + 3 * (size_t)f;
+        double n[3];
+        vebs__triangle_area2(p, tri, n);
+        for (int k = 0; k < 3; k++)
+            for (int c = 0; c < 3; c++)
+                out[3 * (size_t)tri[k] + c] += n[c];
+    }
+    for (uint32_t v = 0; v < t->vertex_count; v++) {
+        double *n = out + 3 * (size_t)v;
+        double length = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+        if (length > 1e-300) {
+            n[0] /= length, n[1] /= length, n[2] /= length;
+        } else if (fallback) {
+            memcpy(n, fallback + 3 * (size_t)v, 3 * sizeof *n);
+        } else {
+            n[0] = 0, n[1] = 0, n[2] = 1;
+        }
+    }
+}
+
+/* ---------------------------------------------------------------------------------------------- */
+/* The builder                                                                                     */
+/* ---------------------------------------------------------------------------------------------- */
+
+VEBS_API int32_t vebs_gltf_create(vebs_context *ctx, const vebs_mesh *base, const char *name,
+                                  vebs_gltf **out)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(out);
+    *out = NULL;
+    VEBS__CHECK_NULL(base);
+    uint32_t n = base->topo->vertex_count;
+    for (size_t i = 0; i < 3 * (size_t)n; i++)
+        if (fabs(base->positions[i]) > FLT_MAX)
+            return vebs__fail(VEBS_ERROR_NON_FINITE,
+                              "vebs_gltf_create: vertex %zu coordinate %c = %g is beyond the range of float, "
+                              "which glTF stores", i / 3, "xyz"[i % 3], base->positions[i]);
+    ctx = vebs__context_or_default(ctx);
+    vebs_gltf *g = vebs__calloc(ctx, 1, sizeof *g);
+    if (g == NULL)
+        return vebs__out_of_memory("a glTF builder");
+    g->ctx = ctx;
+    vebs__context_retain(ctx);
+    g->base = base;
+    vebs__mesh_retain(base);
+    int32_t status = copy_name(ctx, name ? name : "vebs", "vebs_gltf_create: the name", &g->name);
+    if (status != VEBS_OK) {
+        vebs_gltf_destroy(g);
+        return status;
+    }
+    *out = g;
+    return VEBS_OK;
+}
+
+static void free_animation(vebs_gltf *g)
+{
+    vebs__free(g->ctx, g->animation_name);
+    vebs__free(g->ctx, g->times);
+    vebs__free(g->ctx, g->weights);
+    g->animation_name = NULL;
+    g->times = g->weights = NULL;
+    g->frame_count = 0;
+}
+
+static void free_lines(vebs_gltf *g)
+{
+    vebs__free(g->ctx, g->line_name);
+    vebs__free(g->ctx, g->lines);
+    g->line_name = NULL;
+    g->lines = NULL;
+    g->line_count = 0;
+}
+
+VEBS_API void vebs_gltf_destroy(vebs_gltf *g)
+{
+    if (g == NULL)
+        return;
+    vebs_context *ctx = g->ctx;
+    for (uint32_t i = 0; i < g->morph_count; i++) {
+        vebs__free(ctx, g->morphs[i].name);
+        vebs__free(ctx, g->morphs[i].delta_positions);
+        vebs__free(ctx, g->morphs[i].delta_normals);
+    }
+    vebs__free(ctx, g->morphs);
+    vebs__free(ctx, g->base_normals);
+    vebs__free(ctx, g->name);
+    free_lines(g);
+    free_animation(g);
+    vebs_mesh_destroy((vebs_mesh *)g->base);
+    vebs__free(ctx, g);
+    vebs__context_release(ctx);
+}
+
+VEBS_API int32_t vebs_gltf_set_i32(vebs_gltf *g, int32_t key, int32_t value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(g);
+    if (key != VEBS_GLTF_NORMALS)
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_gltf_set_i32: no glTF parameter has key %d", key);
+    if (value != 0 && value != 1)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "VEBS_GLTF_NORMALS is 0 or 1, not %d", value);
+    if (value == (g->base_normals != NULL))
+        return VEBS_OK;
+    if (g->morph_count > 0)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                          "VEBS_GLTF_NORMALS must be set before the first morph target (%u added)",
+                          g->morph_count);
+    if (value == 0) {
+        vebs__free(g->ctx, g->base_normals);
+        g->base_normals = NULL;
+        return VEBS_OK;
+    }
+    const vebs_topology *t = g->base->topo;
+    g->base_normals = vebs__malloc_array(g->ctx, 3 * (size_t)t->vertex_count, sizeof(double));
+    if (g->base_normals == NULL)
+        return vebs__out_of_memory("glTF normals");
+    vertex_normals(t, g->base->positions, NULL, g->base_normals);
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_gltf_get_i32(const vebs_gltf *g, int32_t key, int32_t *value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(g);
+    VEBS__CHECK_NULL(value);
+    if (key == VEBS_GLTF_NORMALS)
+        *value = g->base_normals != NULL;
+    else if (key == VEBS_GLTF_MORPH_COUNT)
+        *value = (int32_t)g->morph_count;
+    else
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_gltf_get_i32: no glTF parameter or query has key %d", key);
+    return VEBS_OK;
+}
+
+/* Float deltas of `shape` from `base` (3 * n values), each difference taken in double and rounded
+ * once; min and max per coordinate over the rounded values (what a validator recomputes). */
+static int32_t float_deltas(const double *shape, const double *base, uint32_t n, float *out, float *min,
+                            float *max, const char *what)
+{
+    for (int c = 0; c < 3; c++)
+        min[c] = FLT_MAX, max[c] = -FLT_MAX;
+    for (size_t i = 0; i < 3 * (size_t)n; i++) {
+        double d = shape[i] - base[i];
+        if (!(fabs(d) <= FLT_MAX))
+            return vebs__fail(VEBS_ERROR_NON_FINITE, "%s: vertex %zu moves by %g along %c, beyond the range of "
+                              "float, which glTF stores", what, i / 3, d, "xyz"[i % 3]);
+        float f = (float)d;
+        out[i] = f;
+        if (f < min[i % 3])
+            min[i % 3] = f;
+        if (f > max[i % 3])
+            max[i % 3] = f;
+    }
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_gltf_add_morph(vebs_gltf *g, const char *name, const void *positions, uint32_t count,
+                                     uint32_t stride, int32_t type)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(g);
+    VEBS__CHECK_NULL(name);
+    VEBS__CHECK_NULL(positions);
+    const vebs_topology *t = g->base->topo;
+    uint32_t n = t->vertex_count;
+    int32_t status = vebs__check_positions(positions, count, stride, type, "vebs_gltf_add_morph: positions");
+    if (status != VEBS_OK)
+        return status;
+    if (count != n)
+        return vebs__fail(VEBS_ERROR_MISMATCH, "vebs_gltf_add_morph: morph target '%s' has %u vertices, but the "
+                          "base mesh has %u", name, count, n);
+    if (g->animation_name)
+        return vebs__fail(VEBS_ERROR_MISMATCH, "vebs_gltf_add_morph: an animation of %u morph targets is set; add "
+                          "morph targets before vebs_gltf_set_animation", g->morph_count);
+    for (uint32_t i = 0; i < g->morph_count; i++)
+        if (strcmp(g->morphs[i].name, name) == 0)
+            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "vebs_gltf_add_morph: morph target %u is already "
+                              "named '%s' (names must be unique)", i, name);
+    if (g->morph_count == g->morph_capacity) {
+        uint32_t capacity = g->morph_capacity ? 2 * g->morph_capacity : 16;
+        vebs_gltf_morph *grown = vebs__realloc(g->ctx, g->morphs, (size_t)capacity * sizeof *grown);
+        if (grown == NULL)
+            return vebs__out_of_memory("the glTF morph target list");
+        g->morphs = grown;
+        g->morph_capacity = capacity;
+    }
+    vebs_context *ctx = g->ctx;
+    vebs_gltf_morph m = {0};
+    double *shape = vebs__malloc_array(ctx, 3 * (size_t)n, sizeof *shape);
+    double *normals = g->base_normals ? vebs__malloc_array(ctx, 3 * (size_t)n, sizeof *normals) : NULL;
+    m.delta_positions = vebs__malloc_array(ctx, 3 * (size_t)n, sizeof(float));
+    m.delta_normals = g->base_normals ? vebs__malloc_array(ctx, 3 * (size_t)n, sizeof(float)) : NULL;
+    if (!shape || !m.delta_positions || (g->base_normals && (!normals || !m.delta_normals)))
+        status = vebs__out_of_memory("a glTF morph target");
+    if (status == VEBS_OK)
+        status = vebs__import_positions(positions, n, stride, type, shape, "vebs_gltf_add_morph: positions");
+    if (status == VEBS_OK)
+        status = float_deltas(shape, g->base->positions, n, m.delta_positions, m.min, m.max,
+                              "vebs_gltf_add_morph");
+    if (status == VEBS_OK && g->base_normals) {
+        /* NORMAL deltas: the shape's own area-weighted normals minus the base's (unit both). */
+        float unused_min[3], unused_max[3];
+        vertex_normals(t, shape, g->base_normals, normals);
+        status = float_deltas(normals, g->base_normals, n, m.delta_normals, unused_min, unused_max,
+                              "vebs_gltf_add_morph: normals");
+    }
+    if (status == VEBS_OK)
+        status = copy_name(ctx, name, "vebs_gltf_add_morph: the morph target's name", &m.name);
+    vebs__free(ctx, shape);
+    vebs__free(ctx, normals);
+    if (status != VEBS_OK) {
+        vebs__free(ctx, m.delta_positions);
+        vebs__free(ctx, m.delta_normals);
+        return status;
+    }
+    g->morphs[g->morph_count++] = m;
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_gltf_set_lines(vebs_gltf *g, const char *name, const uint32_t *pairs, uint32_t pair_count)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(g);
+    if (pair_count == 0) {
+        free_lines(g);
+        return VEBS_OK;
+    }
+    VEBS__CHECK_NULL(name);
+    VEBS__CHECK_NULL(pairs);
+    uint32_t n = g->base->topo->vertex_count;
+    for (uint32_t i = 0; i < pair_count; i++) {
+        uint32_t a = pairs[2 * (size_t)i], b = pairs[2 * (size_t)i + 1];
+        if (a >= n || b >= n)
+            return vebs__fail(VEBS_ERROR_OUT_OF_RANGE, "vebs_gltf_set_lines: line %u references vertex %u, but "
+                              "the mesh has %u vertices", i, a >= n ? a : b, n);
+        if (a == b)
+            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "vebs_gltf_set_lines: line %u joins vertex %u to "
+                              "itself", i, a);
+    }
+    char *copy_of_name = NULL;
+    int32_t status = copy_name(g->ctx, name, "vebs_gltf_set_lines: the name", &copy_of_name);
+    if (status != VEBS_OK)
+        return status;
+    uint32_t *lines = vebs__malloc_array(g->ctx, 2 * (size_t)pair_count, sizeof *lines);
+    if (lines == NULL) {
+        vebs__free(g->ctx, copy_of_name);
+        return vebs__out_of_memory("glTF lines");
+    }
+    memcpy(lines, pairs, 2 * (size_t)pair_count * sizeof *lines);
+    free_lines(g);
+    g->line_name = copy_of_name;
+    g->lines = lines;
+    g->line_count = pair_count;
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_gltf_set_animation(vebs_gltf *g, const char *name, const double *times,
+                                         uint32_t frame_count, const double *weights, uint32_t weights_per_frame)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(g);
+    if (frame_count == 0) {
+        free_animation(g);
+        return VEBS_OK;
+    }
+    VEBS__CHECK_NULL(name);
+    VEBS__CHECK_NULL(times);
+    VEBS__CHECK_NULL(weights);
+    if (g->morph_count == 0)
+        return vebs__fail(VEBS_ERROR_EMPTY, "vebs_gltf_set_animation: add the morph targets before their animation");
+    if (weights_per_frame != g->morph_count)
+        return vebs__fail(VEBS_ERROR_MISMATCH, "vebs_gltf_set_animation: %u weights per frame, but %u morph targets "
+                          "were added", weights_per_frame, g->morph_count);
+    if ((uint64_t)frame_count * weights_per_frame > VEBS_MAX_ELEMENTS)
+        return vebs__fail(VEBS_ERROR_TOO_LARGE, "vebs_gltf_set_animation: %u frames of %u weights are more than "
+                          "2^31 values", frame_count, weights_per_frame);
+    /* The spec: times in seconds, the first >= 0, strictly increasing (checked as stored, in float). */
+    for (uint32_t f = 0; f < frame_count; f++) {
+        if (!isfinite(times[f]) || times[f] < 0 || times[f] > FLT_MAX)
+            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "vebs_gltf_set_animation: frame %u's time %g is not a "
+                              "finite number of seconds >= 0", f, times[f]);
+        if (f > 0 && !((float)times[f] > (float)times[f - 1]))
+            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "vebs_gltf_set_animation: frame %u's time %.9g is not "
+                              "after frame %u's %.9g (in float, as stored)", f, times[f], f - 1, times[f - 1]);
+    }
+    size_t values = (size_t)frame_count * weights_per_frame;
+    for (size_t i = 0; i < values; i++)
+        if (!(fabs(weights[i]) <= FLT_MAX))
+            return vebs__fail(VEBS_ERROR_NON_FINITE, "vebs_gltf_set_animation: frame %zu's weight %zu (%g) is not "
+                              "finite in float", i / weights_per_frame, i % weights_per_frame, weights[i]);
+    char *copy_of_name = NULL;
+    int32_t status = copy_name(g->ctx, name, "vebs_gltf_set_animation: the name", &copy_of_name);
+    if (status != VEBS_OK)
+        return status;
+    float *t = vebs__malloc_array(g->ctx, frame_count, sizeof *t);
+    float *w = vebs__malloc_array(g->ctx, values, sizeof *w);
+    if (!t || !w) {
+        vebs__free(g->ctx, copy_of_name);
+        vebs__free(g->ctx, t);
+        vebs__free(g->ctx, w);
+        return vebs__out_of_memory("a glTF animation");
+    }
+    for (uint32_t f = 0; f < frame_count; f++)
+        t[f] = (float)times[f];
+    for (size_t i = 0; i < values; i++)
+        w[i] = (float)weights[i];
+    free_animation(g);
+    g->animation_name = copy_of_name;
+    g->frame_count = frame_count;
+    g->times = t;
+    g->weights = w;
+    return VEBS_OK;
+}
+
+/* ---------------------------------------------------------------------------------------------- */
+/* Layout: the accessors, each on its own bufferView, one after the other in the BIN chunk         */
+/* ---------------------------------------------------------------------------------------------- */
+
+enum {
+    SECTION_POSITION,
+    SECTION_NORMAL,
+    SECTION_TRIANGLES,
+    SECTION_LINES,
+    SECTION_MORPH_POSITION,
+    SECTION_MORPH_NORMAL,
+    SECTION_TIMES,
+    SECTION_WEIGHTS
+};
+
+typedef struct {
+    int kind;
+    uint32_t morph;       /* for the morph sections */
+    uint64_t count;       /* accessor elements (vertices, indices, frames, weights) */
+    uint64_t offset, length; /* bytes in the BIN chunk */
+} section;
+
+typedef struct {
+    section *sections;
+    uint32_t section_count;
+    uint32_t position, normal, triangles, lines, times, weights; /* accessor index per kind */
+    uint32_t *morph_position, *morph_normal;                    /* per morph target */
+    uint64_t bin_length;
+    char *json;
+    size_t json_length; /* padded to 4 bytes with spaces */
+    uint64_t total;     /* the whole GLB */
+} glb_plan;
+
+static uint32_t add_section(glb_plan *p, int kind, uint32_t morph, uint64_t count, uint64_t element_bytes)
+{
+    section *s = &p->sections[p->section_count];
+    s->kind = kind;
+    s->morph = morph;
+    s->count = count;
+    s->offset = p->bin_length;
+    s->length = count * element_bytes;
+    p->bin_length += s->length; /* every element is 4 or 12 bytes, so offsets stay 4-byte aligned */
+    return p->section_count++;
+}
+
+static void plan_free(vebs_context *ctx, glb_plan *p)
+{
+    vebs__free(ctx, p->sections);
+    vebs__free(ctx, p->morph_position);
+    vebs__free(ctx, p->morph_normal);
+    vebs__free(ctx, p->json);
+}
+
+/* ---------------------------------------------------------------------------------------------- */
+/* JSON text                                                                                       */
+/* ---------------------------------------------------------------------------------------------- */
+
+typedef struct {
+    vebs_context *ctx;
+    char *data;
+    size_t length, capacity;
+    int failed; /* an allocation failed: the text is incomplete */
+} json_text;
+
+static void put(json_text *j, const char *format, ...) VEBS_PRINTF(2, 3);
+static void put(json_text *j, const char *format, ...)
+{
+    if (j->failed)
+        return;
+    for (;;) {
+        va_list args;
+        va_start(args, format);
+        int n = vsnprintf(j->data + j->length, j->capacity - j->length, format, args);
+        va_end(args);
+        if (n < 0) {
+            j->failed = 1;
+            return;
+        }
+        if ((size_t)n < j->capacity - j->length) {
+            j->length += (size_t)n;
+            return;
+        }
+        size_t capacity = 2 * j->capacity + (size_t)n;
+        char *grown = vebs__realloc(j->ctx, j->data, capacity);
+        if (grown == NULL) {
+            j->failed = 1;
+            return;
+        }
+        j->data = grown;
+        j->capacity = capacity;
+    }
+}
+
+/* A JSON string: quotes, backslashes and control characters escaped; UTF-8 passes through. */
+static void put_string(json_text *j, const char *s)
+{
+    put(j, "\"");
+    for (; *s; s++) {
+        unsigned char c = (unsigned char)*s;
+        if (c == '"' || c == '\\')
+            put(j, "\\%c", c);
+        else if (c < 0x20)
+            put(j, "\\u%04x", c);
+        else
+            put(j, "%c", c);
+    }
+    put(j, "\"");
+}
+
+/* A float as the shortest decimal text that reads back to the same double, so a reader comparing
+ * min/max with the data (converted to double) finds them exactly equal. */
+static void put_float(json_text *j, float value)
+{
+    char text[32];
+    vebs__format_f64((double)value, 0, text);
+    put(j, "%s", text);
+}
+
+static void put_vec3(json_text *j, const char *key, const float *v)
+{
+    put(j, ",\"%s\":[", key);
+    for (int c = 0; c < 3; c++) {
+        put(j, "%s", c ? "," : "");
+        put_float(j, v[c]);
+    }
+    put(j, "]");
+}
+
+static void put_primitive(json_text *j, const vebs_gltf *g, const glb_plan *p, int lines)
+{
+    put(j, "{\"attributes\":{\"POSITION\":%u", p->position);
+    if (g->base_normals && !lines)
+        put(j, ",\"NORMAL\":%u", p->normal);
+    put(j, "},\"indices\":%u,\"mode\":%d", lines ? p->lines : p->triangles, lines ? GL_LINES : GL_TRIANGLES);
+    if (!lines)
+        put(j, ",\"material\":0");
+    if (g->morph_count) {
+        put(j, ",\"targets\":[");
+        for (uint32_t m = 0; m < g->morph_count; m++) {
+            put(j, "%s{\"POSITION\":%u", m ? "," : "", p->morph_position[m]);
+            if (g->base_normals && !lines)
+                put(j, ",\"NORMAL\":%u", p->morph_normal[m]);
+            put(j, "}");
+        }
+        put(j, "]");
+    }
+    if (lines) {
+        put(j, ",\"extras\":{\"name\":");
+        put_string(j, g->line_name);
+        put(j, "}");
+    }
+    put(j, "}");
+}
+
+static void put_accessor(json_text *j, const vebs_gltf *g, const section *s, uint32_t index)
+{
+    int vec3 = s->kind == SECTION_POSITION || s->kind == SECTION_NORMAL || s->kind == SECTION_MORPH_POSITION ||
+               s->kind == SECTION_MORPH_NORMAL;
+    int indices = s->kind == SECTION_TRIANGLES || s->kind == SECTION_LINES;
+    put(j, "%s{\"bufferView\":%u,\"componentType\":%d,\"count\":%llu,\"type\":\"%s\"", index ? "," : "", index,
+        indices ? GL_UNSIGNED_INT : GL_FLOAT, (unsigned long long)s->count, vec3 ? "VEC3" : "SCALAR");
+    if (s->kind == SECTION_POSITION) {
+        /* Bounds of the stored (float) base positions. */
+        float min[3] = {FLT_MAX, FLT_MAX, FLT_MAX}, max[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
+        const double *x = g->base->positions;
+        for (size_t i = 0; i < 3 * (size_t)s->count; i++) {
+            float f = (float)x[i];
+            if (f < min[i % 3])
+                min[i % 3] = f;
+            if (f > max[i % 3])
+                max[i % 3] = f;
+        }
+        put_vec3(j, "min", min);
+        put_vec3(j, "max", max);
+    } else if (s->kind == SECTION_MORPH_POSITION) {
+        put_vec3(j, "min", g->morphs[s->morph].min);
+        put_vec3(j, "max", g->morphs[s->morph].max);
+    } else if (s->kind == SECTION_TIMES) {
+        put(j, ",\"min\":[");
+        put_float(j, g->times[0]);
+        put(j, "],\"max\":[");
+        put_float(j, g->times[g->frame_count - 1]);
+        put(j, "]");
+    }
+    put(j, "}");
+}
+
+static void put_json(json_text *j, const vebs_gltf *g, const glb_plan *p)
+{
+    put(j, "{\"asset\":{\"version\":\"2.0\",\"generator\":\"libvebs %d.%d.%d\"},", VEBS_VERSION_MAJOR,
+        VEBS_VERSION_MINOR, VEBS_VERSION_PATCH);
+    put(j, "\"scene\":0,\"scenes\":[{\"nodes\":[0]}],\"nodes\":[{\"name\":");
+    put_string(j, g->name);
+    put(j, ",\"mesh\":0}],\"meshes\":[{\"name\":");
+    put_string(j, g->name);
+    put(j, ",\"primitives\":[");
+    put_primitive(j, g, p, 0);
+    if (g->line_count) {
+        put(j, ",");
+        put_primitive(j, g, p, 1);
+    }
+    put(j, "]");
+    if (g->morph_count) {
+        put(j, ",\"weights\":[");
+        for (uint32_t m = 0; m < g->morph_count; m++)
+            put(j, "%s", m ? ",0" : "0");
+        put(j, "]");
+    }
+    put(j, ",\"extras\":{\"targetNames\":[");
+    for (uint32_t m = 0; m < g->morph_count; m++) {
+        put(j, "%s", m ? "," : "");
+        put_string(j, g->morphs[m].name);
+    }
+    put(j, "]}}],");
+    /* A double-sided, non-metallic skin tone: faces have open borders and an inner mouth. */
+    put(j, "\"materials\":[{\"name\":\"skin\",\"pbrMetallicRoughness\":{\"baseColorFactor\":[0.8,0.62,0.52,1],"
+           "\"metallicFactor\":0,\"roughnessFactor\":0.6},\"doubleSided\":true}],");
+    if (g->animation_name) {
+        put(j, "\"animations\":[{\"name\":");
+        put_string(j, g->animation_name);
+        put(j, ",\"samplers\":[{\"input\":%u,\"output\":%u,\"interpolation\":\"LINEAR\"}],"
+               "\"channels\":[{\"sampler\":0,\"target\":{\"node\":0,\"path\":\"weights\"}}]}],",
+            p->times, p->weights);
+    }
+    put(j, "\"accessors\":[");
+    for (uint32_t i = 0; i < p->section_count; i++)
+        put_accessor(j, g, &p->sections[i], i);
+    put(j, "],\"bufferViews\":[");
+    for (uint32_t i = 0; i < p->section_count; i++) {
+        const section *s = &p->sections[i];
+        put(j, "%s{\"buffer\":0,\"byteOffset\":%llu,\"byteLength\":%llu", i ? "," : "",
+            (unsigned long long)s->offset, (unsigned long long)s->length);
+        if (s->kind == SECTION_TRIANGLES || s->kind == SECTION_LINES)
+            put(j, ",\"target\":%d", GL_ELEMENT_ARRAY_BUFFER);
+        else if (s->kind != SECTION_TIMES && s->kind != SECTION_WEIGHTS)
+            put(j, ",\"target\":%d", GL_ARRAY_BUFFER);
+        put(j, "}");
+    }
+    put(j, "],\"buffers\":[{\"byteLength\":%llu}]}", (unsigned long long)p->bin_length);
+    /* The JSON chunk is padded to a multiple of 4 bytes with spaces (the spec's rule). */
+    while (!j->failed && j->length % 4)
+        put(j, " ");
+}
+
+/* The layout and the JSON text of the file `g` describes. */
+static int32_t plan_build(const vebs_gltf *g, glb_plan *p)
+{
+    vebs_context *ctx = g->ctx;
+    const vebs_topology *t = g->base->topo;
+    uint32_t n = t->vertex_count, m = g->morph_count;
+    memset(p, 0, sizeof *p);
+    p->sections = vebs__malloc_array(ctx, 6 + 2 * (size_t)m, sizeof *p->sections);
+    p->morph_position = vebs__malloc_array(ctx, m, sizeof *p->morph_position);
+    p->morph_normal = vebs__malloc_array(ctx, m, sizeof *p->morph_normal);
+    if (!p->sections || !p->morph_position || !p->morph_normal) {
+        plan_free(ctx, p);
+        return vebs__out_of_memory("the glTF layout");
+    }
+    p->position = add_section(p, SECTION_POSITION, 0, n, 12);
+    if (g->base_normals)
+        p->normal = add_section(p, SECTION_NORMAL, 0, n, 12);
+    p->triangles = add_section(p, SECTION_TRIANGLES, 0, 3 * (uint64_t)t->triangle_count, 4);
+    if (g->line_count)
+        p->lines = add_section(p, SECTION_LINES, 0, 2 * (uint64_t)g->line_count, 4);
+    for (uint32_t i = 0; i < m; i++) {
+        p->morph_position[i] = add_section(p, SECTION_MORPH_POSITION, i, n, 12);
+        if (g->base_normals)
+            p->morph_normal[i] = add_section(p, SECTION_MORPH_NORMAL, i, n, 12);
+    }
+    if (g->animation_name) {
+        p->times = add_section(p, SECTION_TIMES, 0, g->frame_count, 4);
+        p->weights = add_section(p, SECTION_WEIGHTS, 0, (uint64_t)g->frame_count * m, 4);
+    }
+    json_text j = {ctx, NULL, 0, 0, 0};
+    put_json(&j, g, p);
+    p->json = j.data;
+    p->json_length = j.length;
+    if (j.failed) {
+        plan_free(ctx, p);
+        return vebs__out_of_memory("the glTF JSON text");
+    }
+    /* Header (12 bytes), two chunk headers (8 bytes each), the chunks; GLB stores the total in 32 bits. */
+    p->total = 12 + 8 + (uint64_t)p->json_length + 8 + p->bin_length;
+    if (p->total > 0xFFFFFFFFu) {
+        uint64_t total = p->total;
+        plan_free(ctx, p);
+        return vebs__fail(VEBS_ERROR_TOO_LARGE, "the GLB file would take %llu bytes, but GLB files are limited "
+                          "to 4 GiB (use fewer morph targets, or turn normals off)", (unsigned long long)total);
+    }
+    return VEBS_OK;
+}
+
+/* ---------------------------------------------------------------------------------------------- */
+/* Writing bytes (little-endian, as GLB requires, whatever the host's byte order)                  */
+/* ---------------------------------------------------------------------------------------------- */
+
+typedef struct {
+    FILE *file;       /* either a file ... */
+    uint8_t *memory;  /* ... or memory */
+    uint64_t at;      /* bytes written to memory */
+    uint8_t buffer[8192];
+    size_t used;
+} sink;
+
+static void sink_flush(sink *s)
+{
+    if (s->file)
+        fwrite(s->buffer, 1, s->used, s->file);
+    else
+        memcpy(s->memory + s->at, s->buffer, s->used);
+    s->at += s->used;
+    s->used = 0;
+}
+
+static void sink_bytes(sink *s, const void *data, size_t size)
+{
+    const uint8_t *b = data;
+    while (size > 0) {
+        if (s->used == sizeof s->buffer)
+            sink_flush(s);
+        size_t k = sizeof s->buffer - s->used;
+        if (k > size)
+            k = size;
+        memcpy(s->buffer + s->used, b, k);
+        s->used += k, b += k, size -= k;
+    }
+}
+
+static void sink_u32(sink *s, uint32_t v)
+{
+    uint8_t b[4] = {(uint8_t)v, (uint8_t)(v >> 8), (uint8_t)(v >> 16), (uint8_t)(v >> 24)};
+    sink_bytes(s, b, 4);
+}
+
+static void sink_f32(sink *s, float f)
+{
+    uint32_t v;
+    memcpy(&v, &f, 4);
+    sink_u32(s, v);
+}
+
+static void emit(const vebs_gltf *g, const glb_plan *p, sink *s)
+{
+    const vebs_topology *t = g->base->topo;
+    sink_u32(s, GLB_MAGIC);
+    sink_u32(s, GLB_VERSION);
+    sink_u32(s, (uint32_t)p->total);
+    sink_u32(s, (uint32_t)p->json_length);
+    sink_u32(s, GLB_CHUNK_JSON);
+    sink_bytes(s, p->json, p->json_length);
+    sink_u32(s, (uint32_t)p->bin_length);
+    sink_u32(s, GLB_CHUNK_BIN);
+    for (uint32_t i = 0; i < p->section_count; i++) {
+        const section *sec = &p->sections[i];
+        size_t k = (size_t)sec->count;
+        const float *f = NULL;
+        const double *d = NULL;
+        const uint32_t *u = NULL;
+        switch (sec->kind) {
+        case SECTION_POSITION: d = g->base->positions, k *= 3; break;
+        case SECTION_NORMAL: d = g->base_normals, k *= 3; break;
+        case SECTION_TRIANGLES: u = t->triangles; break;
+        case SECTION_LINES: u = g->lines; break;
+        case SECTION_MORPH_POSITION: f = g->morphs[sec->morph].delta_positions, k *= 3; break;
+        case SECTION_MORPH_NORMAL: f = g->morphs[sec->morph].delta_normals, k *= 3; break;
+        case SECTION_TIMES: f = g->times; break;
+        default: f = g->weights; break;
+        }
+        for (size_t e = 0; e < k; e++) {
+            if (d)
+                sink_f32(s, (float)d[e]);
+            else if (f)
+                sink_f32(s, f[e]);
+            else
+                sink_u32(s, u[e]);
+        }
+    }
+    sink_flush(s);
+}
+
+VEBS_API int32_t vebs_gltf_write_memory(const vebs_gltf *g, void *out, uint64_t capacity, uint64_t *size)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(g);
+    VEBS__CHECK_NULL(size);
+    glb_plan p;
+    int32_t status = plan_build(g, &p);
+    if (status != VEBS_OK)
+        return status;
+    *size = p.total;
+    if (out == NULL && capacity == 0) {
+        plan_free(g->ctx, &p);
+        return VEBS_OK;
+    }
+    if (out == NULL || capacity < p.total) {
+        plan_free(g->ctx, &p);
+        return vebs__fail(out ? VEBS_ERROR_BUFFER_TOO_SMALL : VEBS_ERROR_INVALID_ARGUMENT,
+                          "vebs_gltf_write_memory: the GLB takes %llu bytes, but the buffer %s", (unsigned long long)*size,
+                          out ? "is smaller" : "is NULL with a nonzero capacity");
+    }
+    sink *s = vebs__calloc(g->ctx, 1, sizeof *s);
+    if (s == NULL) {
+        plan_free(g->ctx, &p);
+        return vebs__out_of_memory("the glTF writer");
+    }
+    s->memory = out;
+    emit(g, &p, s);
+    vebs__free(g->ctx, s);
+    plan_free(g->ctx, &p);
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_gltf_write(const vebs_gltf *g, const char *path)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(g);
+    VEBS__CHECK_NULL(path);
+    glb_plan p;
+    int32_t status = plan_build(g, &p);
+    if (status != VEBS_OK)
+        return status;
+    sink *s = vebs__calloc(g->ctx, 1, sizeof *s);
+    if (s == NULL) {
+        plan_free(g->ctx, &p);
+        return vebs__out_of_memory("the glTF writer");
+    }
+    vebs__atomic_file f;
+    status = vebs__atomic_open(g->ctx, path, &f);
+    if (status == VEBS_OK) {
+        s->file = f.file;
+        emit(g, &p, s);
+        status = vebs__atomic_close(&f, VEBS_OK);
+    }
+    vebs__free(g->ctx, s);
+    plan_free(g->ctx, &p);
+    return status;
+}

@@ -1,0 +1,539 @@
+/* The intersector: self-intersecting triangle pairs of the poses of one mesh, found with a triangle
+ * tree (bvh.c) and the exact test (tri_tri.c), counted overall, between labelled parts, and relative
+ * to a reference pose.
+ *
+ * A search refits the tree to the pose, splits the traversal of overlapping leaf pairs into tasks run
+ * on the context's workers (one parallel loop; the calling thread reports progress after each of its
+ * tasks), and within each overlapping leaf pair tests the triangle pairs whose boxes overlap and that
+ * share no vertex index. Pairs are kept as sorted keys (s << 32 | t, s < t),
+ * so the result does not depend on the schedule. */
+#include "geometry/bvh.h"
+#include "geometry/mesh.h"
+#include "base/parallel.h"
+#include "geometry/predicates.h"
+#include "geometry/tri_tri.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Tasks per worker: enough to balance uneven subtrees. */
+#define TASKS_PER_WORKER 32
+
+struct vebs_intersector {
+    vebs_context *ctx;
+    const vebs_mesh *mesh;
+    uint32_t vertex_count, triangle_count;
+    vebs__bvh bvh;
+    double *scratch;       /* the pose being searched, packed xyz, range-normalised */
+    uint64_t *pairs;       /* current pairs, sorted keys */
+    uint8_t *is_new;       /* per current pair: absent from the reference */
+    uint64_t pair_count, new_count, candidate_count;
+    uint64_t *reference;   /* reference pairs, sorted keys */
+    uint64_t reference_count;
+    int32_t *part;         /* per triangle: its part, -1 for none; NULL without labels */
+    int32_t part_count;    /* 1 + the largest label */
+};
+
+static uint32_t key_first(uint64_t key) { return (uint32_t)(key >> 32); }
+static uint32_t key_second(uint64_t key) { return (uint32_t)key; }
+
+static int compare_keys(const void *a, const void *b)
+{
+    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
+    return (x > y) - (x < y);
+}
+
+/* ------------------------------------------------------------------------------------------------ */
+/* Search                                                                                            */
+/* ------------------------------------------------------------------------------------------------ */
+
+typedef struct {
+    uint64_t *keys;
+    size_t count, capacity;
+    uint64_t candidates;
+    int32_t status;
+    char padding[64]; /* keeps workers' counters on separate cache lines */
+} worker_result;
+
+typedef struct {
+    vebs_context *ctx;
+    const vebs__bvh *bvh;
+    const double *positions;
+    const uint32_t *tasks; /* 2 node ids per task */
+    uint32_t task_count;
+    worker_result *results;
+    pthread_t caller;      /* the thread that called: the only one that reports progress */
+    uint32_t done;         /* atomic: tasks finished */
+    int32_t stop;          /* atomic: cancelled, or a worker failed */
+    int32_t progress;      /* the caller's status from the progress hook */
+} search_job;
+
+typedef struct {
+    const search_job *job;
+    worker_result *result;
+    uint64_t candidates;
+} leaf_visit;
+
+/* Closed boxes (lo xyz, hi xyz) share a point. Bitwise &: one branch instead of six mispredicted ones. */
+static int boxes_overlap(const float *x, const float *y)
+{
+    return (x[0] <= y[3]) & (y[0] <= x[3]) & (x[1] <= y[4]) & (y[1] <= x[4]) & (x[2] <= y[5]) & (y[2] <= x[5]);
+}
+
+static int share_vertex(const uint32_t *u, const uint32_t *v)
+{
+    return u[0] == v[0] || u[0] == v[1] || u[0] == v[2] || u[1] == v[0] || u[1] == v[1] || u[1] == v[2] ||
+           u[2] == v[0] || u[2] == v[1] || u[2] == v[2];
+}
+
+static void append_key(vebs_context *ctx, worker_result *r, uint64_t key)
+{
+    if (r->status != VEBS_OK)
+        return;
+    if (r->count == r->capacity) {
+        size_t capacity = r->capacity ? 2 * r->capacity : 256;
+        uint64_t *grown = vebs__realloc(ctx, r->keys, capacity * sizeof *grown);
+        if (grown == NULL) {
+            r->status = VEBS_ERROR_OUT_OF_MEMORY;
+            return;
+        }
+        r->keys = grown, r->capacity = capacity;
+    }
+    r->keys[r->count++] = key;
+}
+
+/* The slots of leaf `n` whose triangle box overlaps the box of node `other`, into out; their number. */
+static uint32_t slots_touching(const vebs__bvh *bvh, const vebs__bvh_node *n, const vebs__bvh_node *other,
+                               uint32_t *out)
+{
+    const float *box = other->box;
+    uint32_t k = 0;
+    for (uint32_t s = n->index; s < n->index + n->count; s++) {
+        out[k] = s;
+        k += (uint32_t)boxes_overlap(bvh->boxes + 6 * (size_t)s, box);
+    }
+    return k;
+}
+
+/* The triangle pairs of one pair of leaves (a == b: the pairs within one leaf). Between two leaves,
+ * only triangles that touch the other leaf's box can pair. */
+static void visit_leaf_pair(void *arg, uint32_t a, uint32_t b)
+{
+    leaf_visit *lv = arg;
+    const vebs__bvh *bvh = lv->job->bvh;
+    const double *p = lv->job->positions;
+    const vebs__bvh_node *na = &bvh->nodes[a], *nb = &bvh->nodes[b];
+    uint32_t sa[VEBS__BVH_LEAF_SIZE], sb[VEBS__BVH_LEAF_SIZE], ka, kb;
+    if (a == b) {
+        ka = kb = na->count;
+        for (uint32_t k = 0; k < ka; k++)
+            sa[k] = sb[k] = na->index + k;
+    } else {
+        ka = slots_touching(bvh, na, nb, sa);
+        kb = ka ? slots_touching(bvh, nb, na, sb) : 0;
+    }
+    for (uint32_t x = 0; x < ka; x++) {
+        uint32_t i = sa[x];
+        const uint32_t *u = bvh->corners + 3 * (size_t)i;
+        for (uint32_t y = a == b ? x + 1 : 0; y < kb; y++) {
+            uint32_t j = sb[y];
+            const uint32_t *v = bvh->corners + 3 * (size_t)j;
+            if (!boxes_overlap(bvh->boxes + 6 * (size_t)i, bvh->boxes + 6 * (size_t)j) || share_vertex(u, v))
+                continue;
+            lv->candidates++;
+            if (vebs__tri_tri(p + 3 * (size_t)u[0], p + 3 * (size_t)u[1], p + 3 * (size_t)u[2],
+                              p + 3 * (size_t)v[0], p + 3 * (size_t)v[1], p + 3 * (size_t)v[2])) {
+                uint64_t s = bvh->order[i], t = bvh->order[j];
+                append_key(lv->job->ctx, lv->result, s < t ? (s << 32 | t) : (t << 32 | s));
+            }
+        }
+    }
+}
+
+/* Tasks [begin, end): after each, the calling thread reports progress (its hook may cancel), and
+ * every worker stops early once any has stopped. */
+static void run_tasks(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+{
+    search_job *job = arg;
+    leaf_visit lv = {job, &job->results[worker], 0};
+    int caller = pthread_equal(pthread_self(), job->caller);
+    for (uint32_t k = begin; k < end && !__atomic_load_n(&job->stop, __ATOMIC_RELAXED); k++) {
+        int32_t status = vebs__bvh_task_pairs(job->bvh, job->tasks[2 * k], job->tasks[2 * k + 1],
+                                              visit_leaf_pair, &lv);
+        if (status != VEBS_OK)
+            lv.result->status = status;
+        uint32_t done = __atomic_add_fetch(&job->done, 1, __ATOMIC_RELAXED);
+        if (caller && status == VEBS_OK && job->progress == VEBS_OK)
+            status = job->progress = vebs__progress(job->ctx, VEBS_STAGE_INTERSECT, (double)done / job->task_count);
+        if (status != VEBS_OK || lv.result->status != VEBS_OK)
+            __atomic_store_n(&job->stop, 1, __ATOMIC_RELAXED);
+    }
+    lv.result->candidates += lv.candidates;
+}
+
+/* Finds the intersecting pairs of isect->scratch: sorted keys into *keys (from ctx). */
+static int32_t search(vebs_intersector *isect, uint64_t **keys, uint64_t *count, uint64_t *candidates)
+{
+    vebs_context *ctx = isect->ctx;
+    *keys = NULL;
+    *count = 0;
+    *candidates = 0;
+    vebs__bvh_refit(&isect->bvh, isect->scratch);
+    uint32_t threads = (uint32_t)vebs__context_threads(ctx);
+    uint32_t *tasks = NULL, task_count = 0;
+    int32_t status = vebs__bvh_self_tasks(ctx, &isect->bvh, TASKS_PER_WORKER * threads, &tasks, &task_count);
+    if (status != VEBS_OK)
+        return status;
+    worker_result *results = vebs__calloc(ctx, threads, sizeof *results);
+    if (results == NULL) {
+        vebs__free(ctx, tasks);
+        return vebs__out_of_memory("the search's per-thread results");
+    }
+    status = vebs__progress(ctx, VEBS_STAGE_INTERSECT, 0.0);
+    if (status == VEBS_OK) {
+        search_job job = {ctx, &isect->bvh, isect->scratch, tasks, task_count, results, pthread_self(), 0, 0, VEBS_OK};
+        vebs__parallel_for(ctx, task_count, 1, run_tasks, &job);
+        status = job.progress;
+        for (uint32_t w = 0; w < threads && status == VEBS_OK; w++)
+            if (results[w].status == VEBS_ERROR_OUT_OF_MEMORY)
+                status = vebs__out_of_memory("intersecting pairs");
+            else if (results[w].status != VEBS_OK)
+                status = vebs__fail(results[w].status, "triangle tree traversal failed (internal error)");
+    }
+    size_t total = 0;
+    for (uint32_t w = 0; w < threads; w++) {
+        total += results[w].count;
+        *candidates += results[w].candidates;
+    }
+    uint64_t *all = NULL;
+    if (status == VEBS_OK && (all = vebs__malloc_array(ctx, total, sizeof *all)) == NULL)
+        status = vebs__out_of_memory("intersecting pairs");
+    if (status == VEBS_OK) {
+        size_t at = 0;
+        for (uint32_t w = 0; w < threads; w++) {
+            if (results[w].count > 0) /* keys is NULL for a worker that found none */
+                memcpy(all + at, results[w].keys, results[w].count * sizeof *all);
+            at += results[w].count;
+        }
+        qsort(all, total, sizeof *all, compare_keys);
+        *keys = all;
+        *count = total;
+    }
+    for (uint32_t w = 0; w < threads; w++)
+        vebs__free(ctx, results[w].keys);
+    vebs__free(ctx, results);
+    vebs__free(ctx, tasks);
+    return status;
+}
+
+/* Marks each current pair that is not in the reference (both sorted: one merge). */
+static void mark_new(vebs_intersector *isect)
+{
+    uint64_t r = 0;
+    isect->new_count = 0;
+    for (uint64_t i = 0; i < isect->pair_count; i++) {
+        while (r < isect->reference_count && isect->reference[r] < isect->pairs[i])
+            r++;
+        isect->is_new[i] = !(r < isect->reference_count && isect->reference[r] == isect->pairs[i]);
+        isect->new_count += isect->is_new[i];
+    }
+}
+
+/* Copies a host pose into the scratch array: validated, finite, |x| <= 2^300, and magnitudes below
+ * 2^-280 flushed to 0 (the predicates' range). NULL positions: the mesh's own. */
+static int32_t load_pose(vebs_intersector *isect, const void *positions, uint32_t count, uint32_t stride,
+                         int32_t type, const char *name)
+{
+    int32_t status;
+    if (positions == NULL) {
+        memcpy(isect->scratch, isect->mesh->positions, 3 * (size_t)isect->vertex_count * sizeof(double));
+    } else {
+        if ((status = vebs__check_positions(positions, count, stride, type, name)) != VEBS_OK)
+            return status;
+        if (count != isect->vertex_count)
+            return vebs__fail(VEBS_ERROR_MISMATCH, "%s: %u vertices given, but the mesh has %u", name, count,
+                              isect->vertex_count);
+        if ((status = vebs__import_positions(positions, count, stride, type, isect->scratch, name)) != VEBS_OK)
+            return status;
+    }
+    for (size_t i = 0; i < 3 * (size_t)isect->vertex_count; i++) {
+        double x = fabs(isect->scratch[i]);
+        if (x > VEBS__PREDICATE_MAX)
+            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                              "%s: vertex %zu has coordinate %c = %g, beyond the exact predicates' range "
+                              "of +-2^300 (rescale the mesh)",
+                              name, i / 3, "xyz"[i % 3], isect->scratch[i]);
+        if (x < VEBS__PREDICATE_MIN)
+            isect->scratch[i] = 0.0;
+    }
+    return VEBS_OK;
+}
+
+/* ------------------------------------------------------------------------------------------------ */
+/* Public calls                                                                                      */
+/* ------------------------------------------------------------------------------------------------ */
+
+VEBS_API void vebs_intersector_destroy(vebs_intersector *isect)
+{
+    if (isect == NULL)
+        return;
+    vebs_context *ctx = isect->ctx;
+    vebs__bvh_free(ctx, &isect->bvh);
+    vebs__free(ctx, isect->scratch);
+    vebs__free(ctx, isect->pairs);
+    vebs__free(ctx, isect->is_new);
+    vebs__free(ctx, isect->reference);
+    vebs__free(ctx, isect->part);
+    vebs_mesh_destroy((vebs_mesh *)isect->mesh);
+    vebs__free(ctx, isect);
+    vebs__context_release(ctx);
+}
+
+VEBS_API int32_t vebs_intersector_create(vebs_context *ctx, const vebs_mesh *mesh, vebs_intersector **out)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(out);
+    *out = NULL;
+    VEBS__CHECK_NULL(mesh);
+    ctx = vebs__context_or_default(ctx);
+    vebs_intersector *isect = vebs__calloc(ctx, 1, sizeof *isect);
+    if (isect == NULL)
+        return vebs__out_of_memory("an intersector");
+    isect->ctx = ctx;
+    vebs__context_retain(ctx);
+    isect->mesh = mesh;
+    vebs__mesh_retain(mesh);
+    isect->vertex_count = mesh->topo->vertex_count;
+    isect->triangle_count = mesh->topo->triangle_count;
+    int32_t status = VEBS_OK;
+    isect->scratch = vebs__malloc_array(ctx, 3 * (size_t)isect->vertex_count, sizeof *isect->scratch);
+    if (isect->scratch == NULL)
+        status = vebs__out_of_memory("the intersector's positions");
+    if (status == VEBS_OK)
+        status = load_pose(isect, NULL, 0, 0, 0, "mesh positions");
+    if (status == VEBS_OK)
+        status = vebs__bvh_build(ctx, mesh->topo->triangles, isect->triangle_count, isect->scratch, &isect->bvh);
+    if (status == VEBS_OK)
+        status = search(isect, &isect->pairs, &isect->pair_count, &isect->candidate_count);
+    if (status == VEBS_OK) {
+        isect->is_new = vebs__calloc(ctx, isect->pair_count, 1);
+        isect->reference = vebs__malloc_array(ctx, isect->pair_count, sizeof *isect->reference);
+        if (!isect->is_new || !isect->reference)
+            status = vebs__out_of_memory("intersecting pairs");
+    }
+    if (status != VEBS_OK) {
+        vebs_intersector_destroy(isect);
+        return status;
+    }
+    memcpy(isect->reference, isect->pairs, isect->pair_count * sizeof *isect->pairs);
+    isect->reference_count = isect->pair_count;
+    *out = isect;
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_intersector_set_labels(vebs_intersector *isect, const int32_t *labels, uint32_t count)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(isect);
+    vebs_context *ctx = isect->ctx;
+    if (labels == NULL) {
+        if (count != 0)
+            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "labels is NULL but count is %u", count);
+        vebs__free(ctx, isect->part);
+        isect->part = NULL;
+        isect->part_count = 0;
+        return VEBS_OK;
+    }
+    if (count != isect->vertex_count)
+        return vebs__fail(VEBS_ERROR_MISMATCH, "%u labels given, but the mesh has %u vertices", count,
+                          isect->vertex_count);
+    int32_t largest = -1;
+    for (uint32_t v = 0; v < count; v++) {
+        if (labels[v] < -1)
+            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                              "vertex %u has label %d; labels are >= 0, or -1 for no part", v, labels[v]);
+        largest = labels[v] > largest ? labels[v] : largest;
+    }
+    if (largest == INT32_MAX)
+        return vebs__fail(VEBS_ERROR_TOO_LARGE, "label %d is too large (the limit is %d)", largest, INT32_MAX - 1);
+    int32_t *part = vebs__malloc_array(ctx, isect->triangle_count, sizeof *part);
+    if (part == NULL)
+        return vebs__out_of_memory("triangle parts");
+    const uint32_t *tri = isect->mesh->topo->triangles;
+    for (uint32_t t = 0; t < isect->triangle_count; t++) {
+        int32_t l = labels[tri[3 * (size_t)t]];
+        part[t] = l == labels[tri[3 * (size_t)t + 1]] && l == labels[tri[3 * (size_t)t + 2]] ? l : -1;
+    }
+    vebs__free(ctx, isect->part);
+    isect->part = part;
+    isect->part_count = largest + 1;
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_intersector_set_reference(vebs_intersector *isect, const void *positions,
+                                                uint32_t count, uint32_t stride, int32_t type)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(isect);
+    int32_t status = load_pose(isect, positions, count, stride, type, "reference positions");
+    uint64_t *keys = NULL, n = 0, candidates = 0;
+    if (status == VEBS_OK)
+        status = search(isect, &keys, &n, &candidates);
+    if (status != VEBS_OK)
+        return status;
+    vebs__free(isect->ctx, isect->reference);
+    isect->reference = keys;
+    isect->reference_count = n;
+    mark_new(isect);
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_intersector_update(vebs_intersector *isect, const void *positions, uint32_t count,
+                                         uint32_t stride, int32_t type)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(isect);
+    VEBS__CHECK_NULL(positions);
+    int32_t status = load_pose(isect, positions, count, stride, type, "positions");
+    uint64_t *keys = NULL, n = 0, candidates = 0;
+    uint8_t *is_new = NULL;
+    if (status == VEBS_OK)
+        status = search(isect, &keys, &n, &candidates);
+    if (status == VEBS_OK && (is_new = vebs__malloc(isect->ctx, (size_t)n)) == NULL) {
+        vebs__free(isect->ctx, keys);
+        status = vebs__out_of_memory("intersecting pairs");
+    }
+    if (status != VEBS_OK)
+        return status;
+    vebs__free(isect->ctx, isect->pairs);
+    vebs__free(isect->ctx, isect->is_new);
+    isect->pairs = keys;
+    isect->is_new = is_new;
+    isect->pair_count = n;
+    isect->candidate_count = candidates;
+    mark_new(isect);
+    return VEBS_OK;
+}
+
+/* Validates the filter arguments shared by count and copy. */
+static int32_t check_filter(const vebs_intersector *isect, int32_t part_p, int32_t part_q, int32_t only_new,
+                            const char *call)
+{
+    if (part_p < -1 || part_q < -1)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s: part %d is not a part (>= 0) or -1 (any)", call,
+                          part_p < -1 ? part_p : part_q);
+    if ((part_p >= 0 || part_q >= 0) && isect->part == NULL)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                          "%s: parts %d and %d were asked for, but no labels are set "
+                          "(vebs_intersector_set_labels)",
+                          call, part_p, part_q);
+    if (only_new != 0 && only_new != 1)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s: only_new is %d; it must be 0 or 1", call, only_new);
+    return VEBS_OK;
+}
+
+static int part_is(int32_t part, int32_t wanted) { return wanted == -1 || part == wanted; }
+
+static int pair_selected(const vebs_intersector *isect, uint64_t i, int32_t part_p, int32_t part_q,
+                         int32_t only_new)
+{
+    if (only_new && !isect->is_new[i])
+        return 0;
+    if (part_p == -1 && part_q == -1)
+        return 1;
+    int32_t s = isect->part[key_first(isect->pairs[i])], t = isect->part[key_second(isect->pairs[i])];
+    return (part_is(s, part_p) && part_is(t, part_q)) || (part_is(s, part_q) && part_is(t, part_p));
+}
+
+VEBS_API int32_t vebs_intersector_count(const vebs_intersector *isect, int32_t part_p, int32_t part_q,
+                                        int32_t only_new, uint64_t *count)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(isect);
+    VEBS__CHECK_NULL(count);
+    int32_t status = check_filter(isect, part_p, part_q, only_new, "vebs_intersector_count");
+    if (status != VEBS_OK)
+        return status;
+    uint64_t n = 0;
+    for (uint64_t i = 0; i < isect->pair_count; i++)
+        n += (uint64_t)pair_selected(isect, i, part_p, part_q, only_new);
+    *count = n;
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_intersector_copy_pairs(const vebs_intersector *isect, int32_t part_p, int32_t part_q,
+                                             int32_t only_new, uint32_t *out, uint64_t capacity,
+                                             uint64_t *written)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(isect);
+    VEBS__CHECK_NULL(written);
+    *written = 0;
+    if (out == NULL && capacity > 0)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "out is NULL but capacity is %llu",
+                          (unsigned long long)capacity);
+    uint64_t needed;
+    int32_t status = vebs_intersector_count(isect, part_p, part_q, only_new, &needed);
+    if (status != VEBS_OK)
+        return status;
+    if (needed > capacity) {
+        *written = needed;
+        return vebs__fail(VEBS_ERROR_BUFFER_TOO_SMALL, "%llu pairs match, but the output holds %llu",
+                          (unsigned long long)needed, (unsigned long long)capacity);
+    }
+    uint64_t n = 0;
+    for (uint64_t i = 0; i < isect->pair_count; i++)
+        if (pair_selected(isect, i, part_p, part_q, only_new)) {
+            out[2 * n] = key_first(isect->pairs[i]);
+            out[2 * n + 1] = key_second(isect->pairs[i]);
+            n++;
+        }
+    *written = n;
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_intersector_count_by_part(const vebs_intersector *isect, int32_t only_new,
+                                                uint32_t label_count, uint64_t *counts)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(isect);
+    VEBS__CHECK_NULL(counts);
+    if (label_count < 1 || label_count > 65536)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "label_count %u is outside 1..65536", label_count);
+    int32_t status = check_filter(isect, -1, -1, only_new, "vebs_intersector_count_by_part");
+    if (status != VEBS_OK)
+        return status;
+    if (isect->part == NULL)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                          "vebs_intersector_count_by_part: no labels are set (vebs_intersector_set_labels)");
+    memset(counts, 0, (size_t)label_count * label_count * sizeof *counts);
+    for (uint64_t i = 0; i < isect->pair_count; i++) {
+        if (only_new && !isect->is_new[i])
+            continue;
+        int32_t s = isect->part[key_first(isect->pairs[i])], t = isect->part[key_second(isect->pairs[i])];
+        if (s < 0 || t < 0 || (uint32_t)s >= label_count || (uint32_t)t >= label_count)
+            continue;
+        uint32_t lo = (uint32_t)(s < t ? s : t), hi = (uint32_t)(s < t ? t : s);
+        counts[(size_t)lo * label_count + hi]++;
+    }
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_intersector_get_i64(const vebs_intersector *isect, int32_t key, int64_t *value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(isect);
+    VEBS__CHECK_NULL(value);
+    switch (key) {
+    case VEBS_INTERSECTOR_TRIANGLE_COUNT: *value = isect->triangle_count; return VEBS_OK;
+    case VEBS_INTERSECTOR_PAIR_COUNT: *value = (int64_t)isect->pair_count; return VEBS_OK;
+    case VEBS_INTERSECTOR_NEW_PAIR_COUNT: *value = (int64_t)isect->new_count; return VEBS_OK;
+    case VEBS_INTERSECTOR_REFERENCE_PAIR_COUNT: *value = (int64_t)isect->reference_count; return VEBS_OK;
+    case VEBS_INTERSECTOR_CANDIDATE_COUNT: *value = (int64_t)isect->candidate_count; return VEBS_OK;
+    case VEBS_INTERSECTOR_NODE_COUNT: *value = isect->bvh.node_count; return VEBS_OK;
+    case VEBS_INTERSECTOR_PART_COUNT: *value = isect->part_count; return VEBS_OK;
+    default: return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "the intersector has no query %d", key);
+    }
+}

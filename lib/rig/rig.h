@@ -1,0 +1,76 @@
+/* Example-based facial rigging (Li, Weise and Pauly 2010) on the transfer solver: the handle, and the
+ * blendshape step's per-triangle fit, which tests compare with a direct solve. docs/rig.md states the
+ * method; rig.c derives each step above its code. */
+#ifndef VEBS_RIG_H
+#define VEBS_RIG_H
+
+#include "transfer/solver.h"
+
+struct vebs_rig {
+    int32_t refs;
+    vebs_context *ctx;
+    vebs_solver *solver;         /* retained: source rest A0, target rest B0, correspondence */
+    const vebs_mesh **shapes;    /* retained: A_1 .. A_n */
+    uint32_t shape_count;        /* n */
+    const vebs_mesh **examples;  /* retained: S_1 .. S_m */
+    uint32_t example_count;      /* m */
+    double *initial_weights;     /* m x n, example after example */
+    /* Parameters. */
+    int32_t rounds, weight_norm;
+    double tolerance, beta_start, beta_end, eta_start, eta_end, kappa, theta;
+    /* Fixed at creation: local frames (local_frames.h) M(A0) of the source rest triangles, M(B0) of
+     * the target rest triangles and their inverses, the target triangles the fit covers (in the
+     * transfer term and with an invertible frame); per valid correspondence pair k (the solver's
+     * pair_source order) the map T_k = M(A0_s)^-1 M(B0_t), or a flag for a pair whose template part
+     * is the identity (an identity pair, or a source frame that cannot be inverted); and per shape and
+     * source triangle whether the shape moves it (some vertex differs from A0's). */
+    double *source_frames;
+    double *target_frames, *target_inverses;
+    uint8_t *target_ok;
+    double *pair_maps;
+    uint8_t *pair_identity;
+    uint8_t *moving;             /* n x source triangles */
+    /* Results of the last successful run (NULL before). */
+    vebs_mesh **results;         /* B_1 .. B_n */
+    double *weights;             /* m x n */
+    int64_t rounds_run;
+    double change, residual_rms;
+};
+
+/* The fit of one blendshape step: for weights W (m x n) and beta, per target triangle the minimiser
+ * of the frame energy, stored compactly (rig.c explains the two forms). */
+#define VEBS__RIG_PRIMAL 1 /* rows = the used shapes: their offsets D_i */
+#define VEBS__RIG_DUAL 2   /* rows = the examples: Z = (I + W L^-1 W^T)^-1 (R - W P) */
+typedef struct vebs__rig_fit {
+    int32_t form;
+    uint32_t rows;        /* 0 when no shape is used */
+    double beta;
+    uint32_t *row_of;     /* per shape: its row (primal) or 0 (dual), UINT32_MAX when no example uses it */
+    uint32_t *used;       /* the used shapes, ascending (rows of the primal form) */
+    uint32_t used_count;
+    /* W by shape (compressed columns): the examples j with w_ji != 0 and their weights. */
+    uint32_t *column_start; /* n + 1 */
+    uint32_t *column_example;
+    double *column_weight;
+    double *solution;     /* per target triangle t: rows x 9, column-major, at 9 * rows * t */
+} vebs__rig_fit;
+
+/* The blendshape step's fit for `weights` (m x n, example after example) and `beta`, on the rig
+ * context's threads. Returns VEBS_ERROR_NUMERICAL (naming the triangle) if a per-triangle system is
+ * not positive definite to working precision. Free with vebs__rig_fit_free. */
+int32_t vebs__rig_fit_frames(const vebs_rig *rig, const double *weights, double beta, vebs__rig_fit *fit);
+void vebs__rig_fit_free(const vebs_rig *rig, vebs__rig_fit *fit);
+/* The fitted frame offset D_i of shape `shape` on target triangle `t` (9 values, row-major), for a
+ * triangle the fit covers (rig->target_ok[t]). */
+void vebs__rig_offset(const vebs_rig *rig, const vebs__rig_fit *fit, uint32_t t, uint32_t shape, double *d);
+/* The template's prior on target triangle t for shape i: P_i (9 values) and the stiffness c_i. With
+ * several correspondence pairs on t, the mean of the pairs' G = M(A_i) M(A0)^-1 and of their
+ * |M(A_i) - M(A0)|_F (an identity pair counts G = I, 0). */
+void vebs__rig_prior(const vebs_rig *rig, uint32_t t, uint32_t shape, double *p, double *c);
+/* The weight step (rig_weights.c) for the current blendshapes `shapes` (n, B0's topology) and `eta`:
+ * replaces `weights` (m x n, example after example; also the warm start) by the minimisers and puts
+ * the largest change in *change. On failure `weights` may be partly replaced. */
+int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shapes, double eta, double *weights,
+                              double *change);
+
+#endif

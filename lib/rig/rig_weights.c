@@ -1,0 +1,156 @@
+/* Example-based rigging's weight step: per example j, the weights w_j in [0, 1]^n minimising
+ *
+ *     E_j(w) = || S_j - B0 - sum_i w_i (B_i - B0) ||_N^2  +  eta || w - w_j(initial) ||^2
+ *
+ * for the current blendshapes B_i, where the norm N of a displacement field x over the target's
+ * vertices is one of
+ *
+ *     edges (VEBS_RIG_NORM_EDGES, default):  ||x||^2 = sum over mesh edges (a, b) of |x_b - x_a|^2 / h^2
+ *     vertices (VEBS_RIG_NORM_VERTICES):      ||x||^2 = sum over vertices v of |x_v|^2 / h^2
+ *
+ * with h the target's mean edge length, so that E_j has no unit and eta weighs the same whatever the
+ * mesh's unit. The edge norm measures how a shape changes the mesh's edges (a discrete Dirichlet norm
+ * of the displacement) and is blind to a translation of a whole part; the vertex norm is the plain
+ * distance. The rig defaults to edges because the blendshapes it fits weights to are transfers of
+ * the template: their errors are smooth, spread drifts (a jaw whose rotation lands a little off moves
+ * every vertex below the mouth), which the vertex norm counts in full and then explains with small
+ * shapes that move the same region (docs/rig.md has the figures on the ICT head).
+ *
+ * Both norms are sums over rows r (an edge or a vertex) of |L_r x|^2 / h^2, with L_r x = x_b - x_a or
+ * x_v. With o_ir = L_r (B_i - B0) and y_jr = L_r (S_j - B0) (3-vectors), E_j expands to
+ *
+ *     E_j(w) = w^T G w - 2 w^T p_j + eta |w - w_j(initial)|^2 + const,
+ *     G_ik = sum_r o_ir . o_kr / h^2,    p_ij = sum_r o_ir . y_jr / h^2,
+ *
+ * whose minimiser over the box is bounded_lsq.h's problem with H = G + eta I and the linear term
+ * c = p_j + eta w_j(initial), solved exactly (active set), warm-started at the current weights.
+ * G (n x n) and P (n x m) are sums over the rows: the rows are cut into fixed blocks of ROW_BLOCK,
+ * each block's part of G and P is one BLAS dsyrk and one dgemm on a packed block of the o and y, the
+ * blocks run on the context's threads and their parts are added in block order, so the sums do not
+ * depend on the thread count. */
+#include "rig/rig.h"
+
+#include "numeric/bounded_lsq.h"
+#include "base/parallel.h"
+
+#include <cblas.h>
+
+#include <math.h>
+#include <string.h>
+
+/* Rows per block: a packed block of the n shapes and m examples takes 3 ROW_BLOCK (n + m) doubles
+ * (2 MB for the ICT head's 57 shapes and 20 examples). */
+#define ROW_BLOCK 1024
+
+typedef struct {
+    const vebs_topology *topo;
+    int32_t norm;
+    const double *b0;
+    const vebs_mesh *const *shapes;   /* n current blendshapes */
+    const vebs_mesh *const *examples; /* m examples */
+    uint32_t n, m, rows;
+    double *block_gram;     /* per block: n x n (upper triangle, column-major) */
+    double *block_products; /* per block: n x m, column-major */
+    double *packed;         /* per worker: 3 ROW_BLOCK x (n + m), column-major */
+} weight_job;
+
+/* L_r (x - B0) of row r into out[3]. */
+static void row_offset(const weight_job *job, const double *x, uint32_t r, double *out)
+{
+    if (job->norm == VEBS_RIG_NORM_VERTICES) {
+        for (int c = 0; c < 3; c++)
+            out[c] = x[3 * (size_t)r + c] - job->b0[3 * (size_t)r + c];
+        return;
+    }
+    size_t a = 3 * (size_t)job->topo->edges[2 * (size_t)r], b = 3 * (size_t)job->topo->edges[2 * (size_t)r + 1];
+    for (int c = 0; c < 3; c++)
+        out[c] = (x[b + c] - x[a + c]) - (job->b0[b + c] - job->b0[a + c]);
+}
+
+static void block_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+{
+    const weight_job *job = arg;
+    uint32_t n = job->n, m = job->m;
+    double *packed = job->packed + (size_t)worker * 3 * ROW_BLOCK * (n + m);
+    for (uint32_t block = begin; block < end; block++) {
+        uint32_t first = block * ROW_BLOCK;
+        uint32_t count = job->rows - first < ROW_BLOCK ? job->rows - first : ROW_BLOCK;
+        int k = (int)(3 * count); /* the rows of the packed block, also its leading dimension */
+        /* Column i (< n): shape i's rows; column n + j: example j's. */
+        for (uint32_t col = 0; col < n + m; col++) {
+            const double *x = col < n ? job->shapes[col]->positions : job->examples[col - n]->positions;
+            double *column = packed + (size_t)col * 3 * count;
+            for (uint32_t r = 0; r < count; r++)
+                row_offset(job, x, first + r, column + 3 * (size_t)r);
+        }
+        cblas_dsyrk(CblasColMajor, CblasUpper, CblasTrans, (int)n, k, 1.0, packed, k, 0.0,
+                    job->block_gram + (size_t)block * n * n, (int)n);
+        cblas_dgemm(CblasColMajor, CblasTrans, CblasNoTrans, (int)n, (int)m, k, 1.0, packed, k,
+                    packed + (size_t)n * 3 * count, k, 0.0, job->block_products + (size_t)block * n * m, (int)n);
+    }
+}
+
+int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shapes, double eta, double *weights,
+                              double *change)
+{
+    vebs_context *ctx = rig->ctx;
+    const vebs_mesh *b0 = rig->solver->target;
+    uint32_t n = rig->shape_count, m = rig->example_count;
+    weight_job job = {b0->topo, rig->weight_norm, b0->positions, shapes, rig->examples, n, m, 0, NULL, NULL, NULL};
+    job.rows = rig->weight_norm == VEBS_RIG_NORM_VERTICES ? b0->topo->vertex_count : b0->topo->edge_count;
+    uint32_t blocks = (job.rows + ROW_BLOCK - 1) / ROW_BLOCK;
+    uint32_t workers = vebs__parallel_workers(ctx, blocks, 1);
+    size_t nn = (size_t)n * n, nm = (size_t)n * m;
+    job.block_gram = vebs__malloc_array(ctx, blocks * nn, sizeof(double));
+    job.block_products = vebs__malloc_array(ctx, blocks * nm, sizeof(double));
+    job.packed = vebs__malloc_array(ctx, (size_t)workers * 3 * ROW_BLOCK, (n + m) * sizeof(double));
+    double *gram = vebs__calloc(ctx, nn, sizeof *gram), *products = vebs__calloc(ctx, nm, sizeof *products);
+    double *linear = vebs__malloc_array(ctx, n, sizeof *linear), *w = vebs__malloc_array(ctx, n, sizeof *w);
+    void *work = vebs__malloc(ctx, vebs__bounded_lsq_work_size(n));
+    int32_t status = VEBS_OK;
+    if (!job.block_gram || !job.block_products || !job.packed || !gram || !products || !linear || !w || !work)
+        status = vebs__out_of_memory("the weight step");
+    if (status == VEBS_OK) {
+        vebs__parallel_for(ctx, blocks, 1, block_range, &job);
+        double scale = 1 / (rig->solver->mean_edge * rig->solver->mean_edge);
+        for (uint32_t block = 0; block < blocks; block++) {
+            const double *g = job.block_gram + block * nn, *p = job.block_products + block * nm;
+            for (uint32_t k = 0; k < n; k++)
+                for (uint32_t i = 0; i <= k; i++)
+                    gram[(size_t)k * n + i] += g[(size_t)k * n + i];
+            for (size_t q = 0; q < nm; q++)
+                products[q] += p[q];
+        }
+        for (uint32_t k = 0; k < n; k++)
+            for (uint32_t i = 0; i <= k; i++)
+                gram[(size_t)i * n + k] = gram[(size_t)k * n + i] *= scale;
+        *change = 0;
+        for (uint32_t j = 0; j < m && status >= 0; j++) {
+            const double *w0 = rig->initial_weights + (size_t)j * n;
+            double *current = weights + (size_t)j * n;
+            for (uint32_t i = 0; i < n; i++)
+                linear[i] = scale * products[(size_t)j * n + i] + eta * w0[i];
+            memcpy(w, current, n * sizeof *w);
+            status = vebs__bounded_lsq_solve(n, gram, eta, linear, w, work, NULL);
+            if (status < 0) {
+                status = vebs__fail_within(status, "the weight fit of example %u%s", j,
+                                           eta == 0 ? " (with eta = 0 every blendshape must change the mesh)" : "");
+                break;
+            }
+            for (uint32_t i = 0; i < n; i++) {
+                double d = fabs(w[i] - current[i]);
+                *change = d > *change ? d : *change;
+                current[i] = w[i];
+            }
+        }
+    }
+    vebs__free(ctx, job.block_gram);
+    vebs__free(ctx, job.block_products);
+    vebs__free(ctx, job.packed);
+    vebs__free(ctx, gram);
+    vebs__free(ctx, products);
+    vebs__free(ctx, linear);
+    vebs__free(ctx, w);
+    vebs__free(ctx, work);
+    return status < 0 ? status : VEBS_OK;
+}

@@ -1,0 +1,649 @@
+/* The transfer solver handle: what is fixed at creation (rest frames, gradient operators, the
+ * correspondence grouped by target triangle), the settings and their stale tracking, assembly, and
+ * the solves (one shape, a batch of shapes as one multi-right-hand-side solve, or given per-triangle
+ * gradients). The energy and its normal equations are in assembly.c and docs/energy.md. */
+#include "geometry/gradients.h"
+#include "geometry/incidence.h"
+#include "transfer/solver.h"
+#include "vedges/vedges.h"
+
+#include <float.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+/* Shapes per multi-right-hand-side solve in a batch: 3 columns each. Beyond this the supernodal
+ * BLAS-3 kernels gain little and the dense blocks only cost memory. */
+#define BATCH_CHUNK 32
+#define PARAMETER_MAX 1e9
+
+static void solver_free(vebs_solver *s)
+{
+    vebs_context *ctx = s->ctx;
+    vebs__system_free(ctx, s->system);
+    vebs__free(ctx, s->pins);
+    vebs__free(ctx, s->vedges);
+    vebs__free(ctx, s->source_inverse);
+    vebs__free(ctx, s->source_fourth);
+    vebs__free(ctx, s->source_degenerate);
+    vebs__free(ctx, s->target_operator);
+    vebs__free(ctx, s->target_weight);
+    vebs__free(ctx, s->pair_start);
+    vebs__free(ctx, s->pair_source);
+    vebs__free(ctx, s->pair_operator);
+    vebs__free(ctx, s->rest_points);
+    vebs__free(ctx, s->corner_start);
+    vebs__free(ctx, s->corners);
+    vebs_corr_destroy(s->corr);
+    vebs_mesh_destroy(s->source);
+    vebs_mesh_destroy(s->target);
+    vebs__free(ctx, s);
+    vebs__context_release(ctx);
+}
+
+static int same_mesh(const vebs_mesh *a, const vebs_mesh *b)
+{
+    return a == b || (vebs__same_topology(a, b) &&
+                      memcmp(a->positions, b->positions, 3 * (size_t)a->topo->vertex_count * sizeof(double)) == 0);
+}
+
+/* Groups the correspondence's pairs by target triangle, keeping the valid ones (neither rest triangle
+ * degenerate); k_t is their count, and a triangle with none is left out of the transfer term. */
+static int32_t group_pairs(vebs_solver *s, const uint8_t *target_degenerate)
+{
+    vebs_context *ctx = s->ctx;
+    const vebs_corr *corr = s->corr;
+    uint32_t m = s->target->topo->triangle_count;
+    s->pair_start = vebs__calloc(ctx, (size_t)m + 1, sizeof *s->pair_start);
+    s->pair_source = vebs__malloc_array(ctx, corr->pair_count, sizeof *s->pair_source);
+    s->target_weight = vebs__malloc_array(ctx, m, sizeof *s->target_weight);
+    if (!s->pair_start || !s->pair_source || !s->target_weight)
+        return vebs__out_of_memory("the correspondence by target triangle");
+    for (int pass = 0; pass < 2; pass++) {
+        for (uint32_t i = 0; i < corr->pair_count; i++) {
+            uint32_t src = corr->pairs[2 * (size_t)i], t = corr->pairs[2 * (size_t)i + 1];
+            if (target_degenerate[t] || (src != VEBS__CORR_IDENTITY_SOURCE && s->source_degenerate[src]))
+                continue;
+            if (pass == 0)
+                s->pair_start[t + 1]++;
+            else
+                s->pair_source[s->pair_start[t]++] = src;
+        }
+        if (pass == 0)
+            for (uint32_t t = 0; t < m; t++)
+                s->pair_start[t + 1] += s->pair_start[t];
+    }
+    for (uint32_t t = m; t > 0; t--)
+        s->pair_start[t] = s->pair_start[t - 1];
+    s->pair_start[0] = 0;
+    s->excluded_count = 0;
+    for (uint32_t t = 0; t < m; t++) {
+        s->target_weight[t] = s->pair_start[t + 1] - s->pair_start[t];
+        s->excluded_count += s->target_weight[t] == 0;
+    }
+    return VEBS_OK;
+}
+
+/* W = V_s^-1 Q_t^T for every valid pair: the transfer term's share of corner i of target triangle t
+ * for coordinate c is q_i . S[c,:] = sum_k V'[c][k] W[k][i] (S = V' V_s^-1), so a solve needs only
+ * the deformed source frame V' per pair. For an identity pair (S = I) W = Q_t^T. */
+static int32_t pair_operators(vebs_solver *s)
+{
+    uint32_t m = s->target->topo->triangle_count, count = s->pair_start[m];
+    s->pair_operator = vebs__malloc_array(s->ctx, 9 * (size_t)(count ? count : 1), sizeof *s->pair_operator);
+    if (s->pair_operator == NULL)
+        return vebs__out_of_memory("the pair operators");
+    for (uint32_t t = 0; t < m; t++) {
+        const double *q = s->target_operator + 9 * (size_t)t;
+        for (uint32_t p = s->pair_start[t]; p < s->pair_start[t + 1]; p++) {
+            uint32_t src = s->pair_source[p];
+            const double *inv = src == VEBS__CORR_IDENTITY_SOURCE ? NULL : s->source_inverse + 9 * (size_t)src;
+            double *w = s->pair_operator + 9 * (size_t)p;
+            for (int k = 0; k < 3; k++)
+                for (int i = 0; i < 3; i++)
+                    w[3 * k + i] = inv ? inv[3 * k] * q[3 * i] + inv[3 * k + 1] * q[3 * i + 1] + inv[3 * k + 2] * q[3 * i + 2]
+                                       : q[3 * i + k];
+        }
+    }
+    return VEBS_OK;
+}
+
+/* Everything that depends on the rest meshes and the correspondence alone. */
+static int32_t prepare(vebs_solver *s)
+{
+    vebs_context *ctx = s->ctx;
+    const vebs_topology *st = s->source->topo, *tt = s->target->topo;
+    s->source_inverse = vebs__malloc_array(ctx, 9 * (size_t)st->triangle_count, sizeof(double));
+    s->source_fourth = vebs__malloc_array(ctx, 3 * (size_t)st->triangle_count, sizeof(double));
+    s->source_degenerate = vebs__malloc_array(ctx, st->triangle_count, 1);
+    s->target_operator = vebs__malloc_array(ctx, 9 * (size_t)tt->triangle_count, sizeof(double));
+    uint8_t *target_degenerate = vebs__malloc_array(ctx, tt->triangle_count, 1);
+    if (!s->source_inverse || !s->source_fourth || !s->source_degenerate || !s->target_operator ||
+        !target_degenerate) {
+        vebs__free(ctx, target_degenerate);
+        return vebs__out_of_memory("the rest frames");
+    }
+    vebs__rest_inverse_frames(s->source->positions, st->triangles, st->triangle_count, s->source_inverse,
+                              s->source_degenerate);
+    for (uint32_t t = 0; t < st->triangle_count; t++) {
+        double frame[9];
+        vebs__frame(s->source->positions, st->triangles + 3 * (size_t)t, frame);
+        for (int r = 0; r < 3; r++)
+            s->source_fourth[3 * (size_t)t + r] = frame[3 * r + 2];
+    }
+    /* The target's inverse frames go through target_operator and become q1, q2, q3 in place. */
+    vebs__rest_inverse_frames(s->target->positions, tt->triangles, tt->triangle_count, s->target_operator,
+                              target_degenerate);
+    for (uint32_t t = 0; t < tt->triangle_count; t++) {
+        double inverse[9];
+        memcpy(inverse, s->target_operator + 9 * (size_t)t, sizeof inverse);
+        vebs__gradient_operator(inverse, s->target_operator + 9 * (size_t)t);
+    }
+    int32_t status = group_pairs(s, target_degenerate);
+    vebs__free(ctx, target_degenerate);
+    if (status == VEBS_OK)
+        status = pair_operators(s);
+    if (status != VEBS_OK)
+        return status;
+    s->rest_points = vebs__malloc_array(ctx, 3 * (size_t)tt->vertex_count, sizeof *s->rest_points);
+    if (s->rest_points == NULL)
+        return vebs__out_of_memory("the corresponding source points");
+    for (uint32_t v = 0; v < tt->vertex_count; v++)
+        vebs__corr_point(s->corr, s->source->positions, v, s->rest_points + 3 * (size_t)v);
+    return vebs__vertex_corners(ctx, tt->triangles, tt->triangle_count, tt->vertex_count, &s->corner_start,
+                                &s->corners);
+}
+
+VEBS_API int32_t vebs_solver_create(vebs_context *ctx, const vebs_mesh *source_rest, const vebs_mesh *target_rest,
+                                    const vebs_corr *corr, vebs_solver **out)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(out);
+    *out = NULL;
+    VEBS__CHECK_NULL(source_rest);
+    VEBS__CHECK_NULL(target_rest);
+    VEBS__CHECK_NULL(corr);
+    ctx = vebs__context_or_default(ctx);
+    if (!same_mesh(corr->source, source_rest) || !same_mesh(corr->target, target_rest))
+        return vebs__fail(VEBS_ERROR_MISMATCH, "vebs_solver_create: the correspondence was made from other "
+                                               "meshes than this source and target rest");
+    if (!(target_rest->mean_edge_length > 0))
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                          "vebs_solver_create: the target rest mesh has zero mean edge length");
+    vebs_solver *s = vebs__calloc(ctx, 1, sizeof *s);
+    if (s == NULL)
+        return vebs__out_of_memory("a solver");
+    s->refs = 1;
+    s->ctx = ctx;
+    vebs__context_retain(ctx);
+    vebs__mesh_retain(source_rest);
+    vebs__mesh_retain(target_rest);
+    vebs__ref_inc(&((vebs_corr *)corr)->refs);
+    s->source = (vebs_mesh *)source_rest;
+    s->target = (vebs_mesh *)target_rest;
+    s->corr = (vebs_corr *)corr;
+    s->alpha = 1;
+    s->eps = 1e-3;
+    s->mode = VEBS_VE_MODE_CLOSING_RELATIVE;
+    s->mean_edge = target_rest->mean_edge_length;
+    s->state = VEBS__SOLVER_NOT_ASSEMBLED;
+    int32_t status = prepare(s);
+    if (status != VEBS_OK) {
+        solver_free(s);
+        return status;
+    }
+    *out = s;
+    return VEBS_OK;
+}
+
+VEBS_API void vebs_solver_destroy(vebs_solver *solver)
+{
+    if (solver && vebs__ref_dec(&solver->refs))
+        solver_free(solver);
+}
+
+/* ---- Settings -------------------------------------------------------------------------------- */
+
+static void mark_stale(vebs_solver *s)
+{
+    if (s->state == VEBS__SOLVER_ASSEMBLED)
+        s->state = VEBS__SOLVER_STALE;
+}
+
+VEBS_API int32_t vebs_solver_bounds_f64(int32_t key, double *min_value, double *max_value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(min_value);
+    VEBS__CHECK_NULL(max_value);
+    if (key != VEBS_SOLVER_ALPHA && key != VEBS_SOLVER_EPS)
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_bounds_f64: no real parameter with key %d", key);
+    *min_value = 0;
+    *max_value = PARAMETER_MAX;
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_solver_set_f64(vebs_solver *solver, int32_t key, double value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    double *field = key == VEBS_SOLVER_ALPHA ? &solver->alpha : key == VEBS_SOLVER_EPS ? &solver->eps : NULL;
+    const char *name = key == VEBS_SOLVER_ALPHA ? "VEBS_SOLVER_ALPHA" : "VEBS_SOLVER_EPS";
+    if (field == NULL)
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_set_f64: no real parameter with key %d", key);
+    if (!isfinite(value))
+        return vebs__fail(VEBS_ERROR_NON_FINITE, "%s must be finite", name);
+    if (value < 0 || value > PARAMETER_MAX)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s must be in [0, %g], got %g", name, PARAMETER_MAX, value);
+    if (*field != value) {
+        *field = value;
+        mark_stale(solver);
+    }
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    if (key != VEBS_SOLVER_VE_MODE)
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_set_i32: no integer parameter with key %d", key);
+    if (value < VEBS_VE_MODE_GRADIENT || value > VEBS_VE_MODE_CLOSING_RELATIVE)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                          "VEBS_SOLVER_VE_MODE must be VEBS_VE_MODE_GRADIENT (1), _SOURCE_RELATIVE (2) or "
+                          "_CLOSING_RELATIVE (3), got %d",
+                          value);
+    solver->mode = value;
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_solver_get_f64(const vebs_solver *solver, int32_t key, double *value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    VEBS__CHECK_NULL(value);
+    switch (key) {
+    case VEBS_SOLVER_ALPHA: *value = solver->alpha; return VEBS_OK;
+    case VEBS_SOLVER_EPS: *value = solver->eps; return VEBS_OK;
+    default: return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_get_f64: no real parameter with key %d", key);
+    }
+}
+
+VEBS_API int32_t vebs_solver_get_i32(const vebs_solver *solver, int32_t key, int32_t *value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    VEBS__CHECK_NULL(value);
+    switch (key) {
+    case VEBS_SOLVER_VE_MODE: *value = solver->mode; return VEBS_OK;
+    case VEBS_SOLVER_ASSEMBLED: *value = solver->state == VEBS__SOLVER_ASSEMBLED; return VEBS_OK;
+    default:
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_get_i32: no integer parameter or query with key %d",
+                          key);
+    }
+}
+
+VEBS_API int32_t vebs_solver_get_i64(const vebs_solver *solver, int32_t key, int64_t *value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    VEBS__CHECK_NULL(value);
+    const vebs__system *sys = solver->system;
+    switch (key) {
+    case VEBS_SOLVER_DEGENERATE_TRIANGLE_COUNT: *value = solver->excluded_count; return VEBS_OK;
+    case VEBS_SOLVER_VEDGE_COUNT: *value = sys ? sys->edge_count : solver->vedge_count; return VEBS_OK;
+    case VEBS_SOLVER_UNKNOWN_COUNT: *value = sys ? sys->unknown_count : 0; return VEBS_OK;
+    case VEBS_SOLVER_NONZERO_COUNT:
+        *value = sys && sys->factor ? vebs__cholmod_nonzeros(sys->factor) : 0;
+        return VEBS_OK;
+    default: return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_get_i64: no query with key %d", key);
+    }
+}
+
+VEBS_API int32_t vebs_solver_copy_triangle_flags(const vebs_solver *solver, uint8_t *out, uint32_t capacity)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    VEBS__CHECK_NULL(out);
+    uint32_t m = solver->target->topo->triangle_count;
+    if (capacity < m)
+        return vebs__fail(VEBS_ERROR_BUFFER_TOO_SMALL,
+                          "vebs_solver_copy_triangle_flags: the target's %u triangles do not fit in %u", m, capacity);
+    for (uint32_t t = 0; t < m; t++)
+        out[t] = solver->target_weight[t] == 0;
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_solver_set_vedges(vebs_solver *solver, const vebs_vedges *ve)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    vebs_context *ctx = solver->ctx;
+    uint32_t *pairs = NULL;
+    uint32_t count = 0;
+    if (ve) {
+        const vebs_mesh *mesh = vebs__vedges_mesh(ve);
+        if (!vebs__same_topology(mesh, solver->target))
+            return vebs__fail(VEBS_ERROR_MISMATCH,
+                              "vebs_solver_set_vedges: the virtual edges were made on a mesh of %u vertices and "
+                              "%u triangles that does not share the target rest's topology",
+                              mesh->topo->vertex_count, mesh->topo->triangle_count);
+        int64_t edges = 0;
+        int32_t status = vebs_vedges_get_i64(ve, VEBS_VE_EDGE_COUNT, &edges);
+        if (status != VEBS_OK)
+            return status;
+        count = (uint32_t)edges;
+        pairs = vebs__malloc_array(ctx, 2 * (size_t)(count ? count : 1), sizeof *pairs);
+        if (pairs == NULL)
+            return vebs__out_of_memory("the solver's copy of the virtual edges");
+        if (count && (status = vebs_vedges_copy_pairs(ve, pairs, count)) != VEBS_OK) {
+            vebs__free(ctx, pairs);
+            return status;
+        }
+    }
+    vebs__free(ctx, solver->vedges);
+    solver->vedges = pairs;
+    solver->vedge_count = count;
+    mark_stale(solver);
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_solver_set_pins(vebs_solver *solver, const uint32_t *vertices, uint32_t count)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    if (count > 0 && vertices == NULL)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "vebs_solver_set_pins: vertices is NULL but count is %u", count);
+    vebs_context *ctx = solver->ctx;
+    uint32_t n = solver->target->topo->vertex_count;
+    if (count > n)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "vebs_solver_set_pins: %u pins but the target has %u vertices",
+                          count, n);
+    uint32_t *pins = vebs__malloc_array(ctx, count ? count : 1, sizeof *pins);
+    uint32_t *seen = vebs__malloc_array(ctx, n, sizeof *seen);
+    int32_t status = VEBS_OK;
+    if (!pins || !seen)
+        status = vebs__out_of_memory("the pins");
+    for (uint32_t v = 0; status == VEBS_OK && v < n; v++)
+        seen[v] = UINT32_MAX;
+    for (uint32_t i = 0; status == VEBS_OK && i < count; i++) {
+        uint32_t v = vertices[i];
+        if (v >= n)
+            status = vebs__fail(VEBS_ERROR_OUT_OF_RANGE, "pin %u is vertex %u, but the target has %u vertices", i, v, n);
+        else if (seen[v] != UINT32_MAX)
+            status = vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "vertex %u is pinned twice (pins %u and %u)", v, seen[v], i);
+        else
+            seen[v] = i, pins[i] = v;
+    }
+    vebs__free(ctx, seen);
+    if (status != VEBS_OK) {
+        vebs__free(ctx, pins);
+        return status;
+    }
+    vebs__free(ctx, solver->pins);
+    solver->pins = pins;
+    solver->pin_count = count;
+    mark_stale(solver);
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_solver_assemble(vebs_solver *solver)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    /* With every triangle left out the transfer term is empty and a solve would only copy the source
+     * displacements through the anchor: refused rather than returned as a result with a warning. */
+    if (solver->excluded_count == solver->target->topo->triangle_count)
+        return vebs__fail(VEBS_ERROR_EMPTY,
+                          "all %u target triangles have a degenerate rest frame (or only degenerate source "
+                          "partners): nothing is left to transfer",
+                          solver->excluded_count);
+    vebs__system *sys = NULL;
+    int32_t status = vebs__assemble(solver, &sys);
+    if (status != VEBS_OK)
+        return status;
+    vebs__system_free(solver->ctx, solver->system);
+    solver->system = sys;
+    solver->state = VEBS__SOLVER_ASSEMBLED;
+    if (solver->excluded_count > 0)
+        return vebs__fail(VEBS_WARNING_DEGENERATE,
+                          "%u target triangles have a degenerate rest frame (or only degenerate source "
+                          "partners) and were left out of the transfer term (vebs_solver_copy_triangle_flags)",
+                          solver->excluded_count);
+    return VEBS_OK;
+}
+
+/* ---- Solves ---------------------------------------------------------------------------------- */
+
+typedef struct {
+    uint32_t shape_count;
+    const double *gradients;          /* NULL, or 9 per target triangle per shape */
+    const unsigned char *source;
+    uint64_t source_shape_stride;
+    uint32_t source_stride;
+    int32_t source_type;
+    const double *pins;               /* NULL, or 3 per pin per shape */
+    unsigned char *out;
+    uint64_t out_shape_stride;
+    uint32_t out_stride;
+    int32_t out_type;
+    int report_progress;
+} solve_request;
+
+static int32_t check_request(const vebs_solver *s, const solve_request *r, uint32_t source_count,
+                             uint32_t out_capacity, uint32_t gradient_triangles)
+{
+    if (s->state == VEBS__SOLVER_NOT_ASSEMBLED)
+        return vebs__fail(VEBS_ERROR_NOT_ASSEMBLED, "the solver is not assembled: call vebs_solver_assemble first");
+    if (s->state == VEBS__SOLVER_STALE)
+        return vebs__fail(VEBS_ERROR_STALE, "alpha, eps, the virtual edges or the pins changed since the last "
+                                            "vebs_solver_assemble: assemble again");
+    uint32_t ns = s->source->topo->vertex_count, nt = s->target->topo->vertex_count;
+    int32_t status = vebs__check_positions(r->source, source_count, r->source_stride, r->source_type,
+                                           "source positions");
+    if (status == VEBS_OK)
+        status = vebs__check_positions(r->out, out_capacity, r->out_stride, r->out_type, "output positions");
+    if (status != VEBS_OK)
+        return status;
+    if (r->source == NULL || r->out == NULL)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "source and output positions must not be NULL");
+    if (source_count != ns)
+        return vebs__fail(VEBS_ERROR_MISMATCH, "%u source positions given, but the source rest has %u vertices",
+                          source_count, ns);
+    if (out_capacity < nt)
+        return vebs__fail(VEBS_ERROR_BUFFER_TOO_SMALL, "the output holds %u vertices, the target has %u",
+                          out_capacity, nt);
+    if (r->gradients && gradient_triangles != s->target->topo->triangle_count)
+        return vebs__fail(VEBS_ERROR_MISMATCH, "gradients for %u triangles given, but the target has %u",
+                          gradient_triangles, s->target->topo->triangle_count);
+    uint64_t element = r->out_type == VEBS_TYPE_FLOAT32 ? 4 : 8;
+    if (r->shape_count > 1 && r->out_shape_stride < (uint64_t)(nt - 1) * r->out_stride + 3 * element)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                          "the output shape stride %llu bytes is smaller than one shape's %u vertices",
+                          (unsigned long long)r->out_shape_stride, nt);
+    return VEBS_OK;
+}
+
+/* Per-call buffers: nothing is shared between calls, so calls may run at once on one solver. */
+typedef struct {
+    double *source;     /* one shape's source positions (ns * 3) */
+    double *displacement; /* the same minus the source rest */
+    double *b;          /* right-hand sides: unknowns x 3 columns per shape of a chunk */
+    double *pins;       /* pin values of the chunk's shapes (3 per pin per shape) */
+    double *result;     /* one shape's target positions (nt * 3) */
+    vebs__rhs_scratch rhs;
+    vebs__cholmod_work *work;
+} solve_buffers;
+
+static void free_buffers(const vebs_solver *s, solve_buffers *w)
+{
+    vebs__free(s->ctx, w->source);
+    vebs__free(s->ctx, w->displacement);
+    vebs__free(s->ctx, w->b);
+    vebs__free(s->ctx, w->pins);
+    vebs__free(s->ctx, w->result);
+    vebs__rhs_scratch_free(s, &w->rhs);
+    vebs__cholmod_work_destroy(w->work);
+    memset(w, 0, sizeof *w);
+}
+
+static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers *w)
+{
+    const vebs__system *sys = s->system;
+    memset(w, 0, sizeof *w);
+    size_t columns = 3 * (size_t)chunk;
+    w->source = vebs__malloc_array(s->ctx, 3 * (size_t)s->source->topo->vertex_count, sizeof(double));
+    w->displacement = vebs__malloc_array(s->ctx, 3 * (size_t)s->source->topo->vertex_count, sizeof(double));
+    w->b = vebs__malloc_array(s->ctx, columns * (sys->unknown_count ? sys->unknown_count : 1), sizeof(double));
+    w->pins = vebs__malloc_array(s->ctx, columns * (s->pin_count ? s->pin_count : 1), sizeof(double));
+    w->result = vebs__malloc_array(s->ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
+    int32_t status = VEBS_OK;
+    if (!w->source || !w->displacement || !w->b || !w->pins || !w->result)
+        status = vebs__out_of_memory("a solve's buffers");
+    if (status == VEBS_OK)
+        status = vebs__rhs_scratch_alloc(s, sys, &w->rhs);
+    if (status == VEBS_OK && sys->factor)
+        status = vebs__cholmod_work_create(sys->factor, &w->work);
+    if (status != VEBS_OK)
+        free_buffers(s, w);
+    return status;
+}
+
+/* Loads shape `index`: source positions (checked finite), given gradients (checked finite) and pin
+ * values (given, checked finite, or the defaults) into `pins`. */
+static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t index, solve_buffers *w,
+                          double *pins, vebs__shape *shape)
+{
+    uint32_t ns = s->source->topo->vertex_count, m = s->target->topo->triangle_count;
+    char name[64];
+    snprintf(name, sizeof name, "shape %u: source positions", index);
+    int32_t status = vebs__import_positions(r->source + index * r->source_shape_stride, ns, r->source_stride,
+                                            r->source_type, w->source, name);
+    if (status != VEBS_OK)
+        return status;
+    for (size_t i = 0; i < 3 * (size_t)ns; i++)
+        w->displacement[i] = w->source[i] - s->source->positions[i];
+    shape->source = w->source;
+    shape->displacement = w->displacement;
+    shape->gradients = r->gradients ? r->gradients + 9 * (size_t)m * index : NULL;
+    shape->pins = pins;
+    if (shape->gradients)
+        for (size_t i = 0; i < 9 * (size_t)m; i++)
+            if (!isfinite(shape->gradients[i]))
+                return vebs__fail(VEBS_ERROR_NON_FINITE, "shape %u: the gradient of target triangle %zu is not finite",
+                                  index, i / 9);
+    for (uint32_t p = 0; p < s->pin_count; p++) {
+        if (r->pins == NULL) {
+            vebs__default_pin(s, w->displacement, s->pins[p], pins + 3 * (size_t)p);
+            continue;
+        }
+        const double *given = r->pins + 3 * ((size_t)index * s->pin_count + p);
+        for (int c = 0; c < 3; c++) {
+            if (!isfinite(given[c]))
+                return vebs__fail(VEBS_ERROR_NON_FINITE, "shape %u: the position of pin %u (vertex %u) is not finite",
+                                  index, p, s->pins[p]);
+            pins[3 * (size_t)p + c] = given[c];
+        }
+    }
+    return VEBS_OK;
+}
+
+/* Unknowns from the solution columns (x = x0 + u), pinned vertices from their values; every coordinate
+ * must be finite (VEBS_ERROR_NUMERICAL otherwise, before anything of this shape is written). */
+static int32_t store_shape(const vebs_solver *s, const solve_request *r, uint32_t index, const double *x,
+                           size_t column_stride, const double *pins, double *result)
+{
+    const vebs__system *sys = s->system;
+    uint32_t nt = s->target->topo->vertex_count;
+    for (uint32_t v = 0; v < nt; v++) {
+        uint32_t u = sys->unknown_of[v];
+        for (int c = 0; c < 3; c++) {
+            double value = u != UINT32_MAX ? s->target->positions[3 * (size_t)v + c] + x[u + c * column_stride] : 0;
+            result[3 * (size_t)v + c] = value;
+            if (!isfinite(value))
+                return vebs__fail(VEBS_ERROR_NUMERICAL,
+                                  "shape %u: the solution at target vertex %u is not finite (are the source "
+                                  "positions or gradients of extreme magnitude?)",
+                                  index, v);
+        }
+    }
+    for (uint32_t p = 0; p < s->pin_count; p++)
+        memcpy(result + 3 * (size_t)s->pins[p], pins + 3 * (size_t)p, 3 * sizeof *result);
+    vebs__export_positions(result, nt, r->out + index * r->out_shape_stride, r->out_stride, r->out_type);
+    return VEBS_OK;
+}
+
+static int32_t solve_shapes(const vebs_solver *s, const solve_request *r)
+{
+    const vebs__system *sys = s->system;
+    size_t unknowns = sys->unknown_count;
+    uint32_t chunk = r->shape_count < BATCH_CHUNK ? r->shape_count : BATCH_CHUNK;
+    solve_buffers w;
+    int32_t status = alloc_buffers(s, chunk, &w);
+    for (uint32_t first = 0; status == VEBS_OK && first < r->shape_count; first += chunk) {
+        uint32_t count = r->shape_count - first < chunk ? r->shape_count - first : chunk;
+        for (uint32_t j = 0; status == VEBS_OK && j < count; j++) {
+            vebs__shape shape;
+            double *pins = w.pins + 3 * (size_t)s->pin_count * j;
+            status = load_shape(s, r, first + j, &w, pins, &shape);
+            if (status == VEBS_OK)
+                vebs__rhs(s, sys, &shape, &w.rhs, w.b + 3 * unknowns * j, unknowns);
+        }
+        const double *x = w.b;
+        if (status == VEBS_OK && unknowns > 0)
+            status = vebs__cholmod_solve(w.work, w.b, 3 * count, &x);
+        for (uint32_t j = 0; status == VEBS_OK && j < count; j++)
+            status = store_shape(s, r, first + j, x + 3 * unknowns * j, unknowns,
+                                 w.pins + 3 * (size_t)s->pin_count * j, w.result);
+        if (status == VEBS_OK && r->report_progress)
+            status = vebs__progress(s->ctx, VEBS_STAGE_SOLVE, (double)(first + count) / r->shape_count);
+    }
+    free_buffers(s, &w);
+    return status;
+}
+
+VEBS_API int32_t vebs_solver_solve(const vebs_solver *solver, const void *source_positions, uint32_t source_count,
+                                   uint32_t source_stride, int32_t source_type, const double *pin_positions,
+                                   void *out, uint32_t out_capacity, uint32_t out_stride, int32_t out_type)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    solve_request r = {1, NULL, source_positions, 0, source_stride, source_type, pin_positions,
+                       out, 0, out_stride, out_type, 0};
+    int32_t status = check_request(solver, &r, source_count, out_capacity, 0);
+    return status == VEBS_OK ? solve_shapes(solver, &r) : status;
+}
+
+VEBS_API int32_t vebs_solver_solve_batch(const vebs_solver *solver, uint32_t shape_count,
+                                         const void *source_positions, uint32_t source_count,
+                                         uint64_t source_shape_stride, uint32_t source_stride, int32_t source_type,
+                                         const double *pin_positions, void *out, uint32_t out_capacity,
+                                         uint64_t out_shape_stride, uint32_t out_stride, int32_t out_type)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    solve_request r = {shape_count, NULL, source_positions, source_shape_stride, source_stride, source_type,
+                       pin_positions, out, out_shape_stride, out_stride, out_type, 1};
+    if (shape_count == 0)
+        return VEBS_OK;
+    int32_t status = check_request(solver, &r, source_count, out_capacity, 0);
+    return status == VEBS_OK ? solve_shapes(solver, &r) : status;
+}
+
+VEBS_API int32_t vebs_solver_solve_gradients(const vebs_solver *solver, uint32_t shape_count,
+                                             const double *gradients, uint32_t triangle_count,
+                                             const void *source_positions, uint32_t source_count,
+                                             uint64_t source_shape_stride, uint32_t source_stride,
+                                             int32_t source_type, const double *pin_positions, void *out,
+                                             uint32_t out_capacity, uint64_t out_shape_stride, uint32_t out_stride,
+                                             int32_t out_type)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    VEBS__CHECK_NULL(gradients);
+    solve_request r = {shape_count, gradients, source_positions, source_shape_stride, source_stride, source_type,
+                       pin_positions, out, out_shape_stride, out_stride, out_type, 1};
+    if (shape_count == 0)
+        return VEBS_OK;
+    int32_t status = check_request(solver, &r, source_count, out_capacity, triangle_count);
+    return status == VEBS_OK ? solve_shapes(solver, &r) : status;
+}

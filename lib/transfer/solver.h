@@ -1,0 +1,103 @@
+/* The transfer solver's internals, shared by assembly.c (the normal equations: matrix once, right-hand
+ * side per shape) and solver.c (the handle, its settings, and the solves). docs/energy.md states the
+ * energy; the comments in assembly.c derive each term. */
+#ifndef VEBS_SOLVER_H
+#define VEBS_SOLVER_H
+
+#include "numeric/cholmod_factor.h"
+#include "corr/corr.h"
+
+#define VEBS__SOLVER_NOT_ASSEMBLED 0
+#define VEBS__SOLVER_ASSEMBLED 1
+#define VEBS__SOLVER_STALE 2
+
+/* What assembly fixes until the next assembly: the unknowns, the factorized matrix, and the data the
+ * right-hand side needs that depends on the settings (pins, virtual edges, weights). */
+typedef struct vebs__system {
+    uint32_t unknown_count;
+    uint32_t *unknown_of;     /* per target vertex: its unknown (row), or UINT32_MAX when pinned */
+    uint32_t *vertex_of;      /* per unknown: its target vertex */
+    /* Matrix entries between unknown r and pinned vertices, moved to the right-hand side:
+     * [pin_start[r], pin_start[r+1]) index pin_slot (position in the pin list) and pin_value. */
+    uint32_t *pin_start;
+    uint32_t *pin_slot;
+    double *pin_value;
+    /* Virtual edges in the system (a, b), with weight alpha / |e0|^2, and per target vertex the
+     * edges at it: vertex_edges[vertex_edge_start[v] ..] = 2 * e + (0 if v is a, 1 if v is b). */
+    uint32_t edge_count;
+    uint32_t *edges;
+    double *edge_weight;
+    uint32_t *vertex_edge_start;
+    uint32_t *vertex_edges;
+    double anchor_weight;     /* eps / h^2 */
+    vebs__cholmod *factor;    /* NULL when every vertex is pinned */
+} vebs__system;
+
+struct vebs_solver {
+    int32_t refs;
+    vebs_context *ctx;
+    vebs_mesh *source;        /* retained: source rest */
+    vebs_mesh *target;        /* retained: target rest */
+    vebs_corr *corr;          /* retained */
+    /* Settings. */
+    double alpha, eps;
+    int32_t mode;
+    uint32_t pin_count;
+    uint32_t *pins;           /* target vertices, in the order given */
+    uint32_t vedge_count;
+    uint32_t *vedges;         /* 2 per edge: the pairs given by vebs_solver_set_vedges */
+    /* Fixed at creation from the rest meshes and the correspondence. */
+    double *source_inverse;   /* V^-1 of every source rest triangle (9 each) */
+    double *source_fourth;    /* the third column v4 - v1 of every source rest frame (3 each) */
+    uint8_t *source_degenerate;
+    double *target_operator;  /* q1, q2, q3 of every target triangle (9 each; gradients.h) */
+    double *target_weight;    /* k_t: valid pairs on target triangle t (0: left out) */
+    uint32_t *pair_start;     /* per target triangle: its valid pairs' sources, */
+    uint32_t *pair_source;    /* pair_source[pair_start[t] .. pair_start[t+1]) */
+    double *pair_operator;    /* per valid pair: W = V_s^-1 Q_t^T (9 each; Q_t^T for identity pairs) */
+    double *rest_points;      /* p_v: every target vertex's corresponding point on the source rest */
+    uint32_t *corner_start;   /* target vertex -> triangle corners (incidence.h) */
+    uint32_t *corners;
+    double mean_edge;         /* h: mean target rest edge length */
+    uint32_t excluded_count;  /* target triangles left out of the transfer term */
+    int32_t state;            /* VEBS__SOLVER_* */
+    vebs__system *system;     /* when assembled (or stale) */
+};
+
+/* Builds and factorizes the normal equations for the solver's current settings; on success the
+ * solver's system is replaced. Reports progress in VEBS_STAGE_ASSEMBLE. */
+int32_t vebs__assemble(vebs_solver *solver, vebs__system **out);
+void vebs__system_free(vebs_context *ctx, vebs__system *system);
+
+/* Inputs of one shape's right-hand side. */
+typedef struct vebs__shape {
+    const double *source;       /* deformed source positions, packed xyz */
+    const double *displacement; /* the same minus the source rest positions */
+    const double *gradients;    /* NULL, or 9 per target triangle in place of the source's */
+    const double *pins;         /* 3 per pin: the pinned vertices' positions */
+} vebs__shape;
+
+/* Per-call scratch of a right-hand side: sized by vebs__rhs_scratch_alloc for the current mode. */
+typedef struct vebs__rhs_scratch {
+    double *corner_terms;     /* transfer term per triangle corner (3 per corner, corner 3t + i) */
+    double *gradient_offsets; /* D_t = R_t - k_t I (9 per target triangle): the gradient mode only */
+    double *edge_offsets;     /* g_e - e0 (3 per system edge) */
+} vebs__rhs_scratch;
+int32_t vebs__rhs_scratch_alloc(const vebs_solver *solver, const vebs__system *system, vebs__rhs_scratch *s);
+void vebs__rhs_scratch_free(const vebs_solver *solver, vebs__rhs_scratch *s);
+
+/* D_t = R_t - k_t I for every target triangle: R_t the sum of S over t's pairs (or k_t G_t for given
+ * gradients), 9 per target triangle. */
+void vebs__gradient_offsets(const vebs_solver *solver, const vebs__shape *shape, double *offsets);
+/* g_e - e0 for every virtual edge of the system, for the solver's mode (3 per edge); the gradient mode
+ * reads D_t from `gradient_offsets`. */
+void vebs__vedge_offsets(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
+                         double *gradient_offsets, double *offsets);
+/* b - H x0 for one shape (the system is solved for u = x - x0): column c (x, y, z) of the unknowns at
+ * b + c * column_stride. */
+void vebs__rhs(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
+               vebs__rhs_scratch *scratch, double *b, size_t column_stride);
+/* Default value of a pinned vertex v: its rest position plus its source point's displacement. */
+void vebs__default_pin(const vebs_solver *solver, const double *displacement, uint32_t v, double *xyz);
+
+#endif
