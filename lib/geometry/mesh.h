@@ -5,6 +5,8 @@
 
 #include "base/core.h"
 
+#include <math.h>
+
 typedef struct vebs_topology {
     int32_t refs;
     vebs_context *ctx;
@@ -47,6 +49,13 @@ int32_t vebs__mesh_with_positions(const vebs_mesh *base, const double *positions
 void vebs__mesh_retain(const vebs_mesh *mesh);
 /* Twice the area of triangle t, and its unnormalised normal (cross product) when n is not NULL. */
 double vebs__triangle_area2(const double *positions, const uint32_t *tri, double *n);
+/* |x_a - x_b|, the Euclidean distance between vertices a and b of packed positions. */
+static inline double vebs__vertex_distance(const double *positions, uint32_t a, uint32_t b)
+{
+    const double *x = positions + 3 * (size_t)a, *y = positions + 3 * (size_t)b;
+    double dx = x[0] - y[0], dy = x[1] - y[1], dz = x[2] - y[2];
+    return sqrt(dx * dx + dy * dy + dz * dz);
+}
 /* Nonzero when two meshes have the same topology (same object, or equal triangle lists). */
 int vebs__same_topology(const vebs_mesh *a, const vebs_mesh *b);
 

@@ -1,5 +1,5 @@
 /* Virtual edges: pairs of vertices that lie close in space but far apart along the surface (two layers
- * of a thin region), found by detection (vedges.c), thinned to a spacing (vedges_thin.c), or given by
+ * of a thin region), found by detection (vedges_detect.c), thinned to a spacing (vedges_thin.c), or given by
  * the host (vebs_vedges_from_pairs). Immutable once built, so solvers and threads may share a set. */
 #ifndef VEBS_VEDGES_H
 #define VEBS_VEDGES_H
@@ -51,7 +51,7 @@ int32_t vebs__vedges_thin_lists(vebs_context *ctx, const vebs_mesh *mesh, const 
                                 const uint32_t *list, const double *list_distance, double radius,
                                 uint32_t **pairs, double **lengths, uint32_t *count);
 
-/* The edges file (pairs_file.c) parsed from `size` bytes of `text` (need not end in a NUL) as
+/* The edges file (vedges_file.c) parsed from `size` bytes of `text` (need not end in a NUL) as
  * vebs_vedges_read does (ctx NULL: the default context); `name` stands for the file in messages.
  * The memory entry behind vebs_vedges_read, fuzzed by tests/fuzz/fuzz_edges.c. */
 int32_t vebs__vedges_parse(vebs_context *ctx, const vebs_mesh *mesh, const char *text, size_t size,
