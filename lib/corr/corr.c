@@ -1,9 +1,26 @@
 /* Correspondences: the struct every transfer reads, its validating builder, the identity
- * correspondence for source and target of one topology, and the public queries. */
+ * correspondence for source and target of one topology, and every public query (vebs_corr_get_*,
+ * vebs_corr_copy_*, vebs_corr_fitted_source), whichever builder made the correspondence. */
 #include "corr/corr.h"
 
 #include <math.h>
 #include <string.h>
+
+void vebs__corr_fit_free(vebs_context *ctx, vebs__corr_fit *fit)
+{
+    if (fit == NULL)
+        return;
+    vebs_mesh_destroy(fit->fitted);
+    vebs__free(ctx, fit);
+}
+
+static int32_t need_fit(const vebs_corr *corr, const char *what)
+{
+    if (corr->fit == NULL)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                          "%s: this correspondence was not made by vebs_corr_from_markers, so it has no fit", what);
+    return VEBS_OK;
+}
 
 static void corr_free(vebs_corr *c)
 {
@@ -148,10 +165,49 @@ VEBS_API int32_t vebs_corr_get_i64(const vebs_corr *corr, int32_t key, int64_t *
     vebs__clear_error();
     VEBS__CHECK_NULL(corr);
     VEBS__CHECK_NULL(value);
+    int32_t status;
     switch (key) {
     case VEBS_CORR_PAIR_COUNT: *value = corr->pair_count; return VEBS_OK;
-    default: return vebs__corr_fit_get_i64(corr, key, value);
+    case VEBS_CORR_IDENTITY_PAIR_COUNT: {
+        int64_t n = 0;
+        for (uint32_t i = 0; i < corr->pair_count; i++)
+            n += corr->pairs[2 * (size_t)i] == VEBS__CORR_IDENTITY_SOURCE;
+        *value = n;
+        return VEBS_OK;
     }
+    case VEBS_CORR_MATCHED_VERTEX_COUNT:
+    case VEBS_CORR_STEP_COUNT:
+    case VEBS_CORR_FACTORIZATION_COUNT:
+        if ((status = need_fit(corr, "vebs_corr_get_i64")) != VEBS_OK)
+            return status;
+        *value = key == VEBS_CORR_STEP_COUNT ? corr->fit->step_count
+                 : key == VEBS_CORR_MATCHED_VERTEX_COUNT ? corr->fit->matched_count
+                                                         : corr->fit->factorization_count;
+        return VEBS_OK;
+    default: return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_corr_get_i64: no query with key %d", key);
+    }
+}
+
+VEBS_API int32_t vebs_corr_get_f64(const vebs_corr *corr, int32_t key, double *value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(corr);
+    VEBS__CHECK_NULL(value);
+    if (key < VEBS_CORR_FIT_MEAN_DISTANCE || key > VEBS_CORR_CENTROID_THRESHOLD)
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_corr_get_f64: no query with key %d", key);
+    int32_t status = need_fit(corr, "vebs_corr_get_f64");
+    if (status != VEBS_OK)
+        return status;
+    const vebs__corr_fit *f = corr->fit;
+    switch (key) {
+    case VEBS_CORR_FIT_MEAN_DISTANCE: *value = f->mean_distance; break;
+    case VEBS_CORR_FIT_RMS_DISTANCE: *value = f->rms_distance; break;
+    case VEBS_CORR_FIT_MAX_DISTANCE: *value = f->max_distance; break;
+    case VEBS_CORR_TARGET_MEAN_DISTANCE: *value = f->target_mean_distance; break;
+    case VEBS_CORR_TARGET_MAX_DISTANCE: *value = f->target_max_distance; break;
+    default: *value = f->threshold; break;
+    }
+    return VEBS_OK;
 }
 
 VEBS_API int32_t vebs_corr_copy_pairs(const vebs_corr *corr, uint32_t *out, uint32_t capacity)
@@ -163,5 +219,36 @@ VEBS_API int32_t vebs_corr_copy_pairs(const vebs_corr *corr, uint32_t *out, uint
         return vebs__fail(VEBS_ERROR_BUFFER_TOO_SMALL, "vebs_corr_copy_pairs: %u pairs do not fit in %u",
                           corr->pair_count, capacity);
     memcpy(out, corr->pairs, 2 * (size_t)corr->pair_count * sizeof *out);
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_corr_copy_vertex_points(const vebs_corr *corr, uint32_t *vertices, double *weights,
+                                              uint32_t capacity)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(corr);
+    VEBS__CHECK_NULL(vertices);
+    VEBS__CHECK_NULL(weights);
+    uint32_t nt = corr->target->topo->vertex_count;
+    if (capacity < nt)
+        return vebs__fail(VEBS_ERROR_BUFFER_TOO_SMALL,
+                          "vebs_corr_copy_vertex_points: the target has %u vertices, the buffers hold %u", nt,
+                          capacity);
+    memcpy(vertices, corr->point_vertices, 3 * (size_t)nt * sizeof *vertices);
+    memcpy(weights, corr->point_weights, 3 * (size_t)nt * sizeof *weights);
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_corr_fitted_source(const vebs_corr *corr, vebs_mesh **out)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(out);
+    *out = NULL;
+    VEBS__CHECK_NULL(corr);
+    int32_t status = need_fit(corr, "vebs_corr_fitted_source");
+    if (status != VEBS_OK)
+        return status;
+    vebs__mesh_retain(corr->fit->fitted);
+    *out = corr->fit->fitted;
     return VEBS_OK;
 }

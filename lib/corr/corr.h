@@ -14,7 +14,14 @@
  * floating. */
 #define VEBS__CORR_IDENTITY_SOURCE UINT32_MAX
 
-typedef struct vebs__corr_fit vebs__corr_fit;
+/* The fit behind a marker correspondence (corr_markers.c), kept with it for its queries. */
+typedef struct vebs__corr_fit {
+    vebs_mesh *fitted; /* the source rest deformed onto the target */
+    uint32_t matched_count, step_count, factorization_count;
+    double mean_distance, rms_distance, max_distance;
+    double target_mean_distance, target_max_distance;
+    double threshold;
+} vebs__corr_fit;
 
 struct vebs_corr {
     int32_t refs;
@@ -41,9 +48,8 @@ int32_t vebs__corr_build(vebs_context *ctx, const vebs_mesh *source, const vebs_
 /* The corresponding source point of target vertex v in `source_positions` (packed xyz). */
 void vebs__corr_point(const vebs_corr *corr, const double *source_positions, uint32_t v, double *xyz);
 
-/* The fit's record (corr_markers.c): freed with the correspondence; queries beyond the pair count. */
+/* Frees the fit's record (NULL: nothing), as the correspondence does with its own. */
 void vebs__corr_fit_free(vebs_context *ctx, vebs__corr_fit *fit);
-int32_t vebs__corr_fit_get_i64(const vebs_corr *corr, int32_t key, int64_t *value);
 
 /* A marker file (markers.c) parsed from `size` bytes of `text` (need not end in a NUL) as
  * vebs_markers_read does; `name` stands for the file in messages. The memory entry behind

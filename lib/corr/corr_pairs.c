@@ -418,20 +418,3 @@ VEBS_API int32_t vebs_corr_from_pairs(vebs_context *ctx, const vebs_mesh *source
     vebs__free(ctx, all), vebs__free(ctx, covered), vebs__free(ctx, vertices), vebs__free(ctx, weights);
     return status;
 }
-
-VEBS_API int32_t vebs_corr_copy_vertex_points(const vebs_corr *corr, uint32_t *vertices, double *weights,
-                                              uint32_t capacity)
-{
-    vebs__clear_error();
-    VEBS__CHECK_NULL(corr);
-    VEBS__CHECK_NULL(vertices);
-    VEBS__CHECK_NULL(weights);
-    uint32_t nt = corr->target->topo->vertex_count;
-    if (capacity < nt)
-        return vebs__fail(VEBS_ERROR_BUFFER_TOO_SMALL,
-                          "vebs_corr_copy_vertex_points: the target has %u vertices, the buffers hold %u", nt,
-                          capacity);
-    memcpy(vertices, corr->point_vertices, 3 * (size_t)nt * sizeof *vertices);
-    memcpy(weights, corr->point_weights, 3 * (size_t)nt * sizeof *weights);
-    return VEBS_OK;
-}
