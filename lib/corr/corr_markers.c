@@ -25,6 +25,7 @@
 #include "corr/corr_pairs.h"
 #include "geometry/edge_triangles.h"
 #include "geometry/gradients.h"
+#include "geometry/normals.h"
 #include "base/parallel.h"
 
 #include <math.h>

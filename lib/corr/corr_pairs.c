@@ -6,6 +6,7 @@
 #include "geometry/closest_point.h"
 #include "geometry/edge_triangles.h"
 #include "geometry/incidence.h"
+#include "geometry/normals.h"
 #include "base/parallel.h"
 #include "geometry/spatial_grid.h"
 
@@ -19,20 +20,6 @@ static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1]
 static void triangle_normal(const double *p, const uint32_t *tri, double *n)
 {
     vebs__triangle_area2(p, tri, n);
-}
-
-void vebs__vertex_normals(const double *positions, uint32_t vertex_count, const uint32_t *triangles,
-                          uint32_t triangle_count, double *normals)
-{
-    memset(normals, 0, 3 * (size_t)vertex_count * sizeof *normals);
-    for (uint32_t t = 0; t < triangle_count; t++) {
-        const uint32_t *tri = triangles + 3 * (size_t)t;
-        double n[3];
-        triangle_normal(positions, tri, n);
-        for (int k = 0; k < 3; k++)
-            for (int c = 0; c < 3; c++)
-                normals[3 * (size_t)tri[k] + c] += n[c];
-    }
 }
 
 /* Centroids and test normals of a mesh's triangles (3 doubles each): n_t = (b - a) x (c - a), unless

@@ -7,10 +7,6 @@
 
 #include "corr/corr.h"
 
-/* Unnormalised area-weighted vertex normals: n_v = sum over the triangles at v of (b - a) x (c - a). */
-void vebs__vertex_normals(const double *positions, uint32_t vertex_count, const uint32_t *triangles,
-                          uint32_t triangle_count, double *normals);
-
 /* The triangle pairs between the source triangles (topology `source`, at `source_positions`) and the
  * target mesh's triangles: two triangles are compatible when their centroids are less than `threshold`
  * apart and their normals are within 90 degrees (n_s . n_t > 0). A fold-over, a triangle whose normal

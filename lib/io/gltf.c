@@ -14,6 +14,7 @@
 #include "io/gltf.h"
 
 #include "base/text.h"
+#include "geometry/normals.h"
 
 #include <float.h>
 #include <math.h>
@@ -79,21 +80,13 @@ static int32_t copy_name(vebs_context *ctx, const char *name, const char *what, 
 /* Normals                                                                                         */
 /* ---------------------------------------------------------------------------------------------- */
 
-/* Area-weighted vertex normals: n_v = N_v / |N_v| with N_v = sum over the triangles (a, b, c) around v
- * of (b - a) x (c - a), whose length is twice the triangle's area, so each triangle counts by its
- * area. Where N_v vanishes (an isolated vertex, or only collapsed triangles around it) the normal is
- * taken from `fallback` (the base mesh's normals) or, without one, +z: glTF requires unit normals. */
+/* Area-weighted unit vertex normals: n_v = N_v / |N_v| with N_v the sum vebs__vertex_normals gives
+ * (geometry/normals.h: each triangle around v counts by its area). Where N_v vanishes (an isolated
+ * vertex, or only collapsed triangles around it) the normal is taken from `fallback` (the base
+ * mesh's normals) or, without one, +z: glTF requires unit normals. */
 static void vertex_normals(const vebs_topology *t, const double *p, const double *fallback, double *out)
 {
-    memset(out, 0, 3 * (size_t)t->vertex_count * sizeof *out);
-    for (uint32_t f = 0; f < t->triangle_count; f++) {
-        const uint32_t *tri = t->triangles + 3 * (size_t)f;
-        double n[3];
-        vebs__triangle_area2(p, tri, n);
-        for (int k = 0; k < 3; k++)
-            for (int c = 0; c < 3; c++)
-                out[3 * (size_t)tri[k] + c] += n[c];
-    }
+    vebs__vertex_normals(p, t->vertex_count, t->triangles, t->triangle_count, out);
     for (uint32_t v = 0; v < t->vertex_count; v++) {
         double *n = out + 3 * (size_t)v;
         double length = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
