@@ -27,6 +27,7 @@
 #include "geometry/gradients.h"
 #include "geometry/normals.h"
 #include "base/parallel.h"
+#include "base/union_find.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -465,47 +466,33 @@ static void find_closest(fit_state *f)
 
 /* ---- Checks ------------------------------------------------------------------------------------ */
 
-static uint32_t find_root(uint32_t *parent, uint32_t v)
-{
-    while (parent[v] != v) {
-        parent[v] = parent[parent[v]];
-        v = parent[v];
-    }
-    return v;
-}
-
 /* Every part of the source joined through non-degenerate triangles needs a marker: the first solve
  * (no E_C) fixes each part's translation by its markers alone. */
 static int32_t check_parts_marked(fit_state *f)
 {
     vebs_context *ctx = f->ctx;
-    uint32_t *parent = vebs__malloc_array(ctx, f->n, sizeof *parent);
+    uint32_t *parent = vebs__union_find_create(ctx, f->n);
     uint8_t *marked = vebs__calloc(ctx, f->n, 1);
     if (!parent || !marked) {
         vebs__free(ctx, parent), vebs__free(ctx, marked);
         return vebs__out_of_memory("the fit's part check");
     }
-    for (uint32_t v = 0; v < f->n; v++)
-        parent[v] = v;
     for (uint32_t t = 0; t < f->m; t++) {
         if (f->degenerate[t])
             continue;
         const uint32_t *tri = f->source->topo->triangles + 3 * (size_t)t;
-        for (int k = 1; k < 3; k++) {
-            uint32_t a = find_root(parent, tri[0]), b = find_root(parent, tri[k]);
-            if (a != b)
-                parent[a > b ? a : b] = a < b ? a : b;
-        }
+        for (int k = 1; k < 3; k++)
+            vebs__union_find_unite(parent, tri[0], tri[k]);
     }
     for (uint32_t v = 0; v < f->n; v++)
         if (f->kind[v] == KIND_MARKER)
-            marked[find_root(parent, v)] = 1;
+            marked[vebs__union_find_root(parent, v)] = 1;
     int32_t status = VEBS_OK;
     for (uint32_t v = 0; v < f->n && status == VEBS_OK; v++)
-        if (f->kind[v] == KIND_FREE && !marked[find_root(parent, v)]) {
-            uint32_t size = 0, root = find_root(parent, v);
+        if (f->kind[v] == KIND_FREE && !marked[vebs__union_find_root(parent, v)]) {
+            uint32_t size = 0, root = vebs__union_find_root(parent, v);
             for (uint32_t w = v; w < f->n; w++)
-                size += find_root(parent, w) == root;
+                size += vebs__union_find_root(parent, w) == root;
             status = vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
                                 "vebs_corr_from_markers: the connected part of the source holding vertex %u (%u "
                                 "vertices) has no marker; give it one, or cut the source to its marked part "

@@ -1,6 +1,8 @@
 /* Mesh construction, validation and queries. */
 #include "geometry/mesh.h"
 
+#include "base/union_find.h"
+
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -34,15 +36,6 @@ static int compare_u64(const void *a, const void *b)
 {
     uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
     return (x > y) - (x < y);
-}
-
-static uint32_t find_root(uint32_t *parent, uint32_t v)
-{
-    while (parent[v] != v) {
-        parent[v] = parent[parent[v]];
-        v = parent[v];
-    }
-    return v;
 }
 
 /* Edges: every triangle side as a key (min << 32 | max), sorted; runs of equal keys are one edge, and
@@ -115,21 +108,16 @@ static int32_t build_components(vebs_topology *t)
     vebs_context *ctx = t->ctx;
     uint32_t n = t->vertex_count;
     t->components = vebs__malloc_array(ctx, n, sizeof *t->components);
-    uint32_t *parent = vebs__malloc_array(ctx, n, sizeof *parent);
+    uint32_t *parent = vebs__union_find_create(ctx, n);
     if (!t->components || !parent) {
         vebs__free(ctx, parent);
         return vebs__out_of_memory("mesh components");
     }
-    for (uint32_t v = 0; v < n; v++)
-        parent[v] = v;
-    for (uint32_t e = 0; e < t->edge_count; e++) {
-        uint32_t a = find_root(parent, t->edges[2 * e]), b = find_root(parent, t->edges[2 * e + 1]);
-        if (a != b)
-            parent[a < b ? b : a] = a < b ? a : b;
-    }
+    for (uint32_t e = 0; e < t->edge_count; e++)
+        vebs__union_find_unite(parent, t->edges[2 * e], t->edges[2 * e + 1]);
     uint32_t count = 0;
     for (uint32_t v = 0; v < n; v++) {
-        uint32_t r = find_root(parent, v);
+        uint32_t r = vebs__union_find_root(parent, v);
         t->components[v] = r == v ? count++ : t->components[r];
     }
     t->component_count = count;

@@ -23,6 +23,7 @@
 #include "geometry/gradients.h"
 #include "geometry/mesh.h"
 #include "base/parallel.h"
+#include "base/union_find.h"
 #include "transfer/solver.h"
 
 #include <math.h>
@@ -294,20 +295,6 @@ static int32_t collect_edges(vebs_context *ctx, const vebs_solver *s, vebs__syst
     return VEBS_OK;
 }
 
-static uint32_t find_root(uint32_t *parent, uint32_t v)
-{
-    while (parent[v] != v)
-        v = parent[v] = parent[parent[v]];
-    return v;
-}
-
-static void unite(uint32_t *parent, uint32_t a, uint32_t b)
-{
-    a = find_root(parent, a), b = find_root(parent, b);
-    if (a != b)
-        parent[a < b ? b : a] = a < b ? a : b;
-}
-
 /* Without the anchor (eps = 0) the energy leaves each connected part's translation free: a part is
  * the closure of the target vertices under included triangles and virtual edges, and it is fixed only
  * when it holds a pinned vertex. Reported before factorizing, naming a vertex of the free part. */
@@ -318,29 +305,27 @@ static int32_t check_determined(vebs_context *ctx, const vebs_solver *s, const v
         return VEBS_OK;
     const vebs_topology *topo = s->target->topo;
     uint32_t n = topo->vertex_count;
-    uint32_t *parent = vebs__malloc_array(ctx, n, sizeof *parent);
+    uint32_t *parent = vebs__union_find_create(ctx, n);
     uint8_t *fixed = vebs__calloc(ctx, n, 1);
     if (!parent || !fixed) {
         vebs__free(ctx, parent);
         vebs__free(ctx, fixed);
         return vebs__out_of_memory("the check for undetermined parts");
     }
-    for (uint32_t v = 0; v < n; v++)
-        parent[v] = v;
     for (uint32_t t = 0; t < topo->triangle_count; t++)
         if (s->target_weight[t] != 0) {
             const uint32_t *tri = topo->triangles + 3 * (size_t)t;
-            unite(parent, tri[0], tri[1]);
-            unite(parent, tri[0], tri[2]);
+            vebs__union_find_unite(parent, tri[0], tri[1]);
+            vebs__union_find_unite(parent, tri[0], tri[2]);
         }
     for (uint32_t e = 0; e < sys->edge_count; e++)
-        unite(parent, sys->edges[2 * (size_t)e], sys->edges[2 * (size_t)e + 1]);
+        vebs__union_find_unite(parent, sys->edges[2 * (size_t)e], sys->edges[2 * (size_t)e + 1]);
     for (uint32_t v = 0; v < n; v++)
         if (pin_slot_of[v] != UINT32_MAX)
-            fixed[find_root(parent, v)] = 1;
+            fixed[vebs__union_find_root(parent, v)] = 1;
     int32_t status = VEBS_OK;
     for (uint32_t v = 0; v < n && status == VEBS_OK; v++)
-        if (!fixed[find_root(parent, v)])
+        if (!fixed[vebs__union_find_root(parent, v)])
             status = vebs__fail(VEBS_ERROR_NOT_POSITIVE_DEFINITE,
                                 "with eps = 0 the part of the target holding vertex %u has no pinned vertex, "
                                 "so its position is undetermined: set VEBS_SOLVER_EPS > 0 or pin a vertex there",
