@@ -51,10 +51,4 @@ void vebs__corr_point(const vebs_corr *corr, const double *source_positions, uin
 /* Frees the fit's record (NULL: nothing), as the correspondence does with its own. */
 void vebs__corr_fit_free(vebs_context *ctx, vebs__corr_fit *fit);
 
-/* A marker file (markers.c) parsed from `size` bytes of `text` (need not end in a NUL) as
- * vebs_markers_read does; `name` stands for the file in messages. The memory entry behind
- * vebs_markers_read, fuzzed by tests/fuzz/fuzz_markers.c. */
-int32_t vebs__markers_parse(const char *text, size_t size, const char *name, uint32_t *out, uint32_t capacity,
-                            uint32_t *count);
-
 #endif

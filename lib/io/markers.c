@@ -1,6 +1,7 @@
 /* Marker files: one pair `source_vertex target_vertex` (0-based) per line; '#' starts a comment that runs
  * to the end of the line; blank lines are skipped. */
-#include "corr/corr.h"
+#include "io/markers.h"
+
 #include "base/text.h"
 
 /* A vertex index: a decimal integer from 0 to VEBS_MAX_ELEMENTS - 1 (meshes hold fewer vertices than

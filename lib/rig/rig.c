@@ -5,6 +5,7 @@
 #include "rig/rig.h"
 
 #include "geometry/local_frames.h"
+#include "numeric/lapack.h"
 #include "base/parallel.h"
 
 #include <cblas.h>
@@ -12,12 +13,6 @@
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
-
-/* LAPACK (OpenBLAS): Cholesky factorisation and solve of a symmetric positive definite system with
- * several right-hand sides. Fortran calling convention, with the hidden length of the character
- * argument that gfortran passes last. */
-extern void dposv_(const char *uplo, const int *n, const int *nrhs, double *a, const int *lda, double *b,
-                   const int *ldb, int *info, size_t uplo_length);
 
 /* Shapes per rebuild call: the solver's multi-right-hand-side solve takes 3 columns per shape, and
  * the gradients of a chunk take 9 doubles per target triangle per shape (60 MB for 16 shapes on the

@@ -10,7 +10,7 @@
 
 #include <string.h>
 
-#include "corr/corr.h"
+#include "io/markers.h"
 
 /* One index token [p, end): returns 0 and the value, or -1. */
 static int reference_index(const char *p, const char *end, uint32_t *out)
