@@ -399,7 +399,7 @@ static int32_t compress(fit_state *f)
 static int32_t assemble(fit_state *f)
 {
     vebs_context *ctx = f->ctx;
-    const vebs_topology *topo = f->source->topo;
+    const vebs__topology *topo = f->source->topo;
     uint32_t *edge_start, *edge_triangles;
     int32_t status = vebs__edge_triangles(ctx, topo, f->degenerate, &edge_start, &edge_triangles);
     if (status != VEBS_OK)

@@ -25,7 +25,7 @@ static void triangle_normal(const double *p, const uint32_t *tri, double *n)
 /* Centroids and test normals of a mesh's triangles (3 doubles each): n_t = (b - a) x (c - a), unless
  * n_t . s_t < 0 (or n_t = 0) for s_t the sum of the normals of the triangles sharing an edge with t: then
  * s_t. */
-static int32_t centroids_normals(vebs_context *ctx, const vebs_topology *topo, const double *p, double *centroids,
+static int32_t centroids_normals(vebs_context *ctx, const vebs__topology *topo, const double *p, double *centroids,
                                  double *normals)
 {
     uint32_t count = topo->triangle_count;
@@ -197,7 +197,7 @@ static uint32_t finish_pairs(uint32_t *pairs, uint32_t count, uint32_t target_tr
     return n;
 }
 
-int32_t vebs__corr_match_triangles(vebs_context *ctx, const vebs_topology *source, const double *source_positions,
+int32_t vebs__corr_match_triangles(vebs_context *ctx, const vebs__topology *source, const double *source_positions,
                                    const vebs_mesh *target, double threshold, uint32_t **pairs, uint32_t *pair_count)
 {
     *pairs = NULL;
@@ -307,7 +307,7 @@ int32_t vebs__corr_closest_points(vebs_context *ctx, const double *source_positi
 static int32_t points_from_pairs(vebs_context *ctx, const vebs_mesh *source, const vebs_mesh *target,
                                  const uint32_t *pairs, uint32_t pair_count, uint32_t *vertices, double *weights)
 {
-    const vebs_topology *ts = source->topo, *tt = target->topo;
+    const vebs__topology *ts = source->topo, *tt = target->topo;
     uint32_t nt = tt->vertex_count, mt = tt->triangle_count;
     int32_t status = vebs__corr_closest_points(ctx, source->positions, ts->triangles, ts->triangle_count, target,
                                                vertices, weights, NULL);

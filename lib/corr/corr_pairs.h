@@ -15,7 +15,7 @@
  * triangle, every target triangle its closest compatible source triangle (ties: lowest index); the
  * union is sorted by (target, source) without repeats, and each target triangle left without a pair
  * gets (VEBS__CORR_IDENTITY_SOURCE, t). `*pairs` (2 per pair) comes from the context's allocator. */
-int32_t vebs__corr_match_triangles(vebs_context *ctx, const vebs_topology *source, const double *source_positions,
+int32_t vebs__corr_match_triangles(vebs_context *ctx, const vebs__topology *source, const double *source_positions,
                                    const vebs_mesh *target, double threshold, uint32_t **pairs, uint32_t *pair_count);
 
 /* For every target vertex, its closest point on the source surface (at `source_positions`) among the

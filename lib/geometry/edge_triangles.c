@@ -3,7 +3,7 @@
 #include "geometry/edge_triangles.h"
 
 /* The id of edge (a, b), from a's neighbour list; UINT32_MAX when a == b (a collapsed corner). */
-static uint32_t edge_id(const vebs_topology *topo, uint32_t a, uint32_t b)
+static uint32_t edge_id(const vebs__topology *topo, uint32_t a, uint32_t b)
 {
     for (uint32_t i = topo->adjacency_start[a]; i < topo->adjacency_start[a + 1]; i++)
         if (topo->adjacency[i] == b)
@@ -13,7 +13,7 @@ static uint32_t edge_id(const vebs_topology *topo, uint32_t a, uint32_t b)
 
 /* Edge k of triangle t (corners k, k+1), or UINT32_MAX when it repeats an earlier edge of t or joins a
  * vertex to itself. */
-static uint32_t corner_edge(const vebs_topology *topo, uint32_t t, int k)
+static uint32_t corner_edge(const vebs__topology *topo, uint32_t t, int k)
 {
     const uint32_t *tri = topo->triangles + 3 * (size_t)t;
     uint32_t e = edge_id(topo, tri[k], tri[(k + 1) % 3]);
@@ -23,7 +23,7 @@ static uint32_t corner_edge(const vebs_topology *topo, uint32_t t, int k)
     return e;
 }
 
-int32_t vebs__edge_triangles(vebs_context *ctx, const vebs_topology *topo, const uint8_t *skip, uint32_t **start,
+int32_t vebs__edge_triangles(vebs_context *ctx, const vebs__topology *topo, const uint8_t *skip, uint32_t **start,
                              uint32_t **triangles)
 {
     *start = NULL;

@@ -10,7 +10,7 @@
  * increasing order, skipping the triangles whose `skip` byte is nonzero (`skip` may be NULL). A triangle
  * with a repeated vertex lists each distinct edge once. `start` gets edge_count + 1 entries,
  * `triangles` at most 3 * triangle_count, both from the context's allocator (the caller frees them). */
-int32_t vebs__edge_triangles(vebs_context *ctx, const vebs_topology *topo, const uint8_t *skip, uint32_t **start,
+int32_t vebs__edge_triangles(vebs_context *ctx, const vebs__topology *topo, const uint8_t *skip, uint32_t **start,
                              uint32_t **triangles);
 
 #endif

@@ -12,7 +12,7 @@
 
 int32_t vebs__edge_lengths(vebs_context *ctx, const vebs_mesh *mesh, double **out)
 {
-    const vebs_topology *t = mesh->topo;
+    const vebs__topology *t = mesh->topo;
     size_t entries = t->adjacency_start[t->vertex_count];
     double *length = vebs__malloc_array(ctx, entries, sizeof *length);
     if (length == NULL)

@@ -7,7 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-static void topology_free(vebs_topology *t)
+static void topology_free(vebs__topology *t)
 {
     if (t == NULL)
         return;
@@ -26,7 +26,7 @@ static void topology_free(vebs_topology *t)
     vebs__context_release(ctx);
 }
 
-static void topology_release(vebs_topology *t)
+static void topology_release(vebs__topology *t)
 {
     if (t && vebs__ref_dec(&t->refs))
         topology_free(t);
@@ -40,7 +40,7 @@ static int compare_u64(const void *a, const void *b)
 
 /* Edges: every triangle side as a key (min << 32 | max), sorted; runs of equal keys are one edge, and
  * the run length is the number of triangles on it (1 boundary, 2 manifold, more non-manifold). */
-static int32_t build_edges(vebs_topology *t)
+static int32_t build_edges(vebs__topology *t)
 {
     vebs_context *ctx = t->ctx;
     size_t sides = 3 * (size_t)t->triangle_count;
@@ -103,7 +103,7 @@ static int32_t build_edges(vebs_topology *t)
 }
 
 /* Components by union-find over the edges; ids in order of each component's lowest vertex. */
-static int32_t build_components(vebs_topology *t)
+static int32_t build_components(vebs__topology *t)
 {
     vebs_context *ctx = t->ctx;
     uint32_t n = t->vertex_count;
@@ -126,7 +126,7 @@ static int32_t build_components(vebs_topology *t)
 }
 
 /* Duplicate triangles: same vertex set as an earlier triangle (any order). */
-static int32_t count_duplicates(vebs_topology *t)
+static int32_t count_duplicates(vebs__topology *t)
 {
     vebs_context *ctx = t->ctx;
     uint32_t m = t->triangle_count;
@@ -160,7 +160,7 @@ static int32_t count_duplicates(vebs_topology *t)
 
 static int32_t build_topology(vebs_context *ctx, uint32_t n, const uint32_t *face_sizes,
                               uint32_t face_count, const uint32_t *indices, uint64_t index_count,
-                              vebs_topology **out)
+                              vebs__topology **out)
 {
     *out = NULL;
     if (face_count == 0)
@@ -200,7 +200,7 @@ static int32_t build_topology(vebs_context *ctx, uint32_t n, const uint32_t *fac
                               face_sizes ? "face" : "triangle", f, indices[i], n);
         }
 
-    vebs_topology *t = vebs__calloc(ctx, 1, sizeof *t);
+    vebs__topology *t = vebs__calloc(ctx, 1, sizeof *t);
     if (t == NULL)
         return vebs__out_of_memory("a mesh topology");
     t->refs = 1;
@@ -265,7 +265,7 @@ double vebs__triangle_area2(const double *p, const uint32_t *tri, double *n)
 /* Per-positions facts: bounds, mean edge length, degenerate triangles (area <= 1e-12 of the mean). */
 static void measure(vebs_mesh *m)
 {
-    const vebs_topology *t = m->topo;
+    const vebs__topology *t = m->topo;
     const double *p = m->positions;
     for (int c = 0; c < 3; c++)
         m->bounds_min[c] = INFINITY, m->bounds_max[c] = -INFINITY;
@@ -291,7 +291,7 @@ static void measure(vebs_mesh *m)
             m->degenerate_count++;
 }
 
-static int32_t mesh_on_topology(vebs_context *ctx, vebs_topology *topo, const double *positions,
+static int32_t mesh_on_topology(vebs_context *ctx, vebs__topology *topo, const double *positions,
                                 vebs_mesh **out)
 {
     uint32_t n = topo->vertex_count;
@@ -332,7 +332,7 @@ int32_t vebs__mesh_build(vebs_context *ctx, const double *positions, uint32_t ve
         if (!isfinite(positions[i]))
             return vebs__fail(VEBS_ERROR_NON_FINITE, "vertex %zu has a non-finite coordinate %c", i / 3,
                               "xyz"[i % 3]);
-    vebs_topology *topo;
+    vebs__topology *topo;
     int32_t status = build_topology(ctx, vertex_count, face_sizes, face_count, indices, index_count, &topo);
     if (status != VEBS_OK)
         return status;
@@ -468,7 +468,7 @@ VEBS_API int32_t vebs_mesh_subset(const vebs_mesh *mesh, const uint32_t *ranges,
     *out = NULL;
     VEBS__CHECK_NULL(mesh);
     VEBS__CHECK_NULL(ranges);
-    const vebs_topology *t = mesh->topo;
+    const vebs__topology *t = mesh->topo;
     vebs_context *ctx = mesh->ctx;
     if (range_count == 0)
         return vebs__fail(VEBS_ERROR_EMPTY, "vebs_mesh_subset: no vertex ranges given");
@@ -547,7 +547,7 @@ VEBS_API int32_t vebs_mesh_get_i64(const vebs_mesh *mesh, int32_t key, int64_t *
     vebs__clear_error();
     VEBS__CHECK_NULL(mesh);
     VEBS__CHECK_NULL(value);
-    const vebs_topology *t = mesh->topo;
+    const vebs__topology *t = mesh->topo;
     switch (key) {
     case VEBS_MESH_VERTEX_COUNT: *value = t->vertex_count; break;
     case VEBS_MESH_TRIANGLE_COUNT: *value = t->triangle_count; break;
@@ -628,7 +628,7 @@ VEBS_API int32_t vebs_mesh_copy_polygons(const vebs_mesh *mesh, uint32_t *face_s
     VEBS__CHECK_NULL(mesh);
     VEBS__CHECK_NULL(face_sizes);
     VEBS__CHECK_NULL(indices);
-    const vebs_topology *t = mesh->topo;
+    const vebs__topology *t = mesh->topo;
     int32_t status = vebs__check_capacity(size_capacity, t->polygon_count, "face sizes");
     if (status == VEBS_OK)
         status = vebs__check_capacity(index_capacity, t->polygon_index_count, "indices");

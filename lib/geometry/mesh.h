@@ -7,7 +7,7 @@
 
 #include <math.h>
 
-typedef struct vebs_topology {
+typedef struct vebs__topology {
     int32_t refs;
     vebs_context *ctx;
     uint32_t vertex_count;
@@ -27,12 +27,12 @@ typedef struct vebs_topology {
     uint32_t component_count;
     uint32_t *components;       /* per vertex, numbered in order of lowest vertex */
     uint32_t duplicate_count, nonmanifold_count, isolated_count, boundary_count;
-} vebs_topology;
+} vebs__topology;
 
 struct vebs_mesh {
     int32_t refs;
     vebs_context *ctx;
-    vebs_topology *topo;
+    vebs__topology *topo;
     double *positions; /* 3 per vertex */
     double mean_edge_length;
     double bounds_min[3], bounds_max[3];

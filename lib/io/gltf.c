@@ -84,7 +84,7 @@ static int32_t copy_name(vebs_context *ctx, const char *name, const char *what, 
  * (geometry/normals.h: each triangle around v counts by its area). Where N_v vanishes (an isolated
  * vertex, or only collapsed triangles around it) the normal is taken from `fallback` (the base
  * mesh's normals) or, without one, +z: glTF requires unit normals. */
-static void vertex_normals(const vebs_topology *t, const double *p, const double *fallback, double *out)
+static void vertex_normals(const vebs__topology *t, const double *p, const double *fallback, double *out)
 {
     vebs__vertex_normals(p, t->vertex_count, t->triangles, t->triangle_count, out);
     for (uint32_t v = 0; v < t->vertex_count; v++) {
@@ -192,7 +192,7 @@ VEBS_API int32_t vebs_gltf_set_i32(vebs_gltf *g, int32_t key, int32_t value)
         g->base_normals = NULL;
         return VEBS_OK;
     }
-    const vebs_topology *t = g->base->topo;
+    const vebs__topology *t = g->base->topo;
     g->base_normals = vebs__malloc_array(g->ctx, 3 * (size_t)t->vertex_count, sizeof(double));
     if (g->base_normals == NULL)
         return vebs__out_of_memory("glTF normals");
@@ -243,7 +243,7 @@ VEBS_API int32_t vebs_gltf_add_morph(vebs_gltf *g, const char *name, const void 
     VEBS__CHECK_NULL(g);
     VEBS__CHECK_NULL(name);
     VEBS__CHECK_NULL(positions);
-    const vebs_topology *t = g->base->topo;
+    const vebs__topology *t = g->base->topo;
     uint32_t n = t->vertex_count;
     int32_t status = vebs__check_positions(positions, count, stride, type, "vebs_gltf_add_morph: positions");
     if (status != VEBS_OK)
@@ -260,14 +260,14 @@ VEBS_API int32_t vebs_gltf_add_morph(vebs_gltf *g, const char *name, const void 
                               "named '%s' (names must be unique)", i, name);
     if (g->morph_count == g->morph_capacity) {
         uint32_t capacity = g->morph_capacity ? 2 * g->morph_capacity : 16;
-        vebs_gltf_morph *grown = vebs__realloc(g->ctx, g->morphs, (size_t)capacity * sizeof *grown);
+        vebs__gltf_morph *grown = vebs__realloc(g->ctx, g->morphs, (size_t)capacity * sizeof *grown);
         if (grown == NULL)
             return vebs__out_of_memory("the glTF morph target list");
         g->morphs = grown;
         g->morph_capacity = capacity;
     }
     vebs_context *ctx = g->ctx;
-    vebs_gltf_morph m = {0};
+    vebs__gltf_morph m = {0};
     double *shape = vebs__malloc_array(ctx, 3 * (size_t)n, sizeof *shape);
     double *normals = g->base_normals ? vebs__malloc_array(ctx, 3 * (size_t)n, sizeof *normals) : NULL;
     m.delta_positions = vebs__malloc_array(ctx, 3 * (size_t)n, sizeof(float));
@@ -642,7 +642,7 @@ static void put_json(json_text *j, const vebs_gltf *g, const glb_plan *p)
 static int32_t plan_build(const vebs_gltf *g, glb_plan *p)
 {
     vebs_context *ctx = g->ctx;
-    const vebs_topology *t = g->base->topo;
+    const vebs__topology *t = g->base->topo;
     uint32_t n = t->vertex_count, m = g->morph_count;
     memset(p, 0, sizeof *p);
     p->sections = vebs__malloc_array(ctx, 6 + 2 * (size_t)m, sizeof *p->sections);
@@ -737,7 +737,7 @@ static void sink_f32(sink *s, float f)
 
 static void emit(const vebs_gltf *g, const glb_plan *p, sink *s)
 {
-    const vebs_topology *t = g->base->topo;
+    const vebs__topology *t = g->base->topo;
     sink_u32(s, GLB_MAGIC);
     sink_u32(s, GLB_VERSION);
     sink_u32(s, (uint32_t)p->total);

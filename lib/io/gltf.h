@@ -6,12 +6,12 @@
 
 #include "geometry/mesh.h"
 
-typedef struct vebs_gltf_morph {
+typedef struct vebs__gltf_morph {
     char *name;             /* valid UTF-8, unique among the builder's morph targets */
     float *delta_positions; /* 3 per vertex: (float)(shape - base), computed in double */
     float *delta_normals;   /* 3 per vertex when normals are on, else NULL */
     float min[3], max[3];   /* of delta_positions, as the spec requires for POSITION accessors */
-} vebs_gltf_morph;
+} vebs__gltf_morph;
 
 struct vebs_gltf {
     vebs_context *ctx;
@@ -19,7 +19,7 @@ struct vebs_gltf {
     char *name;            /* of the node and the mesh */
     double *base_normals;  /* 3 per vertex (unit) when normals are on, else NULL */
     uint32_t morph_count, morph_capacity;
-    vebs_gltf_morph *morphs;
+    vebs__gltf_morph *morphs;
     char *line_name; /* the line primitive's name (its extras), NULL when there are no lines */
     uint32_t line_count;
     uint32_t *lines; /* 2 per line */

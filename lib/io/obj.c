@@ -239,7 +239,7 @@ VEBS_API int32_t vebs_obj_write(const vebs_mesh *mesh, const char *path, int32_t
     int32_t status = vebs__atomic_open(mesh->ctx, path, &f);
     if (status != VEBS_OK)
         return status;
-    const vebs_topology *t = mesh->topo;
+    const vebs__topology *t = mesh->topo;
     fprintf(f.file, "# written by libvebs %d.%d.%d: %u vertices, %u faces\n", VEBS_VERSION_MAJOR,
             VEBS_VERSION_MINOR, VEBS_VERSION_PATCH, t->vertex_count, t->polygon_count);
     for (uint32_t v = 0; v < t->vertex_count; v++) {

@@ -266,8 +266,10 @@ uint32_t vebs__retarget_block_frames(const vebs_retarget *rt)
     return frames < 1 ? 1 : frames > 256 ? 256 : (uint32_t)frames;
 }
 
-int vebs__retarget_direct(const vebs_retarget *rt, uint32_t frame_count, const void *positions,
-                          uint64_t frame_stride, uint32_t stride, int32_t type)
+/* Nonzero when the frames can be multiplied by D^T where they lie: every vertex fitted, packed
+ * doubles (stride 24) aligned for double, whole frames apart. */
+static int frames_direct(const vebs_retarget *rt, uint32_t frame_count, const void *positions, uint64_t frame_stride,
+                         uint32_t stride, int32_t type)
 {
     uint64_t frame_bytes = 24 * (uint64_t)rt->vertex_count;
     return rt->fit_count == rt->vertex_count && type == VEBS_TYPE_FLOAT64 && stride == 24 &&
@@ -339,7 +341,7 @@ int32_t vebs__retarget_products(const vebs_retarget *rt, uint32_t frame_count, c
     /* products = D^T (F - A0): either D^T F straight from the host's packed doubles minus D^T A0
      * (computed once), or D^T R on residuals converted here. D is rows x n, column-major. */
     int rows = (int)(3 * rt->fit_count), n = (int)rt->shape_count;
-    int direct = vebs__retarget_direct(rt, frame_count, positions, frame_stride, stride, type);
+    int direct = frames_direct(rt, frame_count, positions, frame_stride, stride, type);
     const double *columns = positions;
     int ld = frame_count == 1 ? rows : (int)(frame_stride / 8);
     if (!direct) {
@@ -445,7 +447,7 @@ VEBS_API int32_t vebs_retarget_fit(const vebs_retarget *rt, uint32_t frame_count
     if (block > frame_count)
         block = frame_count;
     size_t rows = 3 * (size_t)rt->fit_count;
-    int direct = vebs__retarget_direct(rt, frame_count, positions, frame_stride, stride, type);
+    int direct = frames_direct(rt, frame_count, positions, frame_stride, stride, type);
     double *residuals = direct ? NULL : vebs__malloc_array(ctx, rows * block, sizeof *residuals);
     double *products = vebs__malloc_array(ctx, n * block, sizeof *products);
     void *work = vebs__malloc(ctx, vebs__retarget_work_size(rt));

@@ -36,14 +36,9 @@ struct vebs_retarget {
  * block's residuals stay near the size of D. */
 uint32_t vebs__retarget_block_frames(const vebs_retarget *rt);
 
-/* Nonzero when the frames can be multiplied by D^T where they lie: every vertex fitted, packed
- * doubles (stride 24) aligned for double, whole frames apart. */
-int vebs__retarget_direct(const vebs_retarget *rt, uint32_t frame_count, const void *positions,
-                          uint64_t frame_stride, uint32_t stride, int32_t type);
-
 /* The products of a block: for frames f < frame_count (frame f at byte f * frame_stride of
  * `positions`), products column f = D^T (F_f - A0) (n doubles each, in `products`): taken straight
- * from the host's array as D^T F_f - D^T A0 when vebs__retarget_direct allows, else through residual
+ * from the host's array as D^T F_f - D^T A0 when the frames allow it (packed doubles, every vertex fitted), else through residual
  * columns F_f - A0 on the fit vertices (3 fit_count doubles each, in `residuals`, which may be NULL in
  * the direct case) converted on the context's threads. A non-finite fit coordinate gives
  * VEBS_ERROR_NON_FINITE naming frame (first_frame + f) and vertex. */

@@ -88,7 +88,7 @@ static int32_t prepare_frames(vebs_rig *rig)
 {
     vebs_context *ctx = rig->ctx;
     const vebs_solver *solver = rig->solver;
-    const vebs_topology *st = solver->source->topo, *tt = solver->target->topo;
+    const vebs__topology *st = solver->source->topo, *tt = solver->target->topo;
     size_t pairs = solver->pair_start[tt->triangle_count];
     double *source_inverses = vebs__malloc_array(ctx, 9 * (size_t)st->triangle_count, sizeof(double));
     uint8_t *source_ok = vebs__malloc_array(ctx, st->triangle_count, 1);
@@ -334,14 +334,18 @@ VEBS_API int32_t vebs_rig_get_i64(const vebs_rig *rig, int32_t key, int64_t *val
 
 /* ---- The prior ------------------------------------------------------------------------------- */
 
-/* G = M(A_i) M(A0)^-1 maps the template's rest frame onto its deformed frame; applied to the target's
+/* The template's prior on target triangle t for shape i: P_i (9 values) and the stiffness c_i. With
+ * several correspondence pairs on t, the mean of the pairs' G = M(A_i) M(A0)^-1 and of their
+ * |M(A_i) - M(A0)|_F (an identity pair counts G = I, 0).
+ *
+ * G = M(A_i) M(A0)^-1 maps the template's rest frame onto its deformed frame; applied to the target's
  * rest frame it predicts the target's: G M(B0), so the predicted offset is P = G M(B0) - M(B0), computed
  * as M(A_i) T - M(B0) with the pair's T = M(A0)^-1 M(B0). Where the shape leaves the source triangle
  * still (or the pair is an identity pair) G = I exactly, so that pair predicts M(B0) itself.
  * delta = |M(A_i) - M(A0)|_F measures how much the template moves there, and
  * c = ((1 + delta) / (kappa + delta))^theta weighs the prior: (1 / kappa)^theta where the template
  * is still, towards 1 where it moves a lot. */
-void vebs__rig_prior(const vebs_rig *rig, uint32_t t, uint32_t shape, double *p, double *c)
+static void rig_prior(const vebs_rig *rig, uint32_t t, uint32_t shape, double *p, double *c)
 {
     const vebs_solver *solver = rig->solver;
     const double *ai = rig->shapes[shape]->positions, *m0 = rig->target_frames + 9 * (size_t)t;
@@ -434,7 +438,7 @@ static void fit_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
         const uint32_t *tri = triangles + 3 * (size_t)t;
         for (uint32_t u = 0; u < nu; u++) {
             double c;
-            vebs__rig_prior(rig, t, fit->used[u], s->p + 9 * (size_t)u, &c);
+            rig_prior(rig, t, fit->used[u], s->p + 9 * (size_t)u, &c);
             s->lambda[u] = fit->beta * c;
         }
         for (uint32_t j = 0; j < m; j++) {
@@ -613,7 +617,7 @@ void vebs__rig_offset(const vebs_rig *rig, const vebs__rig_fit *fit, uint32_t t,
         return;
     }
     double c;
-    vebs__rig_prior(rig, t, shape, d, &c);
+    rig_prior(rig, t, shape, d, &c);
     if (row == UINT32_MAX)
         return;
     /* Dual: D_i = P_i + l_i^-1 sum_j w_ji Z_j. */

@@ -63,10 +63,6 @@ void vebs__rig_fit_free(const vebs_rig *rig, vebs__rig_fit *fit);
 /* The fitted frame offset D_i of shape `shape` on target triangle `t` (9 values, row-major), for a
  * triangle the fit covers (rig->target_ok[t]). */
 void vebs__rig_offset(const vebs_rig *rig, const vebs__rig_fit *fit, uint32_t t, uint32_t shape, double *d);
-/* The template's prior on target triangle t for shape i: P_i (9 values) and the stiffness c_i. With
- * several correspondence pairs on t, the mean of the pairs' G = M(A_i) M(A0)^-1 and of their
- * |M(A_i) - M(A0)|_F (an identity pair counts G = I, 0). */
-void vebs__rig_prior(const vebs_rig *rig, uint32_t t, uint32_t shape, double *p, double *c);
 /* The weight step (rig_weights.c) for the current blendshapes `shapes` (n, B0's topology) and `eta`:
  * replaces `weights` (m x n, example after example; also the warm start) by the minimisers and puts
  * the largest change in *change. On failure `weights` may be partly replaced. */

@@ -43,7 +43,7 @@
 #define ROW_BLOCK 1024
 
 typedef struct {
-    const vebs_topology *topo;
+    const vebs__topology *topo;
     int32_t norm;
     const double *b0;
     const vebs_mesh *const *shapes;   /* n current blendshapes */

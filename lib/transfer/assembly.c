@@ -59,7 +59,7 @@ typedef void (*entry_fn)(void *arg, uint32_t u, uint32_t v, double value);
 
 static void for_each_entry(const vebs_solver *s, const vebs__system *sys, entry_fn fn, void *arg)
 {
-    const vebs_topology *topo = s->target->topo;
+    const vebs__topology *topo = s->target->topo;
     for (uint32_t t = 0; t < topo->triangle_count; t++) {
         double k = s->target_weight[t];
         if (k == 0)
@@ -303,7 +303,7 @@ static int32_t check_determined(vebs_context *ctx, const vebs_solver *s, const v
 {
     if (sys->anchor_weight > 0 || sys->unknown_count == 0)
         return VEBS_OK;
-    const vebs_topology *topo = s->target->topo;
+    const vebs__topology *topo = s->target->topo;
     uint32_t n = topo->vertex_count;
     uint32_t *parent = vebs__union_find_create(ctx, n);
     uint8_t *fixed = vebs__calloc(ctx, n, 1);

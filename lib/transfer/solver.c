@@ -112,7 +112,7 @@ static int32_t pair_operators(vebs_solver *s)
 static int32_t prepare(vebs_solver *s)
 {
     vebs_context *ctx = s->ctx;
-    const vebs_topology *st = s->source->topo, *tt = s->target->topo;
+    const vebs__topology *st = s->source->topo, *tt = s->target->topo;
     s->source_inverse = vebs__malloc_array(ctx, 9 * (size_t)st->triangle_count, sizeof(double));
     s->source_fourth = vebs__malloc_array(ctx, 3 * (size_t)st->triangle_count, sizeof(double));
     s->source_degenerate = vebs__malloc_array(ctx, st->triangle_count, 1);

@@ -14,8 +14,6 @@
 
 const vebs_mesh *vebs__vedges_mesh(const vebs_vedges *ve) { return ve->mesh; }
 
-void vebs__vedges_retain(const vebs_vedges *ve) { vebs__ref_inc(&((vebs_vedges *)ve)->refs); }
-
 static void free_lists(vebs_vedges *ve)
 {
     vebs__free(ve->ctx, ve->list_start);
@@ -465,7 +463,7 @@ VEBS_API int32_t vebs_vedges_count_by_label(const vebs_vedges *ve, const int32_t
     vebs__clear_error();
     VEBS__CHECK_NULL(ve);
     VEBS__CHECK_NULL(counts);
-    const vebs_topology *t = ve->mesh->topo;
+    const vebs__topology *t = ve->mesh->topo;
     if (vertex_count != t->vertex_count)
         return vebs__fail(VEBS_ERROR_MISMATCH, "vebs_vedges_count_by_label: %u labels for a mesh of %u vertices",
                           vertex_count, t->vertex_count);

@@ -33,8 +33,6 @@ struct vebs_vedges {
 
 /* The mesh the set was made on (so a solver can check it is its target rest mesh). */
 const vebs_mesh *vebs__vedges_mesh(const vebs_vedges *ve);
-/* Takes a reference: the set stays alive until a matching vebs_vedges_destroy. */
-void vebs__vedges_retain(const vebs_vedges *ve);
 
 /* Replaces the current set by `count` edges (pairs anchor first, lengths), copying them. */
 int32_t vebs__vedges_set_current(vebs_vedges *ve, const uint32_t *pairs, const double *lengths,
