@@ -28,6 +28,8 @@ extern "C" {
 /* ---------------------------------------------------------------------------------------------- */
 /* Versions and exports                                                                            */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup versions Versions and exports
+ * @{ */
 
 #define VEBS_VERSION_MAJOR 1
 #define VEBS_VERSION_MINOR 0
@@ -48,9 +50,13 @@ extern "C" {
 /** The library's VEBS_VERSION_NUMBER, to compare with the header a host was compiled against. */
 VEBS_API int32_t vebs_version_number(void);
 
+/** @} */
+
 /* ---------------------------------------------------------------------------------------------- */
 /* Status codes (pinned)                                                                           */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup status Status codes
+ * @{ */
 
 #define VEBS_OK 0
 /* Warnings: the call did its work; the result is usable but something deserves a look. */
@@ -85,17 +91,25 @@ VEBS_API const char *vebs_status_string(int32_t status);
  */
 VEBS_API const char *vebs_last_error_message(void);
 
+/** @} */
+
 /* ---------------------------------------------------------------------------------------------- */
 /* Element types of host arrays (pinned)                                                           */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup types Element types of host arrays
+ * @{ */
 
 #define VEBS_TYPE_FLOAT32 1 /**< three consecutive float per vertex, at the given byte stride */
 #define VEBS_TYPE_FLOAT64 2 /**< three consecutive double per vertex, at the given byte stride */
 #define VEBS_TYPE_UINT32 3  /**< indices */
 
+/** @} */
+
 /* ---------------------------------------------------------------------------------------------- */
 /* Context: what belongs to the host                                                               */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup context The context: what belongs to the host
+ * @{ */
 
 typedef struct vebs_context vebs_context;
 
@@ -137,16 +151,26 @@ VEBS_API int32_t vebs_context_create(vebs_context **out);
 /** Sets the allocator. Must be called before any handle is made from this context. */
 VEBS_API int32_t vebs_context_set_allocator(vebs_context *ctx, vebs_malloc_fn malloc_fn,
                                             vebs_realloc_fn realloc_fn, vebs_free_fn free_fn, void *user);
+/** Sets the log hook (NULL: no log) and the `user` pointer passed back to it; messages up to
+ * VEBS_CONTEXT_LOG_LEVEL reach it. */
 VEBS_API int32_t vebs_context_set_log(vebs_context *ctx, vebs_log_fn log_fn, void *user);
+/** Sets the progress hook (NULL: none) and the `user` pointer passed back to it. */
 VEBS_API int32_t vebs_context_set_progress(vebs_context *ctx, vebs_progress_fn progress_fn, void *user);
+/** Sets VEBS_CONTEXT_THREADS (0..256) or VEBS_CONTEXT_LOG_LEVEL (0..VEBS_LOG_DEBUG); a value outside
+ * gives VEBS_ERROR_INVALID_ARGUMENT and keeps the old one, another key VEBS_ERROR_UNKNOWN_KEY. */
 VEBS_API int32_t vebs_context_set_i32(vebs_context *ctx, int32_t key, int32_t value);
+/** Reads VEBS_CONTEXT_THREADS or VEBS_CONTEXT_LOG_LEVEL into `*value`. */
 VEBS_API int32_t vebs_context_get_i32(const vebs_context *ctx, int32_t key, int32_t *value);
 /** Releases the host's reference; the context lives on while handles made from it exist. */
 VEBS_API void vebs_context_destroy(vebs_context *ctx);
 
+/** @} */
+
 /* ---------------------------------------------------------------------------------------------- */
 /* Meshes                                                                                          */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup mesh Meshes
+ * @{ */
 
 typedef struct vebs_mesh vebs_mesh;
 
@@ -210,7 +234,9 @@ VEBS_API void vebs_mesh_destroy(vebs_mesh *mesh);
 #define VEBS_MESH_MEAN_EDGE_LENGTH 32      /**< f64 */
 #define VEBS_MESH_BOUNDING_DIAGONAL 33     /**< f64: length of the bounding box diagonal */
 
+/** Reads an integer query (the counts above) into `*value`. */
 VEBS_API int32_t vebs_mesh_get_i64(const vebs_mesh *mesh, int32_t key, int64_t *value);
+/** Reads VEBS_MESH_MEAN_EDGE_LENGTH or VEBS_MESH_BOUNDING_DIAGONAL into `*value`. */
 VEBS_API int32_t vebs_mesh_get_f64(const vebs_mesh *mesh, int32_t key, double *value);
 /** Axis-aligned bounds: `min_xyz` and `max_xyz` receive three doubles each. */
 VEBS_API int32_t vebs_mesh_bounds(const vebs_mesh *mesh, double *min_xyz, double *max_xyz);
@@ -228,9 +254,13 @@ VEBS_API int32_t vebs_mesh_copy_components(const vebs_mesh *mesh, uint32_t *out,
 /** Copies the distinct edges (2 indices each, smaller first, sorted); `capacity` counts edges. */
 VEBS_API int32_t vebs_mesh_copy_edges(const vebs_mesh *mesh, uint32_t *out, uint32_t capacity);
 
+/** @} */
+
 /* ---------------------------------------------------------------------------------------------- */
 /* OBJ files                                                                                       */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup obj OBJ files
+ * @{ */
 
 /**
  * Reads a Wavefront OBJ file: `v` positions and `f` polygons (v, v/vt, v//vn, v/vt/vn, negative
@@ -256,9 +286,13 @@ VEBS_API int32_t vebs_obj_write(const vebs_mesh *mesh, const char *path, int32_t
 VEBS_API int32_t vebs_obj_write_like(const vebs_mesh *mesh, const char *like_path,
                                      const char *out_path, int32_t significant_digits);
 
+/** @} */
+
 /* ---------------------------------------------------------------------------------------------- */
 /* Part labels                                                                                     */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup labels Part labels
+ * @{ */
 
 /**
  * Reads a label file: one integer per vertex, one per line; lines starting with '#' and blank lines
@@ -267,9 +301,13 @@ VEBS_API int32_t vebs_obj_write_like(const vebs_mesh *mesh, const char *like_pat
 VEBS_API int32_t vebs_labels_read(vebs_context *ctx, const char *path, int32_t *out, uint32_t capacity,
                                   uint32_t *count);
 
+/** @} */
+
 /* ---------------------------------------------------------------------------------------------- */
 /* Virtual edges                                                                                   */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup vedges Virtual edges
+ * @{ */
 
 typedef struct vebs_vedges vebs_vedges;
 
@@ -306,9 +344,12 @@ VEBS_API void vebs_vedges_destroy(vebs_vedges *ve);
  * non-finite one VEBS_ERROR_NON_FINITE) and keeps the old value. Takes effect at the next detection.
  */
 VEBS_API int32_t vebs_vedges_set_f64(vebs_vedges *ve, int32_t key, double value);
+/** As vebs_vedges_set_f64, for the integer parameters VEBS_VE_PER_VERTEX (1..64) and
+ * VEBS_VE_CROSS_COMPONENTS (0 or 1). */
 VEBS_API int32_t vebs_vedges_set_i32(vebs_vedges *ve, int32_t key, int32_t value);
 /** Reads a parameter, or the query VEBS_VE_THIN_RADIUS (f64). */
 VEBS_API int32_t vebs_vedges_get_f64(const vebs_vedges *ve, int32_t key, double *value);
+/** Reads VEBS_VE_PER_VERTEX or VEBS_VE_CROSS_COMPONENTS into `*value`. */
 VEBS_API int32_t vebs_vedges_get_i32(const vebs_vedges *ve, int32_t key, int32_t *value);
 /** The counts VEBS_VE_EDGE_COUNT, VEBS_VE_CANDIDATE_COUNT and VEBS_VE_VERTEX_COUNT. */
 VEBS_API int32_t vebs_vedges_get_i64(const vebs_vedges *ve, int32_t key, int64_t *value);
@@ -373,9 +414,13 @@ VEBS_API int32_t vebs_vedges_write(const vebs_vedges *ve, const char *path);
 VEBS_API int32_t vebs_vedges_read(vebs_context *ctx, const vebs_mesh *mesh, const char *path,
                                   vebs_vedges **out);
 
+/** @} */
+
 /* ---------------------------------------------------------------------------------------------- */
 /* Correspondence between source (template) and target triangles                                   */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup corr Correspondence
+ * @{ */
 
 typedef struct vebs_corr vebs_corr;
 
@@ -386,6 +431,8 @@ typedef struct vebs_corr vebs_corr;
  */
 VEBS_API int32_t vebs_corr_identity(vebs_context *ctx, const vebs_mesh *source_rest,
                                     const vebs_mesh *target_rest, vebs_corr **out);
+/** Releases the host's reference; the correspondence lives on while solvers made from it exist.
+ * NULL does nothing. */
 VEBS_API void vebs_corr_destroy(vebs_corr *corr);
 /** Correspondence queries (pinned). */
 #define VEBS_CORR_PAIR_COUNT 1 /**< i64: (source triangle, target triangle) pairs */
@@ -413,8 +460,12 @@ typedef struct vebs_corr_options vebs_corr_options;
 
 /** Creates options with the defaults above and the closeness schedule w_C = 1, 50, 500, 5000. */
 VEBS_API int32_t vebs_corr_options_create(vebs_context *ctx, vebs_corr_options **out);
+/** Releases the options (a correspondence made with them keeps no reference). NULL does nothing. */
 VEBS_API void vebs_corr_options_destroy(vebs_corr_options *options);
+/** Sets an option: finite (else VEBS_ERROR_NON_FINITE) and within vebs_corr_options_bounds_f64 (else
+ * VEBS_ERROR_INVALID_ARGUMENT); on failure the old value is kept. */
 VEBS_API int32_t vebs_corr_options_set_f64(vebs_corr_options *options, int32_t key, double value);
+/** Reads an option into `*value`. */
 VEBS_API int32_t vebs_corr_options_get_f64(const vebs_corr_options *options, int32_t key, double *value);
 /** Inclusive bounds of an option. */
 VEBS_API int32_t vebs_corr_options_bounds_f64(int32_t key, double *min_value, double *max_value);
@@ -486,9 +537,13 @@ VEBS_API int32_t vebs_corr_copy_vertex_points(const vebs_corr *corr, uint32_t *v
 /** The fitted source (source topology, fitted positions) [fit]: a new reference for vebs_mesh_destroy. */
 VEBS_API int32_t vebs_corr_fitted_source(const vebs_corr *corr, vebs_mesh **out);
 
+/** @} */
+
 /* ---------------------------------------------------------------------------------------------- */
 /* Solver: deformation transfer with virtual-edge energy                                           */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup solver The transfer solver
+ * @{ */
 
 typedef struct vebs_solver vebs_solver;
 
@@ -519,12 +574,20 @@ typedef struct vebs_solver vebs_solver;
 VEBS_API int32_t vebs_solver_create(vebs_context *ctx, const vebs_mesh *source_rest,
                                     const vebs_mesh *target_rest, const vebs_corr *corr,
                                     vebs_solver **out);
+/** Releases the host's reference; the solver lives on while a rig made on it exists. NULL does
+ * nothing. */
 VEBS_API void vebs_solver_destroy(vebs_solver *solver);
 /** Sets a parameter; a [matrix] parameter set to a different value makes an assembled solver stale. */
 VEBS_API int32_t vebs_solver_set_f64(vebs_solver *solver, int32_t key, double value);
+/** Sets VEBS_SOLVER_VE_MODE (a VEBS_VE_MODE_*); the mode enters the right-hand side only, so an
+ * assembled solver stays assembled. */
 VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t value);
+/** Reads VEBS_SOLVER_ALPHA or VEBS_SOLVER_EPS into `*value`. */
 VEBS_API int32_t vebs_solver_get_f64(const vebs_solver *solver, int32_t key, double *value);
+/** Reads VEBS_SOLVER_VE_MODE or the query VEBS_SOLVER_ASSEMBLED into `*value`. */
 VEBS_API int32_t vebs_solver_get_i32(const vebs_solver *solver, int32_t key, int32_t *value);
+/** Reads a count query (VEBS_SOLVER_DEGENERATE_TRIANGLE_COUNT .. VEBS_SOLVER_NONZERO_COUNT) into
+ * `*value`; the system's counts are 0 before the first assembly. */
 VEBS_API int32_t vebs_solver_get_i64(const vebs_solver *solver, int32_t key, int64_t *value);
 /** Inclusive bounds of a real parameter (VEBS_SOLVER_ALPHA, VEBS_SOLVER_EPS). */
 VEBS_API int32_t vebs_solver_bounds_f64(int32_t key, double *min_value, double *max_value);
@@ -597,9 +660,13 @@ VEBS_API int32_t vebs_solver_solve_gradients(const vebs_solver *solver, uint32_t
                                              uint64_t out_shape_stride, uint32_t out_stride,
                                              int32_t out_type);
 
+/** @} */
+
 /* ---------------------------------------------------------------------------------------------- */
 /* glTF export: the target with one morph target per blendshape, as a GLB file engines import      */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup gltf glTF export
+ * @{ */
 
 typedef struct vebs_gltf vebs_gltf;
 
@@ -616,8 +683,12 @@ typedef struct vebs_gltf vebs_gltf;
  */
 VEBS_API int32_t vebs_gltf_create(vebs_context *ctx, const vebs_mesh *base, const char *name,
                                   vebs_gltf **out);
+/** Releases the builder and its reference to the base mesh. NULL does nothing. */
 VEBS_API void vebs_gltf_destroy(vebs_gltf *gltf);
+/** Sets VEBS_GLTF_NORMALS (0 or 1); changing it after the first morph target gives
+ * VEBS_ERROR_INVALID_ARGUMENT. */
 VEBS_API int32_t vebs_gltf_set_i32(vebs_gltf *gltf, int32_t key, int32_t value);
+/** Reads VEBS_GLTF_NORMALS or the query VEBS_GLTF_MORPH_COUNT into `*value`. */
 VEBS_API int32_t vebs_gltf_get_i32(const vebs_gltf *gltf, int32_t key, int32_t *value);
 /**
  * Adds a morph target: its POSITION deltas are `positions` minus the base's, taken in double and
@@ -656,9 +727,13 @@ VEBS_API int32_t vebs_gltf_write(const vebs_gltf *gltf, const char *path);
 VEBS_API int32_t vebs_gltf_write_memory(const vebs_gltf *gltf, void *out, uint64_t capacity,
                                         uint64_t *size);
 
+/** @} */
+
 /* ---------------------------------------------------------------------------------------------- */
 /* Expression retargeting: a performance fitted in template weights, replayed on a target          */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup retarget Expression retargeting
+ * @{ */
 
 typedef struct vebs_retarget vebs_retarget;
 
@@ -686,6 +761,7 @@ VEBS_API void vebs_retarget_destroy(vebs_retarget *rt);
 VEBS_API int32_t vebs_retarget_set_f64(vebs_retarget *rt, int32_t key, double value);
 /** Reads a parameter (f64) or a query (i64: VEBS_RETARGET_SHAPE_COUNT and the vertex counts). */
 VEBS_API int32_t vebs_retarget_get_f64(const vebs_retarget *rt, int32_t key, double *value);
+/** Reads a query (VEBS_RETARGET_SHAPE_COUNT, _VERTEX_COUNT, _FIT_VERTEX_COUNT) into `*value`. */
 VEBS_API int32_t vebs_retarget_get_i64(const vebs_retarget *rt, int32_t key, int64_t *value);
 /** Inclusive bounds of a parameter. */
 VEBS_API int32_t vebs_retarget_bounds_f64(int32_t key, double *min_value, double *max_value);
@@ -719,9 +795,13 @@ VEBS_API int32_t vebs_blend_shapes(const vebs_mesh *rest, const vebs_mesh *const
                                    void *out, uint32_t out_capacity, uint32_t out_stride,
                                    int32_t out_type);
 
+/** @} */
+
 /* ---------------------------------------------------------------------------------------------- */
 /* Example-based facial rigging: blendshapes refined to reproduce example poses of the target      */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup rig Example-based facial rigging
+ * @{ */
 
 /*
  * Example-Based Facial Rigging (Li, Weise and Pauly 2010) with virtual edges in its reconstruction
@@ -790,11 +870,18 @@ typedef struct vebs_rig vebs_rig;
 VEBS_API int32_t vebs_rig_create(vebs_context *ctx, const vebs_solver *solver, const vebs_mesh *const *shapes,
                                  uint32_t shape_count, const vebs_mesh *const *examples, uint32_t example_count,
                                  const double *initial_weights, uint64_t weight_count, vebs_rig **out);
+/** Releases the rig and its references to the solver and the meshes. NULL does nothing. */
 VEBS_API void vebs_rig_destroy(vebs_rig *rig);
+/** Sets a real parameter: finite (else VEBS_ERROR_NON_FINITE) and within vebs_rig_bounds_f64 (else
+ * VEBS_ERROR_INVALID_ARGUMENT); on failure the old value is kept. Takes effect at the next run. */
 VEBS_API int32_t vebs_rig_set_f64(vebs_rig *rig, int32_t key, double value);
+/** Sets VEBS_RIG_ROUNDS (0..10000) or VEBS_RIG_WEIGHT_NORM (a VEBS_RIG_NORM_*), as vebs_rig_set_f64. */
 VEBS_API int32_t vebs_rig_set_i32(vebs_rig *rig, int32_t key, int32_t value);
+/** Reads a real parameter, or the query VEBS_RIG_CHANGE or VEBS_RIG_RESIDUAL_RMS, into `*value`. */
 VEBS_API int32_t vebs_rig_get_f64(const vebs_rig *rig, int32_t key, double *value);
+/** Reads VEBS_RIG_ROUNDS or VEBS_RIG_WEIGHT_NORM into `*value`. */
 VEBS_API int32_t vebs_rig_get_i32(const vebs_rig *rig, int32_t key, int32_t *value);
+/** Reads a count query (VEBS_RIG_SHAPE_COUNT, _EXAMPLE_COUNT, _ROUNDS_RUN) into `*value`. */
 VEBS_API int32_t vebs_rig_get_i64(const vebs_rig *rig, int32_t key, int64_t *value);
 /** Inclusive bounds of a real parameter. */
 VEBS_API int32_t vebs_rig_bounds_f64(int32_t key, double *min_value, double *max_value);
@@ -820,9 +907,13 @@ VEBS_API int32_t vebs_rig_copy_shape(const vebs_rig *rig, uint32_t shape, void *
  */
 VEBS_API int32_t vebs_rig_copy_weights(const vebs_rig *rig, double *out, uint64_t capacity);
 
+/** @} */
+
 /* ---------------------------------------------------------------------------------------------- */
 /* Measures: self-intersections, gaps, separations, deviations                                     */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup measure Measures
+ * @{ */
 
 /*
  * Self-intersections. Two triangles of a mesh intersect when, as closed point sets at the given
@@ -969,9 +1060,13 @@ VEBS_API int32_t vebs_measure_deviation(vebs_context *ctx, const void *a, const 
                                         uint32_t stride, int32_t type, const int32_t *labels,
                                         uint32_t label_count, double *out);
 
+/** @} */
+
 /* ---------------------------------------------------------------------------------------------- */
 /* The embedded demo: a procedural head with a template expression set and a thin-cheeked target   */
 /* ---------------------------------------------------------------------------------------------- */
+/** @defgroup demo The embedded demo
+ * @{ */
 
 /*
  * A head built from formulas (no files, the same on every run): skin with a mouth whose lips roll
@@ -1006,6 +1101,8 @@ VEBS_API int32_t vebs_demo_labels(int32_t *labels, uint32_t capacity, uint32_t *
  * their distance is the mouth opening.
  */
 VEBS_API int32_t vebs_demo_lip_pair(uint32_t *upper, uint32_t *lower);
+
+/** @} */
 
 #ifdef __cplusplus
 }
