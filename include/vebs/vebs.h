@@ -161,6 +161,8 @@ VEBS_API int32_t vebs_context_set_progress(vebs_context *ctx, vebs_progress_fn p
 VEBS_API int32_t vebs_context_set_i32(vebs_context *ctx, int32_t key, int32_t value);
 /** Reads VEBS_CONTEXT_THREADS or VEBS_CONTEXT_LOG_LEVEL into `*value`. */
 VEBS_API int32_t vebs_context_get_i32(const vebs_context *ctx, int32_t key, int32_t *value);
+/** Inclusive bounds of a context parameter, as doubles: exactly the values vebs_context_set_i32 accepts. */
+VEBS_API int32_t vebs_context_bounds_f64(int32_t key, double *min_value, double *max_value);
 /** Releases the host's reference; the context lives on while handles made from it exist. */
 VEBS_API void vebs_context_destroy(vebs_context *ctx);
 
@@ -353,7 +355,10 @@ VEBS_API int32_t vebs_vedges_get_f64(const vebs_vedges *ve, int32_t key, double 
 VEBS_API int32_t vebs_vedges_get_i32(const vebs_vedges *ve, int32_t key, int32_t *value);
 /** The counts VEBS_VE_EDGE_COUNT, VEBS_VE_CANDIDATE_COUNT and VEBS_VE_VERTEX_COUNT. */
 VEBS_API int32_t vebs_vedges_get_i64(const vebs_vedges *ve, int32_t key, int64_t *value);
-/** Inclusive bounds of a parameter (integer ones too, as doubles). */
+/**
+ * Inclusive bounds of a parameter (integer ones too, as doubles): exactly the values its setter
+ * accepts, so VEBS_VE_TAU_D starts at the smallest positive double and VEBS_VE_TAU_F just above 1.
+ */
 VEBS_API int32_t vebs_vedges_bounds_f64(int32_t key, double *min_value, double *max_value);
 /**
  * Restricts detection to vertices whose `mask` byte is nonzero (`count` = vertex count); both ends of

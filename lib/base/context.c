@@ -2,6 +2,8 @@
  * made from it and kept alive by reference counts. */
 #include "base/core.h"
 
+#include "base/params.h"
+
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -161,26 +163,27 @@ VEBS_API int32_t vebs_context_set_progress(vebs_context *ctx, vebs_progress_fn p
     return VEBS_OK;
 }
 
+static const vebs__param PARAMS[] = {
+    {VEBS_CONTEXT_THREADS, VEBS__PARAM_I32, "VEBS_CONTEXT_THREADS", 0, 256, offsetof(vebs_context, threads), 0,
+     "must be 0 (all cores) to 256"},
+    {VEBS_CONTEXT_LOG_LEVEL, VEBS__PARAM_I32, "VEBS_CONTEXT_LOG_LEVEL", 0, VEBS_LOG_DEBUG,
+     offsetof(vebs_context, log_level), 0, "must be 0 to 4"},
+};
+static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_context", PARAMS, VEBS__PARAM_I32);
+
+VEBS_API int32_t vebs_context_bounds_f64(int32_t key, double *min_value, double *max_value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(min_value);
+    VEBS__CHECK_NULL(max_value);
+    return vebs__param_bounds(&TABLE, key, min_value, max_value);
+}
+
 VEBS_API int32_t vebs_context_set_i32(vebs_context *ctx, int32_t key, int32_t value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(ctx);
-    switch (key) {
-    case VEBS_CONTEXT_THREADS:
-        if (value < 0 || value > 256)
-            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
-                              "VEBS_CONTEXT_THREADS must be 0 (all cores) to 256, got %d", value);
-        ctx->threads = value;
-        return VEBS_OK;
-    case VEBS_CONTEXT_LOG_LEVEL:
-        if (value < 0 || value > VEBS_LOG_DEBUG)
-            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "VEBS_CONTEXT_LOG_LEVEL must be 0 to %d, got %d",
-                              VEBS_LOG_DEBUG, value);
-        ctx->log_level = value;
-        return VEBS_OK;
-    default:
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_context_set_i32: no parameter with key %d", key);
-    }
+    return vebs__param_set_i32(&TABLE, ctx, key, value, NULL);
 }
 
 VEBS_API int32_t vebs_context_get_i32(const vebs_context *ctx, int32_t key, int32_t *value)
@@ -188,16 +191,9 @@ VEBS_API int32_t vebs_context_get_i32(const vebs_context *ctx, int32_t key, int3
     vebs__clear_error();
     VEBS__CHECK_NULL(ctx);
     VEBS__CHECK_NULL(value);
-    switch (key) {
-    case VEBS_CONTEXT_THREADS:
-        *value = ctx->threads;
-        return VEBS_OK;
-    case VEBS_CONTEXT_LOG_LEVEL:
-        *value = ctx->log_level;
-        return VEBS_OK;
-    default:
+    if (!vebs__param_get_i32(&TABLE, ctx, key, value))
         return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_context_get_i32: no parameter with key %d", key);
-    }
+    return VEBS_OK;
 }
 
 VEBS_API void vebs_context_destroy(vebs_context *ctx)

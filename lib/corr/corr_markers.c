@@ -27,6 +27,7 @@
 #include "geometry/gradients.h"
 #include "geometry/normals.h"
 #include "base/parallel.h"
+#include "base/params.h"
 #include "base/union_find.h"
 
 #include <math.h>
@@ -85,40 +86,31 @@ VEBS_API void vebs_corr_options_destroy(vebs_corr_options *options)
     vebs__context_release(ctx);
 }
 
+static const vebs__param PARAMS[] = {
+    {VEBS_CORR_OPTION_W_SMOOTH, VEBS__PARAM_F64, "VEBS_CORR_OPTION_W_SMOOTH", 1e-12, 1e12,
+     offsetof(vebs_corr_options, w_smooth), 0, NULL},
+    {VEBS_CORR_OPTION_W_IDENTITY, VEBS__PARAM_F64, "VEBS_CORR_OPTION_W_IDENTITY", 1e-12, 1e12,
+     offsetof(vebs_corr_options, w_identity), 0, NULL},
+    {VEBS_CORR_OPTION_CUTOFF, VEBS__PARAM_F64, "VEBS_CORR_OPTION_CUTOFF", 0, 1e300, offsetof(vebs_corr_options, cutoff),
+     0, NULL},
+    {VEBS_CORR_OPTION_CENTROID_THRESHOLD, VEBS__PARAM_F64, "VEBS_CORR_OPTION_CENTROID_THRESHOLD", 0, 1e300,
+     offsetof(vebs_corr_options, threshold), 0, NULL},
+};
+static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_corr_options", PARAMS, VEBS__PARAM_F64);
+
 VEBS_API int32_t vebs_corr_options_bounds_f64(int32_t key, double *min_value, double *max_value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(min_value);
     VEBS__CHECK_NULL(max_value);
-    switch (key) {
-    case VEBS_CORR_OPTION_W_SMOOTH:
-    case VEBS_CORR_OPTION_W_IDENTITY: *min_value = 1e-12, *max_value = 1e12; return VEBS_OK;
-    case VEBS_CORR_OPTION_CUTOFF:
-    case VEBS_CORR_OPTION_CENTROID_THRESHOLD: *min_value = 0, *max_value = 1e300; return VEBS_OK;
-    default: return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_corr_options: no real parameter with key %d", key);
-    }
+    return vebs__param_bounds(&TABLE, key, min_value, max_value);
 }
 
 VEBS_API int32_t vebs_corr_options_set_f64(vebs_corr_options *options, int32_t key, double value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(options);
-    double lo, hi;
-    int32_t status = vebs_corr_options_bounds_f64(key, &lo, &hi);
-    if (status != VEBS_OK)
-        return status;
-    if (!isfinite(value))
-        return vebs__fail(VEBS_ERROR_NON_FINITE, "vebs_corr_options_set_f64: key %d: the value is not finite", key);
-    if (value < lo || value > hi)
-        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "vebs_corr_options_set_f64: key %d: %g is outside [%g, %g]",
-                          key, value, lo, hi);
-    switch (key) {
-    case VEBS_CORR_OPTION_W_SMOOTH: options->w_smooth = value; break;
-    case VEBS_CORR_OPTION_W_IDENTITY: options->w_identity = value; break;
-    case VEBS_CORR_OPTION_CUTOFF: options->cutoff = value; break;
-    default: options->threshold = value; break;
-    }
-    return VEBS_OK;
+    return vebs__param_set_f64(&TABLE, options, key, value, NULL);
 }
 
 VEBS_API int32_t vebs_corr_options_get_f64(const vebs_corr_options *options, int32_t key, double *value)
@@ -126,13 +118,9 @@ VEBS_API int32_t vebs_corr_options_get_f64(const vebs_corr_options *options, int
     vebs__clear_error();
     VEBS__CHECK_NULL(options);
     VEBS__CHECK_NULL(value);
-    switch (key) {
-    case VEBS_CORR_OPTION_W_SMOOTH: *value = options->w_smooth; return VEBS_OK;
-    case VEBS_CORR_OPTION_W_IDENTITY: *value = options->w_identity; return VEBS_OK;
-    case VEBS_CORR_OPTION_CUTOFF: *value = options->cutoff; return VEBS_OK;
-    case VEBS_CORR_OPTION_CENTROID_THRESHOLD: *value = options->threshold; return VEBS_OK;
-    default: return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_corr_options: no real parameter with key %d", key);
-    }
+    if (!vebs__param_get_f64(&TABLE, options, key, value))
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_corr_options: no real parameter with key %d", key);
+    return VEBS_OK;
 }
 
 VEBS_API int32_t vebs_corr_options_set_schedule(vebs_corr_options *options, const double *weights, uint32_t count)

@@ -13,6 +13,7 @@
  * primitive of a mesh to have the same morph targets). Target names go in mesh.extras.targetNames. */
 #include "io/gltf.h"
 
+#include "base/params.h"
 #include "base/text.h"
 #include "geometry/normals.h"
 
@@ -173,14 +174,19 @@ VEBS_API void vebs_gltf_destroy(vebs_gltf *g)
     vebs__context_release(ctx);
 }
 
+/* The one parameter, VEBS_GLTF_NORMALS, is kept as whether the base normals exist (offset unused). */
+static const vebs__param PARAMS[] = {
+    {VEBS_GLTF_NORMALS, VEBS__PARAM_I32, "VEBS_GLTF_NORMALS", 0, 1, 0, 0, "must be 0 or 1"},
+};
+static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_gltf", PARAMS, VEBS__PARAM_I32);
+
 VEBS_API int32_t vebs_gltf_set_i32(vebs_gltf *g, int32_t key, int32_t value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(g);
-    if (key != VEBS_GLTF_NORMALS)
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_gltf_set_i32: no glTF parameter has key %d", key);
-    if (value != 0 && value != 1)
-        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "VEBS_GLTF_NORMALS is 0 or 1, not %d", value);
+    int32_t status;
+    if (vebs__param_check(&TABLE, key, VEBS__PARAM_I32, value, &status) == NULL)
+        return status;
     if (value == (g->base_normals != NULL))
         return VEBS_OK;
     if (g->morph_count > 0)

@@ -2,6 +2,8 @@
  * (vebs_blend_shapes). The energy and its normal equations are in retarget.h. */
 #include "retarget/retarget.h"
 
+#include "base/params.h"
+
 #include "numeric/bounded_lsq.h"
 #include "base/parallel.h"
 
@@ -171,35 +173,26 @@ VEBS_API void vebs_retarget_destroy(vebs_retarget *rt)
     vebs__context_release(ctx);
 }
 
+static const vebs__param PARAMS[] = {
+    {VEBS_RETARGET_LAMBDA, VEBS__PARAM_F64, "VEBS_RETARGET_LAMBDA", 0, MAX_WEIGHT, offsetof(vebs_retarget, lambda), 0,
+     NULL},
+    {VEBS_RETARGET_MU, VEBS__PARAM_F64, "VEBS_RETARGET_MU", 0, MAX_WEIGHT, offsetof(vebs_retarget, mu), 0, NULL},
+};
+static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_retarget", PARAMS, VEBS__PARAM_F64);
+
 VEBS_API int32_t vebs_retarget_bounds_f64(int32_t key, double *min_value, double *max_value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(min_value);
     VEBS__CHECK_NULL(max_value);
-    if (key != VEBS_RETARGET_LAMBDA && key != VEBS_RETARGET_MU)
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "retargeting has no f64 parameter %d", key);
-    *min_value = 0;
-    *max_value = MAX_WEIGHT;
-    return VEBS_OK;
+    return vebs__param_bounds(&TABLE, key, min_value, max_value);
 }
 
 VEBS_API int32_t vebs_retarget_set_f64(vebs_retarget *rt, int32_t key, double value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(rt);
-    if (key != VEBS_RETARGET_LAMBDA && key != VEBS_RETARGET_MU)
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "retargeting has no f64 parameter %d", key);
-    const char *name = key == VEBS_RETARGET_LAMBDA ? "lambda" : "mu";
-    if (!isfinite(value))
-        return vebs__fail(VEBS_ERROR_NON_FINITE, "retargeting %s must be finite", name);
-    if (value < 0 || value > MAX_WEIGHT)
-        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "retargeting %s is %g, outside [0, %g]", name, value,
-                          MAX_WEIGHT);
-    if (key == VEBS_RETARGET_LAMBDA)
-        rt->lambda = value;
-    else
-        rt->mu = value;
-    return VEBS_OK;
+    return vebs__param_set_f64(&TABLE, rt, key, value, NULL);
 }
 
 VEBS_API int32_t vebs_retarget_get_f64(const vebs_retarget *rt, int32_t key, double *value)
@@ -207,11 +200,7 @@ VEBS_API int32_t vebs_retarget_get_f64(const vebs_retarget *rt, int32_t key, dou
     vebs__clear_error();
     VEBS__CHECK_NULL(rt);
     VEBS__CHECK_NULL(value);
-    if (key == VEBS_RETARGET_LAMBDA)
-        *value = rt->lambda;
-    else if (key == VEBS_RETARGET_MU)
-        *value = rt->mu;
-    else
+    if (!vebs__param_get_f64(&TABLE, rt, key, value))
         return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "retargeting has no f64 parameter or query %d", key);
     return VEBS_OK;
 }

@@ -4,6 +4,8 @@
  * states the method and its schedules. */
 #include "rig/rig.h"
 
+#include "base/params.h"
+
 #include "geometry/local_frames.h"
 #include "numeric/lapack.h"
 #include "base/parallel.h"
@@ -217,77 +219,40 @@ VEBS_API void vebs_rig_destroy(vebs_rig *rig)
 
 /* ---- Parameters ------------------------------------------------------------------------------ */
 
-typedef struct {
-    int32_t key;
-    const char *name;
-    double min_value, max_value;
-    size_t offset;
-} real_parameter;
-
-static const real_parameter REAL_PARAMETERS[] = {
-    {VEBS_RIG_TOLERANCE, "VEBS_RIG_TOLERANCE", 0, 1e9, offsetof(vebs_rig, tolerance)},
-    {VEBS_RIG_BETA_START, "VEBS_RIG_BETA_START", 1e-9, 1e9, offsetof(vebs_rig, beta_start)},
-    {VEBS_RIG_BETA_END, "VEBS_RIG_BETA_END", 1e-9, 1e9, offsetof(vebs_rig, beta_end)},
-    {VEBS_RIG_ETA_START, "VEBS_RIG_ETA_START", 0, 1e12, offsetof(vebs_rig, eta_start)},
-    {VEBS_RIG_ETA_END, "VEBS_RIG_ETA_END", 0, 1e12, offsetof(vebs_rig, eta_end)},
-    {VEBS_RIG_KAPPA, "VEBS_RIG_KAPPA", 1e-9, 1e9, offsetof(vebs_rig, kappa)},
-    {VEBS_RIG_THETA, "VEBS_RIG_THETA", 0, 16, offsetof(vebs_rig, theta)},
+static const vebs__param PARAMS[] = {
+    {VEBS_RIG_ROUNDS, VEBS__PARAM_I32, "VEBS_RIG_ROUNDS", 0, MAX_ROUNDS, offsetof(vebs_rig, rounds), 0, NULL},
+    {VEBS_RIG_TOLERANCE, VEBS__PARAM_F64, "VEBS_RIG_TOLERANCE", 0, 1e9, offsetof(vebs_rig, tolerance), 0, NULL},
+    {VEBS_RIG_BETA_START, VEBS__PARAM_F64, "VEBS_RIG_BETA_START", 1e-9, 1e9, offsetof(vebs_rig, beta_start), 0, NULL},
+    {VEBS_RIG_BETA_END, VEBS__PARAM_F64, "VEBS_RIG_BETA_END", 1e-9, 1e9, offsetof(vebs_rig, beta_end), 0, NULL},
+    {VEBS_RIG_ETA_START, VEBS__PARAM_F64, "VEBS_RIG_ETA_START", 0, 1e12, offsetof(vebs_rig, eta_start), 0, NULL},
+    {VEBS_RIG_ETA_END, VEBS__PARAM_F64, "VEBS_RIG_ETA_END", 0, 1e12, offsetof(vebs_rig, eta_end), 0, NULL},
+    {VEBS_RIG_KAPPA, VEBS__PARAM_F64, "VEBS_RIG_KAPPA", 1e-9, 1e9, offsetof(vebs_rig, kappa), 0, NULL},
+    {VEBS_RIG_THETA, VEBS__PARAM_F64, "VEBS_RIG_THETA", 0, 16, offsetof(vebs_rig, theta), 0, NULL},
+    {VEBS_RIG_WEIGHT_NORM, VEBS__PARAM_I32, "VEBS_RIG_WEIGHT_NORM", VEBS_RIG_NORM_EDGES, VEBS_RIG_NORM_VERTICES,
+     offsetof(vebs_rig, weight_norm), 0, "must be VEBS_RIG_NORM_EDGES (1) or VEBS_RIG_NORM_VERTICES (2)"},
 };
-
-static const real_parameter *find_real(int32_t key)
-{
-    for (size_t i = 0; i < sizeof REAL_PARAMETERS / sizeof REAL_PARAMETERS[0]; i++)
-        if (REAL_PARAMETERS[i].key == key)
-            return &REAL_PARAMETERS[i];
-    return NULL;
-}
+static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_rig", PARAMS, VEBS__PARAM_F64);
 
 VEBS_API int32_t vebs_rig_bounds_f64(int32_t key, double *min_value, double *max_value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(min_value);
     VEBS__CHECK_NULL(max_value);
-    const real_parameter *p = find_real(key);
-    if (p == NULL)
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_rig_bounds_f64: no real parameter with key %d", key);
-    *min_value = p->min_value;
-    *max_value = p->max_value;
-    return VEBS_OK;
+    return vebs__param_bounds(&TABLE, key, min_value, max_value);
 }
 
 VEBS_API int32_t vebs_rig_set_f64(vebs_rig *rig, int32_t key, double value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(rig);
-    const real_parameter *p = find_real(key);
-    if (p == NULL)
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_rig_set_f64: no real parameter with key %d", key);
-    if (!isfinite(value))
-        return vebs__fail(VEBS_ERROR_NON_FINITE, "%s must be finite", p->name);
-    if (value < p->min_value || value > p->max_value)
-        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s must be in [%g, %g], got %g", p->name, p->min_value,
-                          p->max_value, value);
-    *(double *)((char *)rig + p->offset) = value;
-    return VEBS_OK;
+    return vebs__param_set_f64(&TABLE, rig, key, value, NULL);
 }
 
 VEBS_API int32_t vebs_rig_set_i32(vebs_rig *rig, int32_t key, int32_t value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(rig);
-    if (key == VEBS_RIG_WEIGHT_NORM) {
-        if (value != VEBS_RIG_NORM_EDGES && value != VEBS_RIG_NORM_VERTICES)
-            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "VEBS_RIG_WEIGHT_NORM must be VEBS_RIG_NORM_EDGES (%d) or "
-                              "VEBS_RIG_NORM_VERTICES (%d), got %d", VEBS_RIG_NORM_EDGES, VEBS_RIG_NORM_VERTICES, value);
-        rig->weight_norm = value;
-        return VEBS_OK;
-    }
-    if (key != VEBS_RIG_ROUNDS)
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_rig_set_i32: no integer parameter with key %d", key);
-    if (value < 0 || value > MAX_ROUNDS)
-        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "VEBS_RIG_ROUNDS must be in [0, %d], got %d", MAX_ROUNDS, value);
-    rig->rounds = value;
-    return VEBS_OK;
+    return vebs__param_set_i32(&TABLE, rig, key, value, NULL);
 }
 
 VEBS_API int32_t vebs_rig_get_f64(const vebs_rig *rig, int32_t key, double *value)
@@ -295,11 +260,8 @@ VEBS_API int32_t vebs_rig_get_f64(const vebs_rig *rig, int32_t key, double *valu
     vebs__clear_error();
     VEBS__CHECK_NULL(rig);
     VEBS__CHECK_NULL(value);
-    const real_parameter *p = find_real(key);
-    if (p) {
-        *value = *(const double *)((const char *)rig + p->offset);
+    if (vebs__param_get_f64(&TABLE, rig, key, value))
         return VEBS_OK;
-    }
     switch (key) {
     case VEBS_RIG_CHANGE: *value = rig->change; return VEBS_OK;
     case VEBS_RIG_RESIDUAL_RMS: *value = rig->residual_rms; return VEBS_OK;
@@ -313,9 +275,8 @@ VEBS_API int32_t vebs_rig_get_i32(const vebs_rig *rig, int32_t key, int32_t *val
     vebs__clear_error();
     VEBS__CHECK_NULL(rig);
     VEBS__CHECK_NULL(value);
-    if (key != VEBS_RIG_ROUNDS && key != VEBS_RIG_WEIGHT_NORM)
+    if (!vebs__param_get_i32(&TABLE, rig, key, value))
         return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_rig_get_i32: no integer parameter with key %d", key);
-    *value = key == VEBS_RIG_ROUNDS ? rig->rounds : rig->weight_norm;
     return VEBS_OK;
 }
 

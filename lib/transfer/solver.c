@@ -2,6 +2,7 @@
  * correspondence grouped by target triangle), the settings and their stale tracking, assembly, and
  * the solves (one shape, a batch of shapes as one multi-right-hand-side solve, or given per-triangle
  * gradients). The energy and its normal equations are in assembly.c and docs/energy.md. */
+#include "base/params.h"
 #include "geometry/gradients.h"
 #include "geometry/incidence.h"
 #include "transfer/solver.h"
@@ -210,50 +211,41 @@ static void mark_stale(vebs_solver *s)
         s->state = VEBS__SOLVER_STALE;
 }
 
+/* alpha and eps enter the matrix, so a change makes an assembled solver stale; the mode enters only
+ * the right-hand side. */
+static const vebs__param PARAMS[] = {
+    {VEBS_SOLVER_ALPHA, VEBS__PARAM_F64, "VEBS_SOLVER_ALPHA", 0, PARAMETER_MAX, offsetof(vebs_solver, alpha), 1, NULL},
+    {VEBS_SOLVER_EPS, VEBS__PARAM_F64, "VEBS_SOLVER_EPS", 0, PARAMETER_MAX, offsetof(vebs_solver, eps), 1, NULL},
+    {VEBS_SOLVER_VE_MODE, VEBS__PARAM_I32, "VEBS_SOLVER_VE_MODE", VEBS_VE_MODE_GRADIENT, VEBS_VE_MODE_CLOSING_RELATIVE,
+     offsetof(vebs_solver, mode), 0,
+     "must be VEBS_VE_MODE_GRADIENT (1), _SOURCE_RELATIVE (2) or _CLOSING_RELATIVE (3)"},
+};
+static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_solver", PARAMS, VEBS__PARAM_F64);
+
 VEBS_API int32_t vebs_solver_bounds_f64(int32_t key, double *min_value, double *max_value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(min_value);
     VEBS__CHECK_NULL(max_value);
-    if (key != VEBS_SOLVER_ALPHA && key != VEBS_SOLVER_EPS)
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_bounds_f64: no real parameter with key %d", key);
-    *min_value = 0;
-    *max_value = PARAMETER_MAX;
-    return VEBS_OK;
+    return vebs__param_bounds(&TABLE, key, min_value, max_value);
 }
 
 VEBS_API int32_t vebs_solver_set_f64(vebs_solver *solver, int32_t key, double value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(solver);
-    double *field = key == VEBS_SOLVER_ALPHA ? &solver->alpha : key == VEBS_SOLVER_EPS ? &solver->eps : NULL;
-    const char *name = key == VEBS_SOLVER_ALPHA ? "VEBS_SOLVER_ALPHA" : "VEBS_SOLVER_EPS";
-    if (field == NULL)
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_set_f64: no real parameter with key %d", key);
-    if (!isfinite(value))
-        return vebs__fail(VEBS_ERROR_NON_FINITE, "%s must be finite", name);
-    if (value < 0 || value > PARAMETER_MAX)
-        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s must be in [0, %g], got %g", name, PARAMETER_MAX, value);
-    if (*field != value) {
-        *field = value;
+    int stale = 0;
+    int32_t status = vebs__param_set_f64(&TABLE, solver, key, value, &stale);
+    if (stale)
         mark_stale(solver);
-    }
-    return VEBS_OK;
+    return status;
 }
 
 VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(solver);
-    if (key != VEBS_SOLVER_VE_MODE)
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_set_i32: no integer parameter with key %d", key);
-    if (value < VEBS_VE_MODE_GRADIENT || value > VEBS_VE_MODE_CLOSING_RELATIVE)
-        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
-                          "VEBS_SOLVER_VE_MODE must be VEBS_VE_MODE_GRADIENT (1), _SOURCE_RELATIVE (2) or "
-                          "_CLOSING_RELATIVE (3), got %d",
-                          value);
-    solver->mode = value;
-    return VEBS_OK;
+    return vebs__param_set_i32(&TABLE, solver, key, value, NULL);
 }
 
 VEBS_API int32_t vebs_solver_get_f64(const vebs_solver *solver, int32_t key, double *value)
@@ -261,11 +253,9 @@ VEBS_API int32_t vebs_solver_get_f64(const vebs_solver *solver, int32_t key, dou
     vebs__clear_error();
     VEBS__CHECK_NULL(solver);
     VEBS__CHECK_NULL(value);
-    switch (key) {
-    case VEBS_SOLVER_ALPHA: *value = solver->alpha; return VEBS_OK;
-    case VEBS_SOLVER_EPS: *value = solver->eps; return VEBS_OK;
-    default: return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_get_f64: no real parameter with key %d", key);
-    }
+    if (!vebs__param_get_f64(&TABLE, solver, key, value))
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_get_f64: no real parameter with key %d", key);
+    return VEBS_OK;
 }
 
 VEBS_API int32_t vebs_solver_get_i32(const vebs_solver *solver, int32_t key, int32_t *value)
@@ -273,13 +263,13 @@ VEBS_API int32_t vebs_solver_get_i32(const vebs_solver *solver, int32_t key, int
     vebs__clear_error();
     VEBS__CHECK_NULL(solver);
     VEBS__CHECK_NULL(value);
-    switch (key) {
-    case VEBS_SOLVER_VE_MODE: *value = solver->mode; return VEBS_OK;
-    case VEBS_SOLVER_ASSEMBLED: *value = solver->state == VEBS__SOLVER_ASSEMBLED; return VEBS_OK;
-    default:
+    if (vebs__param_get_i32(&TABLE, solver, key, value))
+        return VEBS_OK;
+    if (key != VEBS_SOLVER_ASSEMBLED)
         return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_get_i32: no integer parameter or query with key %d",
                           key);
-    }
+    *value = solver->state == VEBS__SOLVER_ASSEMBLED;
+    return VEBS_OK;
 }
 
 VEBS_API int32_t vebs_solver_get_i64(const vebs_solver *solver, int32_t key, int64_t *value)

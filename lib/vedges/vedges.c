@@ -2,6 +2,8 @@
  * tau_d estimates are vedges_detect.c, thinning vedges_thin.c, the file format vedges_file.c. */
 #include "vedges/vedges.h"
 
+#include "base/params.h"
+
 #include <float.h>
 #include <math.h>
 #include <stdlib.h>
@@ -240,74 +242,40 @@ VEBS_API int32_t vebs_vedges_from_pairs(vebs_context *ctx, const vebs_mesh *mesh
 
 /* ---- parameters ---------------------------------------------------------------------------------- */
 
+/* TAU_D is any positive length (down to the smallest subnormal), TAU_F any ratio above 1. */
+static const vebs__param PARAMS[] = {
+    {VEBS_VE_TAU_D, VEBS__PARAM_F64, "VEBS_VE_TAU_D", DBL_TRUE_MIN, DBL_MAX, offsetof(vebs_vedges, tau_d), 0,
+     "is a length and must be > 0"},
+    {VEBS_VE_TAU_F, VEBS__PARAM_F64, "VEBS_VE_TAU_F", 1 + DBL_EPSILON /* nextafter(1, 2) */, DBL_MAX,
+     offsetof(vebs_vedges, tau_f), 0, "is a ratio of geodesic to Euclidean distance and must be > 1 (the paper uses 2 "
+     "or more)"},
+    {VEBS_VE_PER_VERTEX, VEBS__PARAM_I32, "VEBS_VE_PER_VERTEX", 1, MAX_PER_VERTEX, offsetof(vebs_vedges, per_vertex), 0,
+     NULL},
+    {VEBS_VE_CROSS_COMPONENTS, VEBS__PARAM_I32, "VEBS_VE_CROSS_COMPONENTS", 0, 1,
+     offsetof(vebs_vedges, cross_components), 0, "must be 0 or 1"},
+};
+static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_vedges", PARAMS, VEBS__PARAM_F64 | VEBS__PARAM_I32);
+
 VEBS_API int32_t vebs_vedges_bounds_f64(int32_t key, double *min_value, double *max_value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(min_value);
     VEBS__CHECK_NULL(max_value);
-    switch (key) {
-    case VEBS_VE_TAU_D: *min_value = DBL_MIN, *max_value = DBL_MAX; break;
-    case VEBS_VE_TAU_F: *min_value = nextafter(1.0, 2.0), *max_value = DBL_MAX; break;
-    case VEBS_VE_PER_VERTEX: *min_value = 1, *max_value = MAX_PER_VERTEX; break;
-    case VEBS_VE_CROSS_COMPONENTS: *min_value = 0, *max_value = 1; break;
-    default:
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_vedges_bounds_f64: no virtual-edge parameter with key %d",
-                          key);
-    }
-    return VEBS_OK;
+    return vebs__param_bounds(&TABLE, key, min_value, max_value);
 }
 
 VEBS_API int32_t vebs_vedges_set_f64(vebs_vedges *ve, int32_t key, double value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(ve);
-    if (!isfinite(value))
-        return vebs__fail(VEBS_ERROR_NON_FINITE, "vebs_vedges_set_f64: key %d given a non-finite value", key);
-    switch (key) {
-    case VEBS_VE_TAU_D:
-        if (!(value > 0))
-            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
-                              "VEBS_VE_TAU_D is a length and must be > 0, got %g", value);
-        ve->tau_d = value;
-        return VEBS_OK;
-    case VEBS_VE_TAU_F:
-        if (!(value > 1))
-            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
-                              "VEBS_VE_TAU_F is a ratio of geodesic to Euclidean distance and must be > 1 "
-                              "(the paper uses 2 or more), got %g", value);
-        ve->tau_f = value;
-        return VEBS_OK;
-    case VEBS_VE_PER_VERTEX:
-    case VEBS_VE_CROSS_COMPONENTS:
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "key %d is an integer parameter: use vebs_vedges_set_i32", key);
-    default:
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_vedges_set_f64: no real parameter with key %d", key);
-    }
+    return vebs__param_set_f64(&TABLE, ve, key, value, NULL);
 }
 
 VEBS_API int32_t vebs_vedges_set_i32(vebs_vedges *ve, int32_t key, int32_t value)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(ve);
-    switch (key) {
-    case VEBS_VE_PER_VERTEX:
-        if (value < 1 || value > MAX_PER_VERTEX)
-            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "VEBS_VE_PER_VERTEX must be 1 to %d, got %d",
-                              MAX_PER_VERTEX, value);
-        ve->per_vertex = value;
-        return VEBS_OK;
-    case VEBS_VE_CROSS_COMPONENTS:
-        if (value != 0 && value != 1)
-            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "VEBS_VE_CROSS_COMPONENTS must be 0 or 1, got %d",
-                              value);
-        ve->cross_components = value;
-        return VEBS_OK;
-    case VEBS_VE_TAU_D:
-    case VEBS_VE_TAU_F:
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "key %d is a real parameter: use vebs_vedges_set_f64", key);
-    default:
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_vedges_set_i32: no integer parameter with key %d", key);
-    }
+    return vebs__param_set_i32(&TABLE, ve, key, value, NULL);
 }
 
 VEBS_API int32_t vebs_vedges_get_f64(const vebs_vedges *ve, int32_t key, double *value)
@@ -315,12 +283,11 @@ VEBS_API int32_t vebs_vedges_get_f64(const vebs_vedges *ve, int32_t key, double 
     vebs__clear_error();
     VEBS__CHECK_NULL(ve);
     VEBS__CHECK_NULL(value);
-    switch (key) {
-    case VEBS_VE_TAU_D: *value = ve->tau_d; break;
-    case VEBS_VE_TAU_F: *value = ve->tau_f; break;
-    case VEBS_VE_THIN_RADIUS: *value = ve->thin_radius; break;
-    default: return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_vedges_get_f64: no real key %d", key);
-    }
+    if (vebs__param_get_f64(&TABLE, ve, key, value))
+        return VEBS_OK;
+    if (key != VEBS_VE_THIN_RADIUS)
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_vedges_get_f64: no real key %d", key);
+    *value = ve->thin_radius;
     return VEBS_OK;
 }
 
@@ -329,11 +296,8 @@ VEBS_API int32_t vebs_vedges_get_i32(const vebs_vedges *ve, int32_t key, int32_t
     vebs__clear_error();
     VEBS__CHECK_NULL(ve);
     VEBS__CHECK_NULL(value);
-    switch (key) {
-    case VEBS_VE_PER_VERTEX: *value = ve->per_vertex; break;
-    case VEBS_VE_CROSS_COMPONENTS: *value = ve->cross_components; break;
-    default: return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_vedges_get_i32: no 32-bit integer key %d", key);
-    }
+    if (!vebs__param_get_i32(&TABLE, ve, key, value))
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_vedges_get_i32: no 32-bit integer key %d", key);
     return VEBS_OK;
 }
 

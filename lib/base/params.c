@@ -1,0 +1,98 @@
+/* Typed parameters driven by their descriptor tables (params.h). */
+#include "base/params.h"
+
+#include <math.h>
+
+static const vebs__param *find(const vebs__param_table *table, int32_t key)
+{
+    for (size_t i = 0; i < table->count; i++)
+        if (table->params[i].key == key)
+            return &table->params[i];
+    return NULL;
+}
+
+static const char *type_word(int32_t type) { return type == VEBS__PARAM_F64 ? "real" : "integer"; }
+static const char *type_suffix(int32_t type) { return type == VEBS__PARAM_F64 ? "f64" : "i32"; }
+
+const vebs__param *vebs__param_check(const vebs__param_table *table, int32_t key, int32_t type, double value,
+                                     int32_t *status)
+{
+    const vebs__param *p = find(table, key);
+    *status = VEBS_OK;
+    if (p == NULL)
+        *status = vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "%s_set_%s: no %s parameter with key %d", table->call,
+                             type_suffix(type), type_word(type), key);
+    else if (p->type != type)
+        *status = vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "key %d is an %s parameter: use %s_set_%s", key,
+                             p->type == VEBS__PARAM_F64 ? "real" : "integer", table->call, type_suffix(p->type));
+    else if (!isfinite(value))
+        *status = vebs__fail(VEBS_ERROR_NON_FINITE, "%s must be finite", p->name);
+    else if (value >= p->min && value <= p->max)
+        return p;
+    else if (type == VEBS__PARAM_I32 && p->rule)
+        *status = vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s %s, got %d", p->name, p->rule, (int32_t)value);
+    else if (type == VEBS__PARAM_I32)
+        *status = vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s must be in [%d, %d], got %d", p->name, (int32_t)p->min,
+                             (int32_t)p->max, (int32_t)value);
+    else if (p->rule)
+        *status = vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s %s, got %g", p->name, p->rule, value);
+    else
+        *status = vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s must be in [%g, %g], got %g", p->name, p->min, p->max,
+                             value);
+    return NULL;
+}
+
+int32_t vebs__param_set_f64(const vebs__param_table *table, void *object, int32_t key, double value, int *stale)
+{
+    int32_t status;
+    const vebs__param *p = vebs__param_check(table, key, VEBS__PARAM_F64, value, &status);
+    if (p == NULL)
+        return status;
+    double *field = (double *)((char *)object + p->offset);
+    if (stale)
+        *stale = p->marks_stale && *field != value;
+    *field = value;
+    return VEBS_OK;
+}
+
+int32_t vebs__param_set_i32(const vebs__param_table *table, void *object, int32_t key, int32_t value, int *stale)
+{
+    int32_t status;
+    const vebs__param *p = vebs__param_check(table, key, VEBS__PARAM_I32, value, &status);
+    if (p == NULL)
+        return status;
+    int32_t *field = (int32_t *)((char *)object + p->offset);
+    if (stale)
+        *stale = p->marks_stale && *field != value;
+    *field = value;
+    return VEBS_OK;
+}
+
+int vebs__param_get_f64(const vebs__param_table *table, const void *object, int32_t key, double *value)
+{
+    const vebs__param *p = find(table, key);
+    if (p == NULL || p->type != VEBS__PARAM_F64)
+        return 0;
+    *value = *(const double *)((const char *)object + p->offset);
+    return 1;
+}
+
+int vebs__param_get_i32(const vebs__param_table *table, const void *object, int32_t key, int32_t *value)
+{
+    const vebs__param *p = find(table, key);
+    if (p == NULL || p->type != VEBS__PARAM_I32)
+        return 0;
+    *value = *(const int32_t *)((const char *)object + p->offset);
+    return 1;
+}
+
+int32_t vebs__param_bounds(const vebs__param_table *table, int32_t key, double *min_value, double *max_value)
+{
+    const vebs__param *p = find(table, key);
+    if (p == NULL || !(p->type & table->bounds_types))
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "%s_bounds_f64: no %sparameter with key %d", table->call,
+                          table->bounds_types == VEBS__PARAM_F64 ? "real " : "", key);
+    *min_value = p->min;
+    *max_value = p->max;
+    return VEBS_OK;
+}

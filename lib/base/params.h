@@ -1,0 +1,48 @@
+/* Typed parameters of a handle, each described once in a table that drives the handle's set, get
+ * and bounds calls, so that what a setter accepts and what its bounds call reports cannot disagree
+ * (zstd's ZSTD_cParam_getBounds is likewise the one check its setters make). */
+#ifndef VEBS_PARAMS_H
+#define VEBS_PARAMS_H
+
+#include "base/core.h"
+
+/* Parameter types, as bits so that a table can say which types its bounds call answers for. */
+#define VEBS__PARAM_F64 1 /* a double field */
+#define VEBS__PARAM_I32 2 /* an int32_t field */
+
+typedef struct vebs__param {
+    int32_t key;         /* the pinned VEBS_* number */
+    int32_t type;        /* VEBS__PARAM_F64 or VEBS__PARAM_I32 */
+    const char *name;    /* the key's macro name, for messages */
+    double min, max;     /* a value is accepted exactly when it is finite and min <= value <= max */
+    size_t offset;       /* of the value in the handle's struct; unused when a handle stores it itself */
+    int32_t marks_stale; /* a change of value makes the handle's assembled state stale */
+    const char *rule;    /* the accepted set in words ("must be > 0"); NULL: "must be in [min, max]" */
+} vebs__param;
+
+typedef struct vebs__param_table {
+    const char *call;         /* the public calls' prefix ("vebs_vedges"), for messages */
+    const vebs__param *params;
+    size_t count;
+    int32_t bounds_types;     /* the types the handle's bounds call answers for */
+} vebs__param_table;
+
+#define VEBS__PARAM_TABLE(call, params, bounds_types) {call, params, sizeof params / sizeof params[0], bounds_types}
+
+/* The parameter `key` of `type` when `value` is acceptable for it; else NULL, the failure reported
+ * (VEBS_ERROR_UNKNOWN_KEY, VEBS_ERROR_NON_FINITE, VEBS_ERROR_INVALID_ARGUMENT) into *status. */
+const vebs__param *vebs__param_check(const vebs__param_table *table, int32_t key, int32_t type, double value,
+                                     int32_t *status);
+/* Sets a parameter stored at its offset in `object` after checking it; *stale (when not NULL)
+ * becomes 1 when the value changed and the parameter marks the handle stale, else 0. */
+int32_t vebs__param_set_f64(const vebs__param_table *table, void *object, int32_t key, double value, int *stale);
+int32_t vebs__param_set_i32(const vebs__param_table *table, void *object, int32_t key, int32_t value, int *stale);
+/* Reads parameter `key` of the type into *value and returns 1; 0 when the table has no such
+ * parameter (the handle then answers its queries, or fails). */
+int vebs__param_get_f64(const vebs__param_table *table, const void *object, int32_t key, double *value);
+int vebs__param_get_i32(const vebs__param_table *table, const void *object, int32_t key, int32_t *value);
+/* The inclusive bounds of parameter `key` (of a type the table's bounds call answers for), exactly
+ * the values its setter accepts: VEBS_ERROR_UNKNOWN_KEY otherwise. */
+int32_t vebs__param_bounds(const vebs__param_table *table, int32_t key, double *min_value, double *max_value);
+
+#endif
