@@ -90,8 +90,8 @@ static int32_t prepare_frames(vebs_rig *rig)
 {
     vebs_context *ctx = rig->ctx;
     const vebs_solver *solver = rig->solver;
-    const vebs__topology *st = solver->source->topo, *tt = solver->target->topo;
-    size_t pairs = solver->pair_start[tt->triangle_count];
+    const vebs__topology *st = vebs__solver_source(solver)->topo, *tt = vebs__solver_target(solver)->topo;
+    size_t pairs = vebs__solver_pair_first(solver, tt->triangle_count);
     double *source_inverses = vebs__malloc_array(ctx, 9 * (size_t)st->triangle_count, sizeof(double));
     uint8_t *source_ok = vebs__malloc_array(ctx, st->triangle_count, 1);
     uint8_t *vertex_moves = vebs__malloc_array(ctx, st->vertex_count, 1);
@@ -107,21 +107,21 @@ static int32_t prepare_frames(vebs_rig *rig)
         !rig->target_inverses || !rig->target_ok || !rig->pair_maps || !rig->pair_identity || !rig->moving)
         status = vebs__out_of_memory("the rig's rest frames");
     if (status == VEBS_OK) {
-        vebs__local_frames(solver->source->positions, st->triangles, st->triangle_count, rig->source_frames,
-                           source_inverses, source_ok);
-        vebs__local_frames(solver->target->positions, tt->triangles, tt->triangle_count, rig->target_frames,
-                           rig->target_inverses, rig->target_ok);
+        vebs__local_frames(vebs__solver_source(solver)->positions, st->triangles, st->triangle_count,
+                           rig->source_frames, source_inverses, source_ok);
+        vebs__local_frames(vebs__solver_target(solver)->positions, tt->triangles, tt->triangle_count,
+                           rig->target_frames, rig->target_inverses, rig->target_ok);
         for (uint32_t t = 0; t < tt->triangle_count; t++) {
-            rig->target_ok[t] = rig->target_ok[t] && solver->target_weight[t] > 0;
-            for (uint32_t k = solver->pair_start[t]; k < solver->pair_start[t + 1]; k++) {
-                uint32_t s = solver->pair_source[k];
+            rig->target_ok[t] = rig->target_ok[t] && vebs__solver_target_weight(solver, t) > 0;
+            for (uint32_t k = vebs__solver_pair_first(solver, t); k < vebs__solver_pair_first(solver, t + 1); k++) {
+                uint32_t s = vebs__solver_pair_source(solver, k);
                 rig->pair_identity[k] = s == VEBS__CORR_IDENTITY_SOURCE || !source_ok[s];
                 if (!rig->pair_identity[k])
                     vebs__mul3(source_inverses + 9 * (size_t)s, rig->target_frames + 9 * (size_t)t,
                                rig->pair_maps + 9 * (size_t)k);
             }
         }
-        const double *a0 = solver->source->positions;
+        const double *a0 = vebs__solver_source(solver)->positions;
         for (uint32_t i = 0; i < rig->shape_count; i++) {
             const double *ai = rig->shapes[i]->positions;
             for (uint32_t v = 0; v < st->vertex_count; v++)
@@ -186,12 +186,12 @@ VEBS_API int32_t vebs_rig_create(vebs_context *ctx, const vebs_solver *solver, c
     rig->eta_start = 10, rig->eta_end = 1;
     rig->kappa = 0.1, rig->theta = 2;
     rig->rounds_run = -1;
-    int32_t status = keep_meshes(ctx, shapes, shape_count, solver->source, "template shape", "solver's source rest",
-                                 &rig->shapes);
+    int32_t status = keep_meshes(ctx, shapes, shape_count, vebs__solver_source(solver), "template shape",
+                                 "solver's source rest", &rig->shapes);
     if (status == VEBS_OK) {
         rig->shape_count = shape_count;
-        status = keep_meshes(ctx, examples, example_count, solver->target, "example", "solver's target rest",
-                             &rig->examples);
+        status = keep_meshes(ctx, examples, example_count, vebs__solver_target(solver), "example",
+                             "solver's target rest", &rig->examples);
     }
     if (status == VEBS_OK) {
         rig->example_count = example_count;
@@ -310,12 +310,12 @@ static void rig_prior(const vebs_rig *rig, uint32_t t, uint32_t shape, double *p
 {
     const vebs_solver *solver = rig->solver;
     const double *ai = rig->shapes[shape]->positions, *m0 = rig->target_frames + 9 * (size_t)t;
-    const uint32_t *source_triangles = solver->source->topo->triangles;
-    const uint8_t *moving = rig->moving + (size_t)shape * solver->source->topo->triangle_count;
+    const uint32_t *source_triangles = vebs__solver_source(solver)->topo->triangles;
+    const uint8_t *moving = rig->moving + (size_t)shape * vebs__solver_source(solver)->topo->triangle_count;
     double sum[9] = {0}, delta = 0;
-    uint32_t first = solver->pair_start[t], last = solver->pair_start[t + 1];
+    uint32_t first = vebs__solver_pair_first(solver, t), last = vebs__solver_pair_first(solver, t + 1);
     for (uint32_t k = first; k < last; k++) {
-        uint32_t s = solver->pair_source[k];
+        uint32_t s = vebs__solver_pair_source(solver, k);
         if (rig->pair_identity[k] || !moving[s]) {
             for (int q = 0; q < 9; q++)
                 sum[q] += m0[q];
@@ -387,7 +387,7 @@ static void fit_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
     const vebs_rig *rig = job->rig;
     const vebs__rig_fit *fit = job->fit;
     const fit_scratch *s = job->scratch + worker;
-    const uint32_t *triangles = rig->solver->target->topo->triangles;
+    const uint32_t *triangles = vebs__solver_target(rig->solver)->topo->triangles;
     uint32_t m = rig->example_count, rows = fit->rows, nu = fit->used_count;
     for (uint32_t t = begin; t < end; t++) {
         double *x = fit->solution + 9 * (size_t)rows * t;
@@ -507,7 +507,7 @@ static int32_t fit_layout(const vebs_rig *rig, const double *weights, vebs__rig_
 int32_t vebs__rig_fit_frames(const vebs_rig *rig, const double *weights, double beta, vebs__rig_fit *fit)
 {
     vebs_context *ctx = rig->ctx;
-    uint32_t triangles = rig->solver->target->topo->triangle_count, m = rig->example_count;
+    uint32_t triangles = vebs__solver_target(rig->solver)->topo->triangle_count, m = rig->example_count;
     memset(fit, 0, sizeof *fit);
     fit->beta = beta;
     double *dense = NULL, *gram = NULL;
@@ -609,7 +609,7 @@ static void gradient_range(void *arg, uint32_t begin, uint32_t end, uint32_t wor
 {
     const gradient_job *job = arg;
     const vebs_rig *rig = job->rig;
-    size_t triangles = rig->solver->target->topo->triangle_count;
+    size_t triangles = vebs__solver_target(rig->solver)->topo->triangle_count;
     (void)worker;
     for (uint32_t t = begin; t < end; t++)
         for (uint32_t s = 0; s < job->count; s++) {
@@ -652,7 +652,7 @@ static void run_state_free(const vebs_rig *rig, run_state *r)
 /* Copies the chunk's template shapes into one array, as the solver takes a batch. */
 static void load_sources(const vebs_rig *rig, run_state *r, uint32_t count)
 {
-    size_t size = 3 * (size_t)rig->solver->source->topo->vertex_count;
+    size_t size = 3 * (size_t)vebs__solver_source(rig->solver)->topo->vertex_count;
     for (uint32_t s = 0; s < count; s++)
         memcpy(r->source + s * size, rig->shapes[r->chunk[s]]->positions, size * sizeof(double));
 }
@@ -660,7 +660,7 @@ static void load_sources(const vebs_rig *rig, run_state *r, uint32_t count)
 /* Replaces the chunk's results by the solver's output; adds their squared vertex change to *change2. */
 static int32_t store_results(const vebs_rig *rig, run_state *r, uint32_t count, double *change2)
 {
-    const vebs_mesh *b0 = rig->solver->target;
+    const vebs_mesh *b0 = vebs__solver_target(rig->solver);
     size_t size = 3 * (size_t)b0->topo->vertex_count;
     for (uint32_t s = 0; s < count; s++) {
         uint32_t i = r->chunk[s];
@@ -684,7 +684,7 @@ static int32_t store_results(const vebs_rig *rig, run_state *r, uint32_t count, 
 static int32_t transfer_all(const vebs_rig *rig, run_state *r)
 {
     const vebs_solver *solver = rig->solver;
-    uint32_t ns = solver->source->topo->vertex_count, nt = solver->target->topo->vertex_count;
+    uint32_t ns = vebs__solver_source(solver)->topo->vertex_count, nt = vebs__solver_target(solver)->topo->vertex_count;
     int32_t status = VEBS_OK;
     for (uint32_t first = 0; status >= 0 && first < rig->shape_count; first += REBUILD_CHUNK) {
         uint32_t count = rig->shape_count - first < REBUILD_CHUNK ? rig->shape_count - first : REBUILD_CHUNK;
@@ -705,8 +705,8 @@ static int32_t transfer_all(const vebs_rig *rig, run_state *r)
 static int32_t blendshape_step(const vebs_rig *rig, run_state *r, double beta, double *change2)
 {
     const vebs_solver *solver = rig->solver;
-    uint32_t ns = solver->source->topo->vertex_count, nt = solver->target->topo->vertex_count;
-    uint32_t triangles = solver->target->topo->triangle_count;
+    uint32_t ns = vebs__solver_source(solver)->topo->vertex_count, nt = vebs__solver_target(solver)->topo->vertex_count;
+    uint32_t triangles = vebs__solver_target(solver)->topo->triangle_count;
     vebs__rig_fit fit;
     int32_t status = vebs__rig_fit_frames(rig, r->weights, beta, &fit);
     if (status != VEBS_OK)
@@ -737,7 +737,7 @@ static int32_t blendshape_step(const vebs_rig *rig, run_state *r, double beta, d
 /* RMS over all example vertices of |S_j - (B0 + sum_i w_ji (B_i - B0))|. */
 static int32_t residual_rms(const vebs_rig *rig, const run_state *r, double *rms)
 {
-    const vebs_mesh *b0 = rig->solver->target;
+    const vebs_mesh *b0 = vebs__solver_target(rig->solver);
     uint32_t n = rig->shape_count, nt = b0->topo->vertex_count;
     double *blend = vebs__malloc_array(rig->ctx, 3 * (size_t)nt, sizeof *blend), sum = 0;
     if (blend == NULL)
@@ -773,8 +773,8 @@ static int32_t run_state_alloc(const vebs_rig *rig, run_state *r)
     vebs_context *ctx = rig->ctx;
     const vebs_solver *solver = rig->solver;
     size_t n = rig->shape_count, m = rig->example_count;
-    size_t ns = solver->source->topo->vertex_count, nt = solver->target->topo->vertex_count;
-    size_t triangles = solver->target->topo->triangle_count;
+    size_t ns = vebs__solver_source(solver)->topo->vertex_count, nt = vebs__solver_target(solver)->topo->vertex_count;
+    size_t triangles = vebs__solver_target(solver)->topo->triangle_count;
     memset(r, 0, sizeof *r);
     r->results = vebs__calloc(ctx, n, sizeof *r->results);
     r->weights = vebs__malloc_array(ctx, m * n, sizeof *r->weights);
@@ -796,10 +796,10 @@ VEBS_API int32_t vebs_rig_run(vebs_rig *rig)
     vebs__clear_error();
     VEBS__CHECK_NULL(rig);
     const vebs_solver *solver = rig->solver;
-    if (solver->state == VEBS__SOLVER_NOT_ASSEMBLED)
+    if (vebs__solver_state(solver) == VEBS__SOLVER_NOT_ASSEMBLED)
         return vebs__fail(VEBS_ERROR_NOT_ASSEMBLED, "vebs_rig_run: the rig's solver is not assembled: call "
                                                     "vebs_solver_assemble first");
-    if (solver->state == VEBS__SOLVER_STALE)
+    if (vebs__solver_state(solver) == VEBS__SOLVER_STALE)
         return vebs__fail(VEBS_ERROR_STALE, "vebs_rig_run: the rig's solver changed since its last assembly: "
                                             "assemble it again");
     vebs_context *ctx = rig->ctx;
@@ -813,8 +813,8 @@ VEBS_API int32_t vebs_rig_run(vebs_rig *rig)
         status = transfer_all(rig, &r);
     if (status >= 0)
         status = vebs__progress(ctx, VEBS_STAGE_RIG, 1 / steps);
-    double change = 0, h = solver->mean_edge;
-    double vertices = (double)rig->shape_count * solver->target->topo->vertex_count;
+    double change = 0, h = vebs__solver_mean_edge(solver);
+    double vertices = (double)rig->shape_count * vebs__solver_target(solver)->topo->vertex_count;
     int32_t done = 0, converged = 0;
     for (; status >= 0 && done < rounds && !converged; done++) {
         double shape_change2 = 0, weight_change = 0;
@@ -871,7 +871,7 @@ VEBS_API int32_t vebs_rig_copy_shape(const vebs_rig *rig, uint32_t shape, void *
     if (status != VEBS_OK)
         return status;
     VEBS__CHECK_NULL(out);
-    uint32_t nt = rig->solver->target->topo->vertex_count;
+    uint32_t nt = vebs__solver_target(rig->solver)->topo->vertex_count;
     if (capacity < nt)
         return vebs__fail(VEBS_ERROR_BUFFER_TOO_SMALL, "vebs_rig_copy_shape: the output holds %u vertices, the target "
                           "has %u", capacity, nt);

@@ -94,7 +94,7 @@ int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shape
                               double *change)
 {
     vebs_context *ctx = rig->ctx;
-    const vebs_mesh *b0 = rig->solver->target;
+    const vebs_mesh *b0 = vebs__solver_target(rig->solver);
     uint32_t n = rig->shape_count, m = rig->example_count;
     weight_job job = {b0->topo, rig->weight_norm, b0->positions, shapes, rig->examples, n, m, 0, NULL, NULL, NULL};
     job.rows = rig->weight_norm == VEBS_RIG_NORM_VERTICES ? b0->topo->vertex_count : b0->topo->edge_count;
@@ -112,7 +112,7 @@ int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shape
         status = vebs__out_of_memory("the weight step");
     if (status == VEBS_OK) {
         vebs__parallel_for(ctx, blocks, 1, block_range, &job);
-        double scale = 1 / (rig->solver->mean_edge * rig->solver->mean_edge);
+        double scale = 1 / (vebs__solver_mean_edge(rig->solver) * vebs__solver_mean_edge(rig->solver));
         for (uint32_t block = 0; block < blocks; block++) {
             const double *g = job.block_gram + block * nn, *p = job.block_products + block * nm;
             for (uint32_t k = 0; k < n; k++)

@@ -64,6 +64,19 @@ struct vebs_solver {
     vebs__system *system;     /* when assembled (or stale) */
 };
 
+/* What the rig reads of a solver, without its struct: the rest meshes, the valid correspondence pairs
+ * grouped by target triangle (pairs vebs__solver_pair_first(t) .. vebs__solver_pair_first(t + 1) - 1
+ * are target triangle t's; pair_first(triangle count) is the number of pairs), each pair's source
+ * triangle (or VEBS__CORR_IDENTITY_SOURCE), k_t (a target triangle's valid pairs; 0: left out of the
+ * transfer term), the mean target rest edge h, and the assembly state (VEBS__SOLVER_*). */
+static inline const vebs_mesh *vebs__solver_source(const vebs_solver *s) { return s->source; }
+static inline const vebs_mesh *vebs__solver_target(const vebs_solver *s) { return s->target; }
+static inline uint32_t vebs__solver_pair_first(const vebs_solver *s, uint32_t t) { return s->pair_start[t]; }
+static inline uint32_t vebs__solver_pair_source(const vebs_solver *s, uint32_t k) { return s->pair_source[k]; }
+static inline double vebs__solver_target_weight(const vebs_solver *s, uint32_t t) { return s->target_weight[t]; }
+static inline double vebs__solver_mean_edge(const vebs_solver *s) { return s->mean_edge; }
+static inline int32_t vebs__solver_state(const vebs_solver *s) { return s->state; }
+
 /* Builds and factorizes the normal equations for the solver's current settings; on success the
  * solver's system is replaced. Reports progress in VEBS_STAGE_ASSEMBLE. */
 int32_t vebs__assemble(vebs_solver *solver, vebs__system **out);
