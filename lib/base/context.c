@@ -35,17 +35,31 @@ vebs_context *vebs__default_context(void) { return &g_default_context; }
 
 vebs_context *vebs__context_or_default(vebs_context *ctx) { return ctx ? ctx : &g_default_context; }
 
-void vebs__ref_inc(int32_t *refs) { __atomic_add_fetch(refs, 1, __ATOMIC_RELAXED); }
+static void ref_inc(int32_t *refs) { __atomic_add_fetch(refs, 1, __ATOMIC_RELAXED); }
 
-int vebs__ref_dec(int32_t *refs) { return __atomic_sub_fetch(refs, 1, __ATOMIC_ACQ_REL) == 0; }
+/* Nonzero when the count dropped to zero. */
+static int ref_dec(int32_t *refs) { return __atomic_sub_fetch(refs, 1, __ATOMIC_ACQ_REL) == 0; }
 
-void vebs__context_retain(vebs_context *ctx) { vebs__ref_inc(&ctx->refs); }
+void vebs__context_retain(vebs_context *ctx) { ref_inc(&ctx->refs); }
 
 void vebs__context_release(vebs_context *ctx)
 {
-    if (ctx != &g_default_context && vebs__ref_dec(&ctx->refs))
+    if (ctx != &g_default_context && ref_dec(&ctx->refs))
         free(ctx);
 }
+
+void vebs__object_init(vebs__object *object, vebs_context *ctx)
+{
+    object->refs = 1;
+    object->ctx = ctx;
+    vebs__context_retain(ctx);
+}
+
+/* Handles live on the heap and are never const objects, so the count of a const handle is the one
+ * thing written through the cast. */
+void vebs__object_retain(const vebs__object *object) { ref_inc(&((vebs__object *)object)->refs); }
+
+int vebs__object_release(const vebs__object *object) { return ref_dec(&((vebs__object *)object)->refs); }
 
 int32_t vebs__context_threads(const vebs_context *ctx)
 {

@@ -40,10 +40,21 @@ void vebs__context_release(vebs_context *ctx);
 /* Resolved worker count (>= 1). */
 int32_t vebs__context_threads(const vebs_context *ctx);
 
-/* Atomic reference counts for handles. */
-void vebs__ref_inc(int32_t *refs);
-/* Returns nonzero when the count dropped to zero. */
-int vebs__ref_dec(int32_t *refs);
+/* The head of every reference-counted handle (its first member, `base`): the atomic count, the
+ * host's reference plus one per handle that keeps this one alive, and the context the handle was
+ * made from, retained. */
+typedef struct vebs__object {
+    int32_t refs;
+    vebs_context *ctx;
+} vebs__object;
+
+/* Starts an object with the caller's one reference, on `ctx` (retained). */
+void vebs__object_init(vebs__object *object, vebs_context *ctx);
+/* Takes a reference. The handle may be const: what it holds never changes, only how many keep it. */
+void vebs__object_retain(const vebs__object *object);
+/* Drops a reference; nonzero when it was the last, and the caller frees the handle (releasing the
+ * context last, with vebs__context_release). */
+int vebs__object_release(const vebs__object *object);
 
 /* Allocation through the context's hooks. Sizes of zero allocate one byte. Overflowing products
  * return NULL. None of them set the error message: callers use VEBS__OOM. */

@@ -24,7 +24,7 @@ static int32_t need_fit(const vebs_corr *corr, const char *what)
 
 static void corr_free(vebs_corr *c)
 {
-    vebs_context *ctx = c->ctx;
+    vebs_context *ctx = c->base.ctx;
     vebs_mesh_destroy(c->source);
     vebs_mesh_destroy(c->target);
     vebs__free(ctx, c->pairs);
@@ -83,11 +83,9 @@ int32_t vebs__corr_build(vebs_context *ctx, const vebs_mesh *source, const vebs_
     vebs_corr *c = vebs__calloc(ctx, 1, sizeof *c);
     if (c == NULL)
         return vebs__out_of_memory("a correspondence");
-    c->refs = 1;
-    c->ctx = ctx;
-    vebs__context_retain(ctx);
-    vebs__mesh_retain(source);
-    vebs__mesh_retain(target);
+    vebs__object_init(&c->base, ctx);
+    vebs__object_retain(&source->base);
+    vebs__object_retain(&target->base);
     c->source = (vebs_mesh *)source;
     c->target = (vebs_mesh *)target;
     c->pair_count = pair_count;
@@ -156,7 +154,7 @@ VEBS_API int32_t vebs_corr_identity(vebs_context *ctx, const vebs_mesh *source_r
 
 VEBS_API void vebs_corr_destroy(vebs_corr *corr)
 {
-    if (corr && vebs__ref_dec(&corr->refs))
+    if (corr && vebs__object_release(&corr->base))
         corr_free(corr);
 }
 
@@ -248,7 +246,7 @@ VEBS_API int32_t vebs_corr_fitted_source(const vebs_corr *corr, vebs_mesh **out)
     int32_t status = need_fit(corr, "vebs_corr_fitted_source");
     if (status != VEBS_OK)
         return status;
-    vebs__mesh_retain(corr->fit->fitted);
+    vebs__object_retain(&corr->fit->fitted->base);
     *out = corr->fit->fitted;
     return VEBS_OK;
 }

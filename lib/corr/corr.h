@@ -24,8 +24,7 @@ typedef struct vebs__corr_fit {
 } vebs__corr_fit;
 
 struct vebs_corr {
-    int32_t refs;
-    vebs_context *ctx;
+    vebs__object base; /* the count and the context */
     vebs_mesh *source;      /* retained */
     vebs_mesh *target;      /* retained */
     uint32_t pair_count;

@@ -11,7 +11,7 @@ static void topology_free(vebs__topology *t)
 {
     if (t == NULL)
         return;
-    vebs_context *ctx = t->ctx;
+    vebs_context *ctx = t->base.ctx;
     vebs__free(ctx, t->triangles);
     vebs__free(ctx, t->triangle_polygon);
     vebs__free(ctx, t->polygon_sizes);
@@ -28,7 +28,7 @@ static void topology_free(vebs__topology *t)
 
 static void topology_release(vebs__topology *t)
 {
-    if (t && vebs__ref_dec(&t->refs))
+    if (t && vebs__object_release(&t->base))
         topology_free(t);
 }
 
@@ -42,7 +42,7 @@ static int compare_u64(const void *a, const void *b)
  * the run length is the number of triangles on it (1 boundary, 2 manifold, more non-manifold). */
 static int32_t build_edges(vebs__topology *t)
 {
-    vebs_context *ctx = t->ctx;
+    vebs_context *ctx = t->base.ctx;
     size_t sides = 3 * (size_t)t->triangle_count;
     uint64_t *keys = vebs__malloc_array(ctx, sides, sizeof *keys);
     if (keys == NULL)
@@ -105,7 +105,7 @@ static int32_t build_edges(vebs__topology *t)
 /* Components by union-find over the edges; ids in order of each component's lowest vertex. */
 static int32_t build_components(vebs__topology *t)
 {
-    vebs_context *ctx = t->ctx;
+    vebs_context *ctx = t->base.ctx;
     uint32_t n = t->vertex_count;
     t->components = vebs__malloc_array(ctx, n, sizeof *t->components);
     uint32_t *parent = vebs__union_find_create(ctx, n);
@@ -128,7 +128,7 @@ static int32_t build_components(vebs__topology *t)
 /* Duplicate triangles: same vertex set as an earlier triangle (any order). */
 static int32_t count_duplicates(vebs__topology *t)
 {
-    vebs_context *ctx = t->ctx;
+    vebs_context *ctx = t->base.ctx;
     uint32_t m = t->triangle_count;
     uint64_t *keys = vebs__malloc_array(ctx, 2 * (size_t)m, sizeof *keys);
     if (keys == NULL)
@@ -203,9 +203,7 @@ static int32_t build_topology(vebs_context *ctx, uint32_t n, const uint32_t *fac
     vebs__topology *t = vebs__calloc(ctx, 1, sizeof *t);
     if (t == NULL)
         return vebs__out_of_memory("a mesh topology");
-    t->refs = 1;
-    t->ctx = ctx;
-    vebs__context_retain(ctx);
+    vebs__object_init(&t->base, ctx);
     t->vertex_count = n;
     t->triangle_count = (uint32_t)triangles;
     t->polygon_count = face_count;
@@ -307,11 +305,9 @@ static int32_t mesh_on_topology(vebs_context *ctx, vebs__topology *topo, const d
         return vebs__out_of_memory("mesh positions");
     }
     memcpy(p, positions, 3 * (size_t)n * sizeof *p);
-    m->refs = 1;
-    m->ctx = ctx;
-    vebs__context_retain(ctx);
+    vebs__object_init(&m->base, ctx);
     m->topo = topo;
-    vebs__ref_inc(&topo->refs);
+    vebs__object_retain(&topo->base);
     m->positions = p;
     measure(m);
     *out = m;
@@ -343,10 +339,8 @@ int32_t vebs__mesh_build(vebs_context *ctx, const double *positions, uint32_t ve
 
 int32_t vebs__mesh_with_positions(const vebs_mesh *base, const double *positions, vebs_mesh **out)
 {
-    return mesh_on_topology(base->ctx, base->topo, positions, out);
+    return mesh_on_topology(base->base.ctx, base->topo, positions, out);
 }
-
-void vebs__mesh_retain(const vebs_mesh *mesh) { vebs__ref_inc(&((vebs_mesh *)mesh)->refs); }
 
 int vebs__same_topology(const vebs_mesh *a, const vebs_mesh *b)
 {
@@ -452,11 +446,11 @@ VEBS_API int32_t vebs_mesh_with_positions(const vebs_mesh *base, const void *pos
         return vebs__fail(VEBS_ERROR_MISMATCH, "%u positions given for a mesh of %u vertices", vertex_count,
                           base->topo->vertex_count);
     double *p;
-    int32_t status = import_host_positions(base->ctx, positions, vertex_count, position_stride, position_type, &p);
+    int32_t status = import_host_positions(base->base.ctx, positions, vertex_count, position_stride, position_type, &p);
     if (status != VEBS_OK)
         return status;
     status = vebs__mesh_with_positions(base, p, out);
-    vebs__free(base->ctx, p);
+    vebs__free(base->base.ctx, p);
     return status;
 }
 
@@ -469,7 +463,7 @@ VEBS_API int32_t vebs_mesh_subset(const vebs_mesh *mesh, const uint32_t *ranges,
     VEBS__CHECK_NULL(mesh);
     VEBS__CHECK_NULL(ranges);
     const vebs__topology *t = mesh->topo;
-    vebs_context *ctx = mesh->ctx;
+    vebs_context *ctx = mesh->base.ctx;
     if (range_count == 0)
         return vebs__fail(VEBS_ERROR_EMPTY, "vebs_mesh_subset: no vertex ranges given");
     for (uint32_t r = 0; r < range_count; r++)
@@ -533,9 +527,9 @@ done:
 
 VEBS_API void vebs_mesh_destroy(vebs_mesh *mesh)
 {
-    if (mesh == NULL || !vebs__ref_dec(&mesh->refs))
+    if (mesh == NULL || !vebs__object_release(&mesh->base))
         return;
-    vebs_context *ctx = mesh->ctx;
+    vebs_context *ctx = mesh->base.ctx;
     topology_release(mesh->topo);
     vebs__free(ctx, mesh->positions);
     vebs__free(ctx, mesh);

@@ -8,8 +8,7 @@
 #include <math.h>
 
 typedef struct vebs__topology {
-    int32_t refs;
-    vebs_context *ctx;
+    vebs__object base; /* the count and the context */
     uint32_t vertex_count;
     uint32_t triangle_count;
     uint32_t *triangles;        /* 3 per triangle */
@@ -30,8 +29,7 @@ typedef struct vebs__topology {
 } vebs__topology;
 
 struct vebs_mesh {
-    int32_t refs;
-    vebs_context *ctx;
+    vebs__object base; /* the count and the context */
     vebs__topology *topo;
     double *positions; /* 3 per vertex */
     double mean_edge_length;
@@ -46,7 +44,6 @@ int32_t vebs__mesh_build(vebs_context *ctx, const double *positions, uint32_t ve
                          uint64_t index_count, vebs_mesh **out);
 /* A new mesh on `base`'s topology with the given packed positions (copied, checked finite). */
 int32_t vebs__mesh_with_positions(const vebs_mesh *base, const double *positions, vebs_mesh **out);
-void vebs__mesh_retain(const vebs_mesh *mesh);
 /* Twice the area of triangle t, and its unnormalised normal (cross product) when n is not NULL. */
 double vebs__triangle_area2(const double *positions, const uint32_t *tri, double *n);
 /* |x_a - x_b|, the Euclidean distance between vertices a and b of packed positions. */

@@ -125,7 +125,7 @@ VEBS_API int32_t vebs_gltf_create(vebs_context *ctx, const vebs_mesh *base, cons
     g->ctx = ctx;
     vebs__context_retain(ctx);
     g->base = base;
-    vebs__mesh_retain(base);
+    vebs__object_retain(&base->base);
     int32_t status = copy_name(ctx, name ? name : "vebs", "vebs_gltf_create: the name", &g->name);
     if (status != VEBS_OK) {
         vebs_gltf_destroy(g);

@@ -236,7 +236,7 @@ VEBS_API int32_t vebs_obj_write(const vebs_mesh *mesh, const char *path, int32_t
         return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "significant_digits must be 0 to 17, got %d",
                           significant_digits);
     vebs__atomic_file f;
-    int32_t status = vebs__atomic_open(mesh->ctx, path, &f);
+    int32_t status = vebs__atomic_open(mesh->base.ctx, path, &f);
     if (status != VEBS_OK)
         return status;
     const vebs__topology *t = mesh->topo;
@@ -314,11 +314,11 @@ VEBS_API int32_t vebs_obj_write_like(const vebs_mesh *mesh, const char *like_pat
         return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "significant_digits must be 0 to 17, got %d",
                           significant_digits);
     vebs__text_file like;
-    int32_t status = vebs__text_file_read(mesh->ctx, like_path, &like);
+    int32_t status = vebs__text_file_read(mesh->base.ctx, like_path, &like);
     if (status != VEBS_OK)
         return status;
     vebs__atomic_file f;
-    status = vebs__atomic_open(mesh->ctx, out_path, &f);
+    status = vebs__atomic_open(mesh->base.ctx, out_path, &f);
     if (status == VEBS_OK)
         status = vebs__atomic_close(&f, write_like(mesh, like.text, like.size, f.file, significant_digits, like_path));
     vebs__text_file_free(&like);

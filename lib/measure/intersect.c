@@ -304,7 +304,7 @@ VEBS_API int32_t vebs_intersector_create(vebs_context *ctx, const vebs_mesh *mes
     isect->ctx = ctx;
     vebs__context_retain(ctx);
     isect->mesh = mesh;
-    vebs__mesh_retain(mesh);
+    vebs__object_retain(&mesh->base);
     isect->vertex_count = mesh->topo->vertex_count;
     isect->triangle_count = mesh->topo->triangle_count;
     int32_t status = VEBS_OK;

@@ -33,7 +33,7 @@ static void free_shapes(const vebs_mesh **shapes, uint32_t count, vebs_context *
  * Replaces rt's on success; leaves rt untouched on failure. */
 static int32_t build_basis(vebs_retarget *rt, uint32_t *fit_vertices, uint32_t fit_count)
 {
-    vebs_context *ctx = rt->ctx;
+    vebs_context *ctx = rt->base.ctx;
     size_t rows = 3 * (size_t)fit_count, n = rt->shape_count;
     if (rows > SIZE_MAX / sizeof(double) / n)
         return vebs__fail(VEBS_ERROR_TOO_LARGE, "a basis of %u vertices by %u shapes does not fit in memory",
@@ -132,14 +132,12 @@ VEBS_API int32_t vebs_retarget_create(vebs_context *ctx, const vebs_mesh *source
         vebs__free(ctx, (void *)kept);
         return vebs__out_of_memory("a retargeting handle");
     }
-    rt->refs = 1;
-    rt->ctx = ctx;
-    vebs__context_retain(ctx);
+    vebs__object_init(&rt->base, ctx);
     rt->rest = source_rest;
-    vebs__mesh_retain(source_rest);
+    vebs__object_retain(&source_rest->base);
     for (uint32_t i = 0; i < shape_count; i++) {
         kept[i] = shapes[i];
-        vebs__mesh_retain(shapes[i]);
+        vebs__object_retain(&shapes[i]->base);
     }
     rt->shapes = kept;
     rt->shape_count = shape_count;
@@ -160,9 +158,9 @@ VEBS_API int32_t vebs_retarget_create(vebs_context *ctx, const vebs_mesh *source
 
 VEBS_API void vebs_retarget_destroy(vebs_retarget *rt)
 {
-    if (rt == NULL || !vebs__ref_dec(&rt->refs))
+    if (rt == NULL || !vebs__object_release(&rt->base))
         return;
-    vebs_context *ctx = rt->ctx;
+    vebs_context *ctx = rt->base.ctx;
     free_shapes(rt->shapes, rt->shape_count, ctx);
     vebs_mesh_destroy((vebs_mesh *)rt->rest);
     vebs__free(ctx, rt->fit_vertices);
@@ -227,7 +225,7 @@ VEBS_API int32_t vebs_retarget_set_mask(vebs_retarget *rt, const uint8_t *mask, 
     VEBS__CHECK_NULL(rt);
     uint32_t *fit = NULL;
     if (mask == NULL) {
-        int32_t status = all_vertices(rt->ctx, rt->vertex_count, &fit);
+        int32_t status = all_vertices(rt->base.ctx, rt->vertex_count, &fit);
         return status != VEBS_OK ? status : build_basis(rt, fit, rt->vertex_count);
     }
     if (count != rt->vertex_count)
@@ -238,7 +236,7 @@ VEBS_API int32_t vebs_retarget_set_mask(vebs_retarget *rt, const uint8_t *mask, 
         k += mask[v] != 0;
     if (k == 0)
         return vebs__fail(VEBS_ERROR_EMPTY, "vebs_retarget_set_mask: the mask selects no vertex");
-    fit = vebs__malloc_array(rt->ctx, k, sizeof *fit);
+    fit = vebs__malloc_array(rt->base.ctx, k, sizeof *fit);
     if (fit == NULL)
         return vebs__out_of_memory("the fit vertex list");
     k = 0;
@@ -335,7 +333,7 @@ int32_t vebs__retarget_products(const vebs_retarget *rt, uint32_t frame_count, c
     int ld = frame_count == 1 ? rows : (int)(frame_stride / 8);
     if (!direct) {
         residual_job job = {rt, positions, frame_stride, stride, type, residuals};
-        vebs__parallel_for(rt->ctx, frame_count, 1, residual_frames, &job);
+        vebs__parallel_for(rt->base.ctx, frame_count, 1, residual_frames, &job);
         columns = residuals;
         ld = rows;
     }
@@ -431,7 +429,7 @@ VEBS_API int32_t vebs_retarget_fit(const vebs_retarget *rt, uint32_t frame_count
             if (!isfinite(previous_weights[i]))
                 return vebs__fail(VEBS_ERROR_NON_FINITE, "vebs_retarget_fit: previous weight %zu is not finite", i);
 
-    vebs_context *ctx = rt->ctx;
+    vebs_context *ctx = rt->base.ctx;
     uint32_t block = vebs__retarget_block_frames(rt);
     if (block > frame_count)
         block = frame_count;
@@ -503,7 +501,7 @@ VEBS_API int32_t vebs_blend_shapes(const vebs_mesh *rest, const vebs_mesh *const
             return vebs__fail(VEBS_ERROR_NON_FINITE, "vebs_blend_shapes: weight %u is not finite", i);
     }
     size_t count = 3 * (size_t)nv;
-    double *sum = vebs__malloc_array(rest->ctx, count, sizeof *sum);
+    double *sum = vebs__malloc_array(rest->base.ctx, count, sizeof *sum);
     if (sum == NULL)
         return vebs__out_of_memory("a blended frame");
     const double *b0 = rest->positions;
@@ -518,11 +516,11 @@ VEBS_API int32_t vebs_blend_shapes(const vebs_mesh *rest, const vebs_mesh *const
     }
     for (size_t k = 0; k < count; k++)
         if (!isfinite(sum[k])) {
-            vebs__free(rest->ctx, sum);
+            vebs__free(rest->base.ctx, sum);
             return vebs__fail(VEBS_ERROR_NUMERICAL, "vebs_blend_shapes: vertex %zu overflows (weights too large)",
                               k / 3);
         }
     vebs__export_positions(sum, nv, out, out_stride, out_type);
-    vebs__free(rest->ctx, sum);
+    vebs__free(rest->base.ctx, sum);
     return VEBS_OK;
 }

@@ -18,8 +18,7 @@
 #include "geometry/mesh.h"
 
 struct vebs_retarget {
-    int32_t refs;
-    vebs_context *ctx;
+    vebs__object base; /* the count and the context */
     const vebs_mesh *rest;      /* retained: A0 */
     const vebs_mesh **shapes;   /* retained: A_1 .. A_n */
     uint32_t shape_count;       /* n */

@@ -39,7 +39,7 @@ static void release_meshes(const vebs_mesh **meshes, uint32_t count, vebs_contex
 
 static void rig_free(vebs_rig *rig)
 {
-    vebs_context *ctx = rig->ctx;
+    vebs_context *ctx = rig->base.ctx;
     release_meshes(rig->shapes, rig->shape_count, ctx);
     release_meshes(rig->examples, rig->example_count, ctx);
     release_meshes((const vebs_mesh **)rig->results, rig->results ? rig->shape_count : 0, ctx);
@@ -78,7 +78,7 @@ static int32_t keep_meshes(vebs_context *ctx, const vebs_mesh *const *meshes, ui
     if (kept == NULL)
         return vebs__out_of_memory("the rig's mesh list");
     for (uint32_t i = 0; i < count; i++) {
-        vebs__mesh_retain(meshes[i]);
+        vebs__object_retain(&meshes[i]->base);
         kept[i] = meshes[i];
     }
     *out = kept;
@@ -88,7 +88,7 @@ static int32_t keep_meshes(vebs_context *ctx, const vebs_mesh *const *meshes, ui
 /* What the prior needs from the rest meshes and the template (see vebs_rig's fields). */
 static int32_t prepare_frames(vebs_rig *rig)
 {
-    vebs_context *ctx = rig->ctx;
+    vebs_context *ctx = rig->base.ctx;
     const vebs_solver *solver = rig->solver;
     const vebs__topology *st = vebs__solver_source(solver)->topo, *tt = vebs__solver_target(solver)->topo;
     size_t pairs = vebs__solver_pair_first(solver, tt->triangle_count);
@@ -174,10 +174,8 @@ VEBS_API int32_t vebs_rig_create(vebs_context *ctx, const vebs_solver *solver, c
     vebs_rig *rig = vebs__calloc(ctx, 1, sizeof *rig);
     if (rig == NULL)
         return vebs__out_of_memory("a rig");
-    rig->refs = 1;
-    rig->ctx = ctx;
-    vebs__context_retain(ctx);
-    vebs__ref_inc(&((vebs_solver *)solver)->refs);
+    vebs__object_init(&rig->base, ctx);
+    vebs__object_retain(&solver->base);
     rig->solver = (vebs_solver *)solver;
     rig->rounds = 10;
     rig->weight_norm = VEBS_RIG_NORM_EDGES;
@@ -213,7 +211,7 @@ VEBS_API int32_t vebs_rig_create(vebs_context *ctx, const vebs_solver *solver, c
 
 VEBS_API void vebs_rig_destroy(vebs_rig *rig)
 {
-    if (rig && vebs__ref_dec(&rig->refs))
+    if (rig && vebs__object_release(&rig->base))
         rig_free(rig);
 }
 
@@ -441,12 +439,12 @@ static void fit_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
 
 void vebs__rig_fit_free(const vebs_rig *rig, vebs__rig_fit *fit)
 {
-    vebs__free(rig->ctx, fit->row_of);
-    vebs__free(rig->ctx, fit->used);
-    vebs__free(rig->ctx, fit->column_start);
-    vebs__free(rig->ctx, fit->column_example);
-    vebs__free(rig->ctx, fit->column_weight);
-    vebs__free(rig->ctx, fit->solution);
+    vebs__free(rig->base.ctx, fit->row_of);
+    vebs__free(rig->base.ctx, fit->used);
+    vebs__free(rig->base.ctx, fit->column_start);
+    vebs__free(rig->base.ctx, fit->column_example);
+    vebs__free(rig->base.ctx, fit->column_weight);
+    vebs__free(rig->base.ctx, fit->solution);
     memset(fit, 0, sizeof *fit);
 }
 
@@ -454,7 +452,7 @@ void vebs__rig_fit_free(const vebs_rig *rig, vebs__rig_fit *fit)
 static int32_t fit_layout(const vebs_rig *rig, const double *weights, vebs__rig_fit *fit, double **dense,
                           double **gram)
 {
-    vebs_context *ctx = rig->ctx;
+    vebs_context *ctx = rig->base.ctx;
     uint32_t n = rig->shape_count, m = rig->example_count;
     size_t nonzeros = 0;
     for (size_t k = 0; k < (size_t)m * n; k++)
@@ -506,7 +504,7 @@ static int32_t fit_layout(const vebs_rig *rig, const double *weights, vebs__rig_
 
 int32_t vebs__rig_fit_frames(const vebs_rig *rig, const double *weights, double beta, vebs__rig_fit *fit)
 {
-    vebs_context *ctx = rig->ctx;
+    vebs_context *ctx = rig->base.ctx;
     uint32_t triangles = vebs__solver_target(rig->solver)->topo->triangle_count, m = rig->example_count;
     memset(fit, 0, sizeof *fit);
     fit->beta = beta;
@@ -638,7 +636,7 @@ typedef struct {
 
 static void run_state_free(const vebs_rig *rig, run_state *r)
 {
-    vebs_context *ctx = rig->ctx;
+    vebs_context *ctx = rig->base.ctx;
     release_meshes((const vebs_mesh **)r->results, r->results ? rig->shape_count : 0, ctx);
     vebs__free(ctx, r->weights);
     vebs__free(ctx, r->source);
@@ -720,7 +718,7 @@ static int32_t blendshape_step(const vebs_rig *rig, run_state *r, double beta, d
         if (count == 0)
             break;
         gradient_job job = {rig, &fit, r->chunk, count, r->gradients};
-        vebs__parallel_for(rig->ctx, triangles, 1024, gradient_range, &job);
+        vebs__parallel_for(rig->base.ctx, triangles, 1024, gradient_range, &job);
         load_sources(rig, r, count);
         status = vebs_solver_solve_gradients(solver, count, r->gradients, triangles, r->source, ns,
                                              24 * (uint64_t)ns, 24, VEBS_TYPE_FLOAT64, NULL, r->out, nt,
@@ -739,7 +737,7 @@ static int32_t residual_rms(const vebs_rig *rig, const run_state *r, double *rms
 {
     const vebs_mesh *b0 = vebs__solver_target(rig->solver);
     uint32_t n = rig->shape_count, nt = b0->topo->vertex_count;
-    double *blend = vebs__malloc_array(rig->ctx, 3 * (size_t)nt, sizeof *blend), sum = 0;
+    double *blend = vebs__malloc_array(rig->base.ctx, 3 * (size_t)nt, sizeof *blend), sum = 0;
     if (blend == NULL)
         return vebs__out_of_memory("the residual of the examples");
     int32_t status = VEBS_OK;
@@ -750,7 +748,7 @@ static int32_t residual_rms(const vebs_rig *rig, const run_state *r, double *rms
         for (size_t k = 0; status == VEBS_OK && k < 3 * (size_t)nt; k++)
             sum += (s[k] - blend[k]) * (s[k] - blend[k]);
     }
-    vebs__free(rig->ctx, blend);
+    vebs__free(rig->base.ctx, blend);
     *rms = sqrt(sum / ((double)rig->example_count * nt));
     return status;
 }
@@ -770,7 +768,7 @@ static double schedule(double start, double end, int32_t k, int32_t rounds)
 
 static int32_t run_state_alloc(const vebs_rig *rig, run_state *r)
 {
-    vebs_context *ctx = rig->ctx;
+    vebs_context *ctx = rig->base.ctx;
     const vebs_solver *solver = rig->solver;
     size_t n = rig->shape_count, m = rig->example_count;
     size_t ns = vebs__solver_source(solver)->topo->vertex_count, nt = vebs__solver_target(solver)->topo->vertex_count;
@@ -802,7 +800,7 @@ VEBS_API int32_t vebs_rig_run(vebs_rig *rig)
     if (vebs__solver_state(solver) == VEBS__SOLVER_STALE)
         return vebs__fail(VEBS_ERROR_STALE, "vebs_rig_run: the rig's solver changed since its last assembly: "
                                             "assemble it again");
-    vebs_context *ctx = rig->ctx;
+    vebs_context *ctx = rig->base.ctx;
     int32_t rounds = rig->rounds;
     double steps = rounds + 1.0;
     run_state r;

@@ -7,8 +7,7 @@
 #include "transfer/solver.h"
 
 struct vebs_rig {
-    int32_t refs;
-    vebs_context *ctx;
+    vebs__object base; /* the count and the context */
     vebs_solver *solver;         /* retained: source rest A0, target rest B0, correspondence */
     const vebs_mesh **shapes;    /* retained: A_1 .. A_n */
     uint32_t shape_count;        /* n */

@@ -93,7 +93,7 @@ static void block_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker
 int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shapes, double eta, double *weights,
                               double *change)
 {
-    vebs_context *ctx = rig->ctx;
+    vebs_context *ctx = rig->base.ctx;
     const vebs_mesh *b0 = vebs__solver_target(rig->solver);
     uint32_t n = rig->shape_count, m = rig->example_count;
     weight_job job = {b0->topo, rig->weight_norm, b0->positions, shapes, rig->examples, n, m, 0, NULL, NULL, NULL};

@@ -339,7 +339,7 @@ static int32_t check_determined(vebs_context *ctx, const vebs_solver *s, const v
 
 int32_t vebs__assemble(vebs_solver *s, vebs__system **out)
 {
-    vebs_context *ctx = s->ctx;
+    vebs_context *ctx = s->base.ctx;
     *out = NULL;
     int32_t status = vebs__progress(ctx, VEBS_STAGE_ASSEMBLE, 0);
     if (status != VEBS_OK)
@@ -401,11 +401,11 @@ int32_t vebs__rhs_scratch_alloc(const vebs_solver *s, const vebs__system *sys, v
     uint32_t m = s->target->topo->triangle_count;
     int gradient_mode = s->mode == VEBS_VE_MODE_GRADIENT && sys->edge_count > 0;
     memset(scratch, 0, sizeof *scratch);
-    scratch->corner_terms = vebs__malloc_array(s->ctx, 9 * (size_t)m, sizeof(double));
-    scratch->edge_offsets = vebs__malloc_array(s->ctx, 3 * (size_t)(sys->edge_count ? sys->edge_count : 1),
+    scratch->corner_terms = vebs__malloc_array(s->base.ctx, 9 * (size_t)m, sizeof(double));
+    scratch->edge_offsets = vebs__malloc_array(s->base.ctx, 3 * (size_t)(sys->edge_count ? sys->edge_count : 1),
                                                sizeof(double));
     if (gradient_mode)
-        scratch->gradient_offsets = vebs__malloc_array(s->ctx, 9 * (size_t)m, sizeof(double));
+        scratch->gradient_offsets = vebs__malloc_array(s->base.ctx, 9 * (size_t)m, sizeof(double));
     if (!scratch->corner_terms || !scratch->edge_offsets || (gradient_mode && !scratch->gradient_offsets)) {
         vebs__rhs_scratch_free(s, scratch);
         return vebs__out_of_memory("the right-hand side's scratch");
@@ -415,9 +415,9 @@ int32_t vebs__rhs_scratch_alloc(const vebs_solver *s, const vebs__system *sys, v
 
 void vebs__rhs_scratch_free(const vebs_solver *s, vebs__rhs_scratch *scratch)
 {
-    vebs__free(s->ctx, scratch->corner_terms);
-    vebs__free(s->ctx, scratch->gradient_offsets);
-    vebs__free(s->ctx, scratch->edge_offsets);
+    vebs__free(s->base.ctx, scratch->corner_terms);
+    vebs__free(s->base.ctx, scratch->gradient_offsets);
+    vebs__free(s->base.ctx, scratch->edge_offsets);
     memset(scratch, 0, sizeof *scratch);
 }
 
@@ -558,7 +558,7 @@ void vebs__vedge_offsets(const vebs_solver *s, const vebs__system *sys, const ve
                          double *gradient_offsets, double *offsets)
 {
     rhs_job j = {s, sys, shape, NULL, gradient_offsets, offsets, 0};
-    vebs__parallel_for(s->ctx, sys->edge_count, 512, vedge_offsets_range, &j);
+    vebs__parallel_for(s->base.ctx, sys->edge_count, 512, vedge_offsets_range, &j);
 }
 
 void vebs__default_pin(const vebs_solver *s, const double *displacement, uint32_t v, double *xyz)
@@ -612,8 +612,8 @@ void vebs__rhs(const vebs_solver *s, const vebs__system *sys, const vebs__shape 
                double *b, size_t column_stride)
 {
     rhs_job j = {s, sys, shape, scratch, scratch->gradient_offsets, NULL, 0};
-    vebs__parallel_for(s->ctx, s->target->topo->triangle_count, 4096, triangle_terms_range, &j);
+    vebs__parallel_for(s->base.ctx, s->target->topo->triangle_count, 4096, triangle_terms_range, &j);
     vebs__vedge_offsets(s, sys, shape, scratch->gradient_offsets, scratch->edge_offsets);
     rhs_job rows = {s, sys, shape, scratch, NULL, b, column_stride};
-    vebs__parallel_for(s->ctx, sys->unknown_count, 2048, rhs_range, &rows);
+    vebs__parallel_for(s->base.ctx, sys->unknown_count, 2048, rhs_range, &rows);
 }

@@ -20,7 +20,7 @@
 
 static void solver_free(vebs_solver *s)
 {
-    vebs_context *ctx = s->ctx;
+    vebs_context *ctx = s->base.ctx;
     vebs__system_free(ctx, s->system);
     vebs__free(ctx, s->pins);
     vebs__free(ctx, s->vedges);
@@ -52,7 +52,7 @@ static int same_mesh(const vebs_mesh *a, const vebs_mesh *b)
  * degenerate); k_t is their count, and a triangle with none is left out of the transfer term. */
 static int32_t group_pairs(vebs_solver *s, const uint8_t *target_degenerate)
 {
-    vebs_context *ctx = s->ctx;
+    vebs_context *ctx = s->base.ctx;
     const vebs_corr *corr = s->corr;
     uint32_t m = s->target->topo->triangle_count;
     s->pair_start = vebs__calloc(ctx, (size_t)m + 1, sizeof *s->pair_start);
@@ -91,7 +91,7 @@ static int32_t group_pairs(vebs_solver *s, const uint8_t *target_degenerate)
 static int32_t pair_operators(vebs_solver *s)
 {
     uint32_t m = s->target->topo->triangle_count, count = s->pair_start[m];
-    s->pair_operator = vebs__malloc_array(s->ctx, 9 * (size_t)(count ? count : 1), sizeof *s->pair_operator);
+    s->pair_operator = vebs__malloc_array(s->base.ctx, 9 * (size_t)(count ? count : 1), sizeof *s->pair_operator);
     if (s->pair_operator == NULL)
         return vebs__out_of_memory("the pair operators");
     for (uint32_t t = 0; t < m; t++) {
@@ -112,7 +112,7 @@ static int32_t pair_operators(vebs_solver *s)
 /* Everything that depends on the rest meshes and the correspondence alone. */
 static int32_t prepare(vebs_solver *s)
 {
-    vebs_context *ctx = s->ctx;
+    vebs_context *ctx = s->base.ctx;
     const vebs__topology *st = s->source->topo, *tt = s->target->topo;
     s->source_inverse = vebs__malloc_array(ctx, 9 * (size_t)st->triangle_count, sizeof(double));
     s->source_fourth = vebs__malloc_array(ctx, 3 * (size_t)st->triangle_count, sizeof(double));
@@ -174,12 +174,10 @@ VEBS_API int32_t vebs_solver_create(vebs_context *ctx, const vebs_mesh *source_r
     vebs_solver *s = vebs__calloc(ctx, 1, sizeof *s);
     if (s == NULL)
         return vebs__out_of_memory("a solver");
-    s->refs = 1;
-    s->ctx = ctx;
-    vebs__context_retain(ctx);
-    vebs__mesh_retain(source_rest);
-    vebs__mesh_retain(target_rest);
-    vebs__ref_inc(&((vebs_corr *)corr)->refs);
+    vebs__object_init(&s->base, ctx);
+    vebs__object_retain(&source_rest->base);
+    vebs__object_retain(&target_rest->base);
+    vebs__object_retain(&corr->base);
     s->source = (vebs_mesh *)source_rest;
     s->target = (vebs_mesh *)target_rest;
     s->corr = (vebs_corr *)corr;
@@ -199,7 +197,7 @@ VEBS_API int32_t vebs_solver_create(vebs_context *ctx, const vebs_mesh *source_r
 
 VEBS_API void vebs_solver_destroy(vebs_solver *solver)
 {
-    if (solver && vebs__ref_dec(&solver->refs))
+    if (solver && vebs__object_release(&solver->base))
         solver_free(solver);
 }
 
@@ -307,7 +305,7 @@ VEBS_API int32_t vebs_solver_set_vedges(vebs_solver *solver, const vebs_vedges *
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(solver);
-    vebs_context *ctx = solver->ctx;
+    vebs_context *ctx = solver->base.ctx;
     uint32_t *pairs = NULL;
     uint32_t count = 0;
     if (ve) {
@@ -343,7 +341,7 @@ VEBS_API int32_t vebs_solver_set_pins(vebs_solver *solver, const uint32_t *verti
     VEBS__CHECK_NULL(solver);
     if (count > 0 && vertices == NULL)
         return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "vebs_solver_set_pins: vertices is NULL but count is %u", count);
-    vebs_context *ctx = solver->ctx;
+    vebs_context *ctx = solver->base.ctx;
     uint32_t n = solver->target->topo->vertex_count;
     if (count > n)
         return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "vebs_solver_set_pins: %u pins but the target has %u vertices",
@@ -391,7 +389,7 @@ VEBS_API int32_t vebs_solver_assemble(vebs_solver *solver)
     int32_t status = vebs__assemble(solver, &sys);
     if (status != VEBS_OK)
         return status;
-    vebs__system_free(solver->ctx, solver->system);
+    vebs__system_free(solver->base.ctx, solver->system);
     solver->system = sys;
     solver->state = VEBS__SOLVER_ASSEMBLED;
     if (solver->excluded_count > 0)
@@ -466,11 +464,11 @@ typedef struct {
 
 static void free_buffers(const vebs_solver *s, solve_buffers *w)
 {
-    vebs__free(s->ctx, w->source);
-    vebs__free(s->ctx, w->displacement);
-    vebs__free(s->ctx, w->b);
-    vebs__free(s->ctx, w->pins);
-    vebs__free(s->ctx, w->result);
+    vebs__free(s->base.ctx, w->source);
+    vebs__free(s->base.ctx, w->displacement);
+    vebs__free(s->base.ctx, w->b);
+    vebs__free(s->base.ctx, w->pins);
+    vebs__free(s->base.ctx, w->result);
     vebs__rhs_scratch_free(s, &w->rhs);
     vebs__cholmod_work_destroy(w->work);
     memset(w, 0, sizeof *w);
@@ -481,11 +479,11 @@ static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers
     const vebs__system *sys = s->system;
     memset(w, 0, sizeof *w);
     size_t columns = 3 * (size_t)chunk;
-    w->source = vebs__malloc_array(s->ctx, 3 * (size_t)s->source->topo->vertex_count, sizeof(double));
-    w->displacement = vebs__malloc_array(s->ctx, 3 * (size_t)s->source->topo->vertex_count, sizeof(double));
-    w->b = vebs__malloc_array(s->ctx, columns * (sys->unknown_count ? sys->unknown_count : 1), sizeof(double));
-    w->pins = vebs__malloc_array(s->ctx, columns * (s->pin_count ? s->pin_count : 1), sizeof(double));
-    w->result = vebs__malloc_array(s->ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
+    w->source = vebs__malloc_array(s->base.ctx, 3 * (size_t)s->source->topo->vertex_count, sizeof(double));
+    w->displacement = vebs__malloc_array(s->base.ctx, 3 * (size_t)s->source->topo->vertex_count, sizeof(double));
+    w->b = vebs__malloc_array(s->base.ctx, columns * (sys->unknown_count ? sys->unknown_count : 1), sizeof(double));
+    w->pins = vebs__malloc_array(s->base.ctx, columns * (s->pin_count ? s->pin_count : 1), sizeof(double));
+    w->result = vebs__malloc_array(s->base.ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
     int32_t status = VEBS_OK;
     if (!w->source || !w->displacement || !w->b || !w->pins || !w->result)
         status = vebs__out_of_memory("a solve's buffers");
@@ -585,7 +583,7 @@ static int32_t solve_shapes(const vebs_solver *s, const solve_request *r)
             status = store_shape(s, r, first + j, x + 3 * unknowns * j, unknowns,
                                  w.pins + 3 * (size_t)s->pin_count * j, w.result);
         if (status == VEBS_OK && r->report_progress)
-            status = vebs__progress(s->ctx, VEBS_STAGE_SOLVE, (double)(first + count) / r->shape_count);
+            status = vebs__progress(s->base.ctx, VEBS_STAGE_SOLVE, (double)(first + count) / r->shape_count);
     }
     free_buffers(s, &w);
     return status;

@@ -34,8 +34,7 @@ typedef struct vebs__system {
 } vebs__system;
 
 struct vebs_solver {
-    int32_t refs;
-    vebs_context *ctx;
+    vebs__object base; /* the count and the context */
     vebs_mesh *source;        /* retained: source rest */
     vebs_mesh *target;        /* retained: target rest */
     vebs_corr *corr;          /* retained */

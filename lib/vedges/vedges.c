@@ -18,11 +18,11 @@ const vebs_mesh *vebs__vedges_mesh(const vebs_vedges *ve) { return ve->mesh; }
 
 static void free_lists(vebs_vedges *ve)
 {
-    vebs__free(ve->ctx, ve->list_start);
-    vebs__free(ve->ctx, ve->list);
-    vebs__free(ve->ctx, ve->list_distance);
-    vebs__free(ve->ctx, ve->all_pairs);
-    vebs__free(ve->ctx, ve->all_lengths);
+    vebs__free(ve->base.ctx, ve->list_start);
+    vebs__free(ve->base.ctx, ve->list);
+    vebs__free(ve->base.ctx, ve->list_distance);
+    vebs__free(ve->base.ctx, ve->all_pairs);
+    vebs__free(ve->base.ctx, ve->all_lengths);
     ve->list_start = ve->list = NULL;
     ve->list_distance = ve->all_lengths = NULL;
     ve->all_pairs = NULL;
@@ -32,19 +32,19 @@ static void free_lists(vebs_vedges *ve)
 int32_t vebs__vedges_set_current(vebs_vedges *ve, const uint32_t *pairs, const double *lengths,
                                  uint32_t count)
 {
-    uint32_t *p = vebs__malloc_array(ve->ctx, 2 * (size_t)count, sizeof *p);
-    double *l = vebs__malloc_array(ve->ctx, count, sizeof *l);
+    uint32_t *p = vebs__malloc_array(ve->base.ctx, 2 * (size_t)count, sizeof *p);
+    double *l = vebs__malloc_array(ve->base.ctx, count, sizeof *l);
     if (!p || !l) {
-        vebs__free(ve->ctx, p);
-        vebs__free(ve->ctx, l);
+        vebs__free(ve->base.ctx, p);
+        vebs__free(ve->base.ctx, l);
         return vebs__out_of_memory("virtual edges");
     }
     if (count) {
         memcpy(p, pairs, 2 * (size_t)count * sizeof *p);
         memcpy(l, lengths, count * sizeof *l);
     }
-    vebs__free(ve->ctx, ve->pairs);
-    vebs__free(ve->ctx, ve->lengths);
+    vebs__free(ve->base.ctx, ve->pairs);
+    vebs__free(ve->base.ctx, ve->lengths);
     ve->pairs = p;
     ve->lengths = l;
     ve->edge_count = count;
@@ -56,11 +56,11 @@ int32_t vebs__vedges_set_detected(vebs_vedges *ve, uint32_t *list_start, uint32_
 {
     int32_t status = vebs__vedges_set_current(ve, pairs, lengths, count);
     if (status != VEBS_OK) {
-        vebs__free(ve->ctx, list_start);
-        vebs__free(ve->ctx, list);
-        vebs__free(ve->ctx, list_distance);
-        vebs__free(ve->ctx, pairs);
-        vebs__free(ve->ctx, lengths);
+        vebs__free(ve->base.ctx, list_start);
+        vebs__free(ve->base.ctx, list);
+        vebs__free(ve->base.ctx, list_distance);
+        vebs__free(ve->base.ctx, pairs);
+        vebs__free(ve->base.ctx, lengths);
         return status;
     }
     free_lists(ve);
@@ -84,11 +84,9 @@ VEBS_API int32_t vebs_vedges_create(vebs_context *ctx, const vebs_mesh *mesh, ve
     vebs_vedges *ve = vebs__calloc(ctx, 1, sizeof *ve);
     if (ve == NULL)
         return vebs__out_of_memory("a virtual-edge set");
-    ve->refs = 1;
-    ve->ctx = ctx;
-    vebs__context_retain(ctx);
+    vebs__object_init(&ve->base, ctx);
     ve->mesh = mesh;
-    vebs__mesh_retain(mesh);
+    vebs__object_retain(&mesh->base);
     ve->tau_d = DEFAULT_TAU_D;
     ve->tau_f = DEFAULT_TAU_F;
     ve->per_vertex = DEFAULT_PER_VERTEX;
@@ -104,9 +102,9 @@ VEBS_API int32_t vebs_vedges_create(vebs_context *ctx, const vebs_mesh *mesh, ve
 
 VEBS_API void vebs_vedges_destroy(vebs_vedges *ve)
 {
-    if (ve == NULL || !vebs__ref_dec(&ve->refs))
+    if (ve == NULL || !vebs__object_release(&ve->base))
         return;
-    vebs_context *ctx = ve->ctx;
+    vebs_context *ctx = ve->base.ctx;
     free_lists(ve);
     vebs__free(ctx, ve->pairs);
     vebs__free(ctx, ve->lengths);
@@ -172,7 +170,7 @@ static int32_t check_pairs(const vebs_mesh *mesh, const uint32_t *pairs, uint32_
 /* Partner lists of host pairs: every vertex lists all vertices it is paired with, nearest first. */
 static int32_t lists_from_pairs(vebs_vedges *ve, const uint32_t *pairs, uint32_t count)
 {
-    vebs_context *ctx = ve->ctx;
+    vebs_context *ctx = ve->base.ctx;
     uint32_t n = ve->mesh->topo->vertex_count;
     const double *p = ve->mesh->positions;
     uint32_t *start = vebs__calloc(ctx, (size_t)n + 1, sizeof *start);
@@ -323,11 +321,11 @@ VEBS_API int32_t vebs_vedges_get_i64(const vebs_vedges *ve, int32_t key, int64_t
     case VEBS_VE_EDGE_COUNT: *value = ve->edge_count; break;
     case VEBS_VE_CANDIDATE_COUNT: *value = ve->all_count; break;
     case VEBS_VE_VERTEX_COUNT: {
-        uint8_t *flags = vebs__malloc(ve->ctx, ve->mesh->topo->vertex_count);
+        uint8_t *flags = vebs__malloc(ve->base.ctx, ve->mesh->topo->vertex_count);
         if (flags == NULL)
             return vebs__out_of_memory("vertex flags");
         *value = mark_endpoints(ve, flags);
-        vebs__free(ve->ctx, flags);
+        vebs__free(ve->base.ctx, flags);
         break;
     }
     default: return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_vedges_get_i64: no 64-bit integer key %d", key);
@@ -343,18 +341,18 @@ VEBS_API int32_t vebs_vedges_set_mask(vebs_vedges *ve, const uint8_t *mask, uint
     VEBS__CHECK_NULL(ve);
     uint32_t n = ve->mesh->topo->vertex_count;
     if (mask == NULL) {
-        vebs__free(ve->ctx, ve->mask);
+        vebs__free(ve->base.ctx, ve->mask);
         ve->mask = NULL;
         return VEBS_OK;
     }
     if (count != n)
         return vebs__fail(VEBS_ERROR_MISMATCH, "the mask has %u entries, but the mesh has %u vertices", count, n);
-    uint8_t *copy = vebs__malloc(ve->ctx, n);
+    uint8_t *copy = vebs__malloc(ve->base.ctx, n);
     if (copy == NULL)
         return vebs__out_of_memory("a vertex mask");
     for (uint32_t v = 0; v < n; v++)
         copy[v] = mask[v] != 0;
-    vebs__free(ve->ctx, ve->mask);
+    vebs__free(ve->base.ctx, ve->mask);
     ve->mask = copy;
     return VEBS_OK;
 }
@@ -373,12 +371,12 @@ VEBS_API int32_t vebs_vedges_set_ranges(vebs_vedges *ve, const uint32_t *ranges,
             return vebs__fail(VEBS_ERROR_OUT_OF_RANGE,
                               "range %u is [%u, %u]; ranges must be ordered and below the vertex count %u", r,
                               ranges[2 * (size_t)r], ranges[2 * (size_t)r + 1], n);
-    uint8_t *mask = vebs__calloc(ve->ctx, n, 1);
+    uint8_t *mask = vebs__calloc(ve->base.ctx, n, 1);
     if (mask == NULL)
         return vebs__out_of_memory("a vertex mask");
     for (uint32_t r = 0; r < range_count; r++)
         memset(mask + ranges[2 * (size_t)r], 1, (size_t)ranges[2 * (size_t)r + 1] - ranges[2 * (size_t)r] + 1);
-    vebs__free(ve->ctx, ve->mask);
+    vebs__free(ve->base.ctx, ve->mask);
     ve->mask = mask;
     return VEBS_OK;
 }

@@ -7,8 +7,7 @@
 #include "geometry/mesh.h"
 
 struct vebs_vedges {
-    int32_t refs;
-    vebs_context *ctx;
+    vebs__object base; /* the count and the context */
     const vebs_mesh *mesh; /* retained: the mesh the set was made on */
     /* Parameters (see VEBS_VE_*). */
     double tau_d, tau_f;

@@ -114,7 +114,7 @@ static uint32_t shell_neighbours(const detect_job *job, detect_scratch *s, uint3
     const double *q = ve->mesh->positions + 3 * (size_t)i;
     uint32_t found = vebs__grid_within(job->grid, q, outer, s->ids, s->distance, s->capacity);
     if (found > s->capacity) {
-        if (!grow_scratch(ve->ctx, s, found))
+        if (!grow_scratch(ve->base.ctx, s, found))
             return UINT32_MAX;
         found = vebs__grid_within(job->grid, q, outer, s->ids, s->distance, s->capacity);
     }
@@ -218,7 +218,7 @@ static void detect_range(void *arg, uint32_t begin, uint32_t end, uint32_t worke
     __atomic_fetch_add(&job->settled, settled, __ATOMIC_RELAXED);
     uint32_t done = __atomic_add_fetch(&job->done, end - begin, __ATOMIC_RELAXED);
     /* Worker 0 is the calling thread: the only one that may call the host's progress hook. */
-    if (worker == 0 && vebs__progress(job->ve->ctx, VEBS_STAGE_DETECT, (double)done / job->grid->count) != VEBS_OK)
+    if (worker == 0 && vebs__progress(job->ve->base.ctx, VEBS_STAGE_DETECT, (double)done / job->grid->count) != VEBS_OK)
         if (__atomic_exchange_n(&job->stop, 1, __ATOMIC_ACQ_REL) == 0)
             job->status = VEBS_ERROR_CANCELLED;
 }
@@ -227,15 +227,15 @@ static void detect_range(void *arg, uint32_t begin, uint32_t end, uint32_t worke
 static int32_t endpoint_grid(const vebs_vedges *ve, vebs__grid *grid)
 {
     uint32_t n = ve->mesh->topo->vertex_count, count = 0;
-    uint32_t *ids = vebs__malloc_array(ve->ctx, n, sizeof *ids);
+    uint32_t *ids = vebs__malloc_array(ve->base.ctx, n, sizeof *ids);
     if (ids == NULL)
         return vebs__out_of_memory("the detection grid");
     for (uint32_t v = 0; v < n; v++)
         if (ve->mask == NULL || ve->mask[v])
             ids[count++] = v;
     /* Processing vertices in the grid's cell order keeps neighbouring searches in cache. */
-    int32_t status = vebs__grid_build(ve->ctx, ve->mesh->positions, ids, count, ve->tau_d / 2, grid);
-    vebs__free(ve->ctx, ids);
+    int32_t status = vebs__grid_build(ve->base.ctx, ve->mesh->positions, ids, count, ve->tau_d / 2, grid);
+    vebs__free(ve->base.ctx, ids);
     return status;
 }
 
@@ -243,7 +243,7 @@ static int32_t endpoint_grid(const vebs_vedges *ve, vebs__grid *grid)
 static int32_t kept_to_lists(const detect_job *job, uint32_t n, uint32_t **start_out, uint32_t **list_out,
                              double **distance_out)
 {
-    vebs_context *ctx = job->ve->ctx;
+    vebs_context *ctx = job->ve->base.ctx;
     uint32_t *start = vebs__malloc_array(ctx, (size_t)n + 1, sizeof *start);
     if (start == NULL)
         return vebs__out_of_memory("virtual-edge lists");
@@ -268,7 +268,7 @@ VEBS_API int32_t vebs_vedges_detect(vebs_vedges *ve)
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(ve);
-    vebs_context *ctx = ve->ctx;
+    vebs_context *ctx = ve->base.ctx;
     const vebs_mesh *mesh = ve->mesh;
     uint32_t n = mesh->topo->vertex_count;
     int32_t status = vebs__progress(ctx, VEBS_STAGE_DETECT, 0);

@@ -20,7 +20,7 @@ VEBS_API int32_t vebs_vedges_write(const vebs_vedges *ve, const char *path)
     vebs__format_f64(ve->tau_f, 0, tau_f);
     vebs__format_f64(ve->thin_radius, 0, thin);
     vebs__atomic_file f;
-    int32_t status = vebs__atomic_open(ve->ctx, path, &f);
+    int32_t status = vebs__atomic_open(ve->base.ctx, path, &f);
     if (status != VEBS_OK)
         return status;
     fprintf(f.file,

@@ -118,24 +118,24 @@ VEBS_API int32_t vebs_vedges_thin(vebs_vedges *ve, double radius)
         return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
                           "vebs_vedges_thin: the radius is a spacing in mesh units and must be >= 0, got %g",
                           radius);
-    int32_t status = vebs__progress(ve->ctx, VEBS_STAGE_THIN, 0);
+    int32_t status = vebs__progress(ve->base.ctx, VEBS_STAGE_THIN, 0);
     if (status != VEBS_OK)
         return status;
     uint32_t *pairs = ve->all_pairs, count = ve->all_count;
     double *lengths = ve->all_lengths;
-    if (radius > 0 && (status = vebs__vedges_thin_lists(ve->ctx, ve->mesh, ve->list_start, ve->list,
+    if (radius > 0 && (status = vebs__vedges_thin_lists(ve->base.ctx, ve->mesh, ve->list_start, ve->list,
                                                         ve->list_distance, radius, &pairs, &lengths,
                                                         &count)) != VEBS_OK)
         return status;
     /* A cancellation now still leaves the set as it was. */
-    status = vebs__progress(ve->ctx, VEBS_STAGE_THIN, 1);
+    status = vebs__progress(ve->base.ctx, VEBS_STAGE_THIN, 1);
     if (status == VEBS_OK)
         status = vebs__vedges_set_current(ve, pairs, lengths, count);
     if (status == VEBS_OK)
         ve->thin_radius = radius;
     if (radius > 0) {
-        vebs__free(ve->ctx, pairs);
-        vebs__free(ve->ctx, lengths);
+        vebs__free(ve->base.ctx, pairs);
+        vebs__free(ve->base.ctx, lengths);
     }
     return status;
 }
