@@ -1,7 +1,6 @@
 /* The context: the host's allocator, log and progress hooks and thread count, shared by every handle
  * made from it and kept alive by reference counts. */
 #include "base/core.h"
-
 #include "base/params.h"
 
 #include <stdio.h>

@@ -20,15 +20,15 @@
  * mesh's units (E_S and E_I are dimensionless). The first solve has w_C = 0; the schedule then raises
  * w_C. Only the diagonal of the matrix and the right-hand side change between solves, so the sparsity
  * pattern is fixed: analysed once, refactorized per step. */
-#include "geometry/closest_point.h"
-#include "numeric/cholmod_factor.h"
-#include "corr/corr_pairs.h"
-#include "geometry/edge_triangles.h"
-#include "geometry/gradients.h"
-#include "geometry/normals.h"
 #include "base/parallel.h"
 #include "base/params.h"
 #include "base/union_find.h"
+#include "corr/corr_pairs.h"
+#include "geometry/closest_point.h"
+#include "geometry/edge_triangles.h"
+#include "geometry/gradients.h"
+#include "geometry/normals.h"
+#include "numeric/cholmod_factor.h"
 
 #include <math.h>
 #include <stdlib.h>

@@ -2,12 +2,13 @@
  * vertex's closest point on the source, the host-pairs correspondence (vebs_corr_from_pairs), and the
  * per-vertex query. */
 #include "corr/corr_pairs.h"
+
+#include "base/parallel.h"
 #include "geometry/bvh.h"
 #include "geometry/closest_point.h"
 #include "geometry/edge_triangles.h"
 #include "geometry/incidence.h"
 #include "geometry/normals.h"
-#include "base/parallel.h"
 #include "geometry/spatial_grid.h"
 
 #include <math.h>

@@ -6,6 +6,7 @@
  * from rest (V) to deformed (V') is the 3x3 matrix S = V' V^-1, which maps the rest edges onto the
  * deformed edges and the rest normal direction onto the deformed one. */
 #include "geometry/gradients.h"
+
 #include "geometry/mesh.h"
 
 #include <math.h>

@@ -1,7 +1,7 @@
 /* Wavefront OBJ: reading positions and polygons, writing meshes, and re-emitting a host's file with
  * only its vertex positions replaced. */
-#include "geometry/mesh.h"
 #include "base/text.h"
+#include "geometry/mesh.h"
 
 #include <string.h>
 

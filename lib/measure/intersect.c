@@ -7,9 +7,9 @@
  * tasks), and within each overlapping leaf pair tests the triangle pairs whose boxes overlap and that
  * share no vertex index. Pairs are kept as sorted keys (s << 32 | t, s < t),
  * so the result does not depend on the schedule. */
+#include "base/parallel.h"
 #include "geometry/bvh.h"
 #include "geometry/mesh.h"
-#include "base/parallel.h"
 #include "geometry/predicates.h"
 #include "geometry/tri_tri.h"
 

@@ -2,10 +2,9 @@
  * (vebs_blend_shapes). The energy and its normal equations are in retarget.h. */
 #include "retarget/retarget.h"
 
-#include "base/params.h"
-
-#include "numeric/bounded_lsq.h"
 #include "base/parallel.h"
+#include "base/params.h"
+#include "numeric/bounded_lsq.h"
 
 #include <cblas.h>
 #include <math.h>

@@ -4,11 +4,10 @@
  * states the method and its schedules. */
 #include "rig/rig.h"
 
+#include "base/parallel.h"
 #include "base/params.h"
-
 #include "geometry/local_frames.h"
 #include "numeric/lapack.h"
-#include "base/parallel.h"
 
 #include <cblas.h>
 

@@ -28,10 +28,9 @@
  * each block's part of G and P is one BLAS dsyrk and one dgemm on a packed block of the o and y, the
  * blocks run on the context's threads and their parts are added in block order, so the sums do not
  * depend on the thread count. */
-#include "rig/rig.h"
-
-#include "numeric/bounded_lsq.h"
 #include "base/parallel.h"
+#include "numeric/bounded_lsq.h"
+#include "rig/rig.h"
 
 #include <cblas.h>
 

@@ -20,10 +20,10 @@
  *     H_aa += w_e, H_bb += w_e, H_ab -= w_e,   b_a += w_e g_e, b_b -= w_e g_e.
  * Anchor term, w = eps / h^2:   H_vv += w,   b_v += w (x0_v + delta_v).
  * Pinned vertices are not unknowns: their columns move to the right-hand side, b_r -= H_rp x_p. */
-#include "geometry/gradients.h"
-#include "geometry/mesh.h"
 #include "base/parallel.h"
 #include "base/union_find.h"
+#include "geometry/gradients.h"
+#include "geometry/mesh.h"
 #include "transfer/solver.h"
 
 #include <math.h>

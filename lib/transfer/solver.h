@@ -4,8 +4,8 @@
 #ifndef VEBS_SOLVER_H
 #define VEBS_SOLVER_H
 
-#include "numeric/cholmod_factor.h"
 #include "corr/corr.h"
+#include "numeric/cholmod_factor.h"
 
 #define VEBS__SOLVER_NOT_ASSEMBLED 0
 #define VEBS__SOLVER_ASSEMBLED 1

@@ -1,10 +1,9 @@
 /* Virtual-edge detection (Li, Shen and Liu 2023): the candidates of every vertex by a Euclidean grid
  * search and a bounded Dijkstra, the k nearest kept; and the estimates of the threshold tau_d. */
-#include "vedges/vedges.h"
-
 #include "base/parallel.h"
 #include "geometry/geodesic.h"
 #include "geometry/spatial_grid.h"
+#include "vedges/vedges.h"
 
 #include <math.h>
 #include <string.h>
