@@ -2,10 +2,11 @@
  * correspondence grouped by target triangle), the settings and their stale tracking, assembly, and
  * the solves (one shape, a batch of shapes as one multi-right-hand-side solve, or given per-triangle
  * gradients). The energy and its normal equations are in assembly.c and docs/energy.md. */
+#include "transfer/solver.h"
+
 #include "base/params.h"
 #include "geometry/gradients.h"
 #include "geometry/incidence.h"
-#include "transfer/solver.h"
 #include "vedges/vedges.h"
 
 #include <float.h>
