@@ -1078,7 +1078,7 @@ VEBS_API int32_t vebs_measure_deviation(vebs_context *ctx, const void *a, const 
  * into a mouth-socket lining close behind the cheeks, two eye pockets (eyelids over a socket), a nose,
  * a template expression set and a thin-cheeked target of the same topology whose lining sits at 27%
  * of the template's depth. Centimetres, y up, z out of the face, x to the person's left. `vebs demo`
- * runs the whole pipeline on it (lib/demo_head.c describes the construction).
+ * runs the whole pipeline on it (lib/demo/demo_head.c describes the construction).
  */
 
 /** Number of template expressions (jawOpen, mouthPucker, cheekSuck, mouthSmile, eyeBlink_L, ...). */

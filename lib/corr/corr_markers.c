@@ -7,7 +7,7 @@
  * The unknowns are the deformed source vertices u_v (markers excluded: they are fixed at their target
  * vertex) and one free fourth vertex u_t per source triangle. Triangle t = (1, 2, 3) deforms by the
  * affine map T_t = [u2 - u1, u3 - u1, u_t - u1] V_t^-1, V_t its rest frame with the fourth vertex of
- * gradients.h. T_t is linear in the unknowns, and row x of T_t involves coordinate x alone, so one
+ * geometry/gradients.h. T_t is linear in the unknowns, and row x of T_t involves coordinate x alone, so one
  * matrix serves x, y and z. The energy of a solve is
  *
  *     E = w_S sum_{t, t' sharing an edge} ||T_t - T_t'||_F^2      (smoothness: neighbours deform alike)

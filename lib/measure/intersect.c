@@ -1,5 +1,5 @@
 /* The intersector: self-intersecting triangle pairs of the poses of one mesh, found with a triangle
- * tree (bvh.c) and the exact test (tri_tri.c), counted overall, between labelled parts, and relative
+ * tree (geometry/bvh.c) and the exact test (geometry/tri_tri.c), counted overall, between labelled parts, and relative
  * to a reference pose.
  *
  * A search refits the tree to the pose, splits the traversal of overlapping leaf pairs into tasks run

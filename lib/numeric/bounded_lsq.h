@@ -1,5 +1,5 @@
 /* Bounded least squares on a small dense system: the exact solver shared by expression retargeting
- * (retarget.c, one solve per frame) and example-based rigging's weight step.
+ * (retarget/retarget.c, one solve per frame) and example-based rigging's weight step.
  *
  * Problem: a least-squares energy ||A w - b||^2 + (regularisers) over n weights in the box [0, 1],
  * given through its normal equations: the n x n symmetric positive definite Gram matrix G = A^T A,

@@ -10,7 +10,7 @@
  * G is computed once per mask (BLAS dsyrk); a frame then costs one product with D^T (BLAS dgemm over
  * a block of frames, so D streams through memory once per block, not once per frame; on the host's
  * own array when it holds packed doubles, D^T (F - A0) = D^T F - D^T A0) and one small
- * bounded least-squares solve (bounded_lsq.h) warm-started from the previous frame. The first frame
+ * bounded least-squares solve (numeric/bounded_lsq.h) warm-started from the previous frame. The first frame
  * of a sequence without a previous one has no temporal term (mu counts as 0 for it). */
 #ifndef VEBS_RETARGET_H
 #define VEBS_RETARGET_H

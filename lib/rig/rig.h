@@ -17,7 +17,7 @@ struct vebs_rig {
     /* Parameters. */
     int32_t rounds, weight_norm;
     double tolerance, beta_start, beta_end, eta_start, eta_end, kappa, theta;
-    /* Fixed at creation: local frames (local_frames.h) M(A0) of the source rest triangles, M(B0) of
+    /* Fixed at creation: local frames (geometry/local_frames.h) M(A0) of the source rest triangles, M(B0) of
      * the target rest triangles and their inverses, the target triangles the fit covers (in the
      * transfer term and with an invertible frame); per valid correspondence pair k (the solver's
      * pair_source order) the map T_k = M(A0_s)^-1 M(B0_t), or a flag for a pair whose template part

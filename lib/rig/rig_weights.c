@@ -22,7 +22,7 @@
  *     E_j(w) = w^T G w - 2 w^T p_j + eta |w - w_j(initial)|^2 + const,
  *     G_ik = sum_r o_ir . o_kr / h^2,    p_ij = sum_r o_ir . y_jr / h^2,
  *
- * whose minimiser over the box is bounded_lsq.h's problem with H = G + eta I and the linear term
+ * whose minimiser over the box is numeric/bounded_lsq.h's problem with H = G + eta I and the linear term
  * c = p_j + eta w_j(initial), solved exactly (active set), warm-started at the current weights.
  * G (n x n) and P (n x m) are sums over the rows: the rows are cut into fixed blocks of ROW_BLOCK,
  * each block's part of G and P is one BLAS dsyrk and one dgemm on a packed block of the o and y, the

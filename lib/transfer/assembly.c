@@ -7,7 +7,7 @@
  *        + eps * sum_v || x_v - (x0_v + delta_v) ||^2 / h^2
  *
  * Transfer term. T_t = X_t V_t^-1, X_t = [x2 - x1, x3 - x1, x4 - x1]. Row c of T_t (coordinate c) is
- * x1 q1 + x2 q2 + x3 q3 + (x4 - x1) r3 (gradients.h): q_i in the triangle's plane, r3 along its
+ * x1 q1 + x2 q2 + x3 q3 + (x4 - x1) r3 (geometry/gradients.h): q_i in the triangle's plane, r3 along its
  * normal. The fourth vertex x4 of target triangle t appears in t's pairs alone, so it is eliminated
  * exactly: minimising over x4 removes the normal component of every residual, and the k_t pairs on t
  * leave, per coordinate, k_t || sum_i x_i q_i - Sbar_t[c,:] ||^2 up to a constant that does not depend
@@ -393,7 +393,7 @@ done:
 /* The right-hand side is built for the displacement u = x - x0 from the target rest: H u = b - H x0.
  * The target rest has zero transfer residual for S = I and zero virtual-edge residual for g = e0, so
  * each term's share of b - H x0 is its share of b with S - I, g - e0 and delta in place of S, g and
- * x0 + delta. Every one of these is formed from differences (gradients.h), so the rest pose gives
+ * x0 + delta. Every one of these is formed from differences (geometry/gradients.h), so the rest pose gives
  * u = 0 exactly and the result's rounding does not grow with the mesh's distance from the origin. */
 
 int32_t vebs__rhs_scratch_alloc(const vebs_solver *s, const vebs__system *sys, vebs__rhs_scratch *scratch)

@@ -49,13 +49,13 @@ struct vebs_solver {
     double *source_inverse;   /* V^-1 of every source rest triangle (9 each) */
     double *source_fourth;    /* the third column v4 - v1 of every source rest frame (3 each) */
     uint8_t *source_degenerate;
-    double *target_operator;  /* q1, q2, q3 of every target triangle (9 each; gradients.h) */
+    double *target_operator;  /* q1, q2, q3 of every target triangle (9 each; geometry/gradients.h) */
     double *target_weight;    /* k_t: valid pairs on target triangle t (0: left out) */
     uint32_t *pair_start;     /* per target triangle: its valid pairs' sources, */
     uint32_t *pair_source;    /* pair_source[pair_start[t] .. pair_start[t+1]) */
     double *pair_operator;    /* per valid pair: W = V_s^-1 Q_t^T (9 each; Q_t^T for identity pairs) */
     double *rest_points;      /* p_v: every target vertex's corresponding point on the source rest */
-    uint32_t *corner_start;   /* target vertex -> triangle corners (incidence.h) */
+    uint32_t *corner_start;   /* target vertex -> triangle corners (geometry/incidence.h) */
     uint32_t *corners;
     double mean_edge;         /* h: mean target rest edge length */
     uint32_t excluded_count;  /* target triangles left out of the transfer term */
