@@ -182,20 +182,15 @@ static const vebs__param PARAMS[] = {
     {VEBS_CONTEXT_LOG_LEVEL, VEBS__PARAM_I32, "VEBS_CONTEXT_LOG_LEVEL", 0, VEBS_LOG_DEBUG,
      offsetof(vebs_context, log_level), 0, "must be 0 to 4"},
 };
-static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_context", PARAMS, VEBS__PARAM_I32);
+static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_context", "ctx", PARAMS, VEBS__PARAM_I32);
 
 VEBS_API int32_t vebs_context_bounds_f64(int32_t key, double *min_value, double *max_value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(min_value);
-    VEBS__CHECK_NULL(max_value);
     return vebs__param_bounds(&TABLE, key, min_value, max_value);
 }
 
 VEBS_API int32_t vebs_context_set_i32(vebs_context *ctx, int32_t key, int32_t value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(ctx);
     return vebs__param_set_i32(&TABLE, ctx, key, value, NULL);
 }
 

@@ -44,6 +44,9 @@ const vebs__param *vebs__param_check(const vebs__param_table *table, int32_t key
 
 int32_t vebs__param_set_f64(const vebs__param_table *table, void *object, int32_t key, double value, int *stale)
 {
+    vebs__clear_error();
+    if (object == NULL)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s_set_f64: argument '%s' is NULL", table->call, table->handle);
     int32_t status;
     const vebs__param *p = vebs__param_check(table, key, VEBS__PARAM_F64, value, &status);
     if (p == NULL)
@@ -57,6 +60,9 @@ int32_t vebs__param_set_f64(const vebs__param_table *table, void *object, int32_
 
 int32_t vebs__param_set_i32(const vebs__param_table *table, void *object, int32_t key, int32_t value, int *stale)
 {
+    vebs__clear_error();
+    if (object == NULL)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s_set_i32: argument '%s' is NULL", table->call, table->handle);
     int32_t status;
     const vebs__param *p = vebs__param_check(table, key, VEBS__PARAM_I32, value, &status);
     if (p == NULL)
@@ -88,6 +94,10 @@ int vebs__param_get_i32(const vebs__param_table *table, const void *object, int3
 
 int32_t vebs__param_bounds(const vebs__param_table *table, int32_t key, double *min_value, double *max_value)
 {
+    vebs__clear_error();
+    if (min_value == NULL || max_value == NULL)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s_bounds_f64: argument '%s' is NULL", table->call,
+                          min_value == NULL ? "min_value" : "max_value");
     const vebs__param *p = find(table, key);
     if (p == NULL || !(p->type & table->bounds_types))
         return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "%s_bounds_f64: no %sparameter with key %d", table->call,

@@ -22,27 +22,31 @@ typedef struct vebs__param {
 
 typedef struct vebs__param_table {
     const char *call;         /* the public calls' prefix ("vebs_vedges"), for messages */
+    const char *handle;       /* the name of their handle argument ("ve"), for messages */
     const vebs__param *params;
     size_t count;
     int32_t bounds_types;     /* the types the handle's bounds call answers for */
 } vebs__param_table;
 
-#define VEBS__PARAM_TABLE(call, params, bounds_types) {call, params, sizeof params / sizeof params[0], bounds_types}
+#define VEBS__PARAM_TABLE(call, handle, params, bounds_types)                                                          \
+    {call, handle, params, sizeof params / sizeof params[0], bounds_types}
 
 /* The parameter `key` of `type` when `value` is acceptable for it; else NULL, the failure reported
  * (VEBS_ERROR_UNKNOWN_KEY, VEBS_ERROR_NON_FINITE, VEBS_ERROR_INVALID_ARGUMENT) into *status. */
 const vebs__param *vebs__param_check(const vebs__param_table *table, int32_t key, int32_t type, double value,
                                      int32_t *status);
-/* Sets a parameter stored at its offset in `object` after checking it; *stale (when not NULL)
- * becomes 1 when the value changed and the parameter marks the handle stale, else 0. */
+/* The whole of a handle's set call (clearing the error, checking `object` is not NULL): sets a
+ * parameter stored at its offset in `object` after checking it; *stale (when not NULL) becomes 1
+ * when the value changed and the parameter marks the handle stale, else 0. */
 int32_t vebs__param_set_f64(const vebs__param_table *table, void *object, int32_t key, double value, int *stale);
 int32_t vebs__param_set_i32(const vebs__param_table *table, void *object, int32_t key, int32_t value, int *stale);
 /* Reads parameter `key` of the type into *value and returns 1; 0 when the table has no such
  * parameter (the handle then answers its queries, or fails). */
 int vebs__param_get_f64(const vebs__param_table *table, const void *object, int32_t key, double *value);
 int vebs__param_get_i32(const vebs__param_table *table, const void *object, int32_t key, int32_t *value);
-/* The inclusive bounds of parameter `key` (of a type the table's bounds call answers for), exactly
- * the values its setter accepts: VEBS_ERROR_UNKNOWN_KEY otherwise. */
+/* The whole of a handle's bounds call: the inclusive bounds of parameter `key` (of a type the
+ * table's bounds call answers for), exactly the values its setter accepts; VEBS_ERROR_UNKNOWN_KEY
+ * otherwise. */
 int32_t vebs__param_bounds(const vebs__param_table *table, int32_t key, double *min_value, double *max_value);
 
 #endif

@@ -96,20 +96,15 @@ static const vebs__param PARAMS[] = {
     {VEBS_CORR_OPTION_CENTROID_THRESHOLD, VEBS__PARAM_F64, "VEBS_CORR_OPTION_CENTROID_THRESHOLD", 0, 1e300,
      offsetof(vebs_corr_options, threshold), 0, NULL},
 };
-static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_corr_options", PARAMS, VEBS__PARAM_F64);
+static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_corr_options", "options", PARAMS, VEBS__PARAM_F64);
 
 VEBS_API int32_t vebs_corr_options_bounds_f64(int32_t key, double *min_value, double *max_value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(min_value);
-    VEBS__CHECK_NULL(max_value);
     return vebs__param_bounds(&TABLE, key, min_value, max_value);
 }
 
 VEBS_API int32_t vebs_corr_options_set_f64(vebs_corr_options *options, int32_t key, double value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(options);
     return vebs__param_set_f64(&TABLE, options, key, value, NULL);
 }
 

@@ -178,7 +178,7 @@ VEBS_API void vebs_gltf_destroy(vebs_gltf *g)
 static const vebs__param PARAMS[] = {
     {VEBS_GLTF_NORMALS, VEBS__PARAM_I32, "VEBS_GLTF_NORMALS", 0, 1, 0, 0, "must be 0 or 1"},
 };
-static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_gltf", PARAMS, VEBS__PARAM_I32);
+static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_gltf", "g", PARAMS, VEBS__PARAM_I32);
 
 VEBS_API int32_t vebs_gltf_set_i32(vebs_gltf *g, int32_t key, int32_t value)
 {

@@ -175,20 +175,15 @@ static const vebs__param PARAMS[] = {
      NULL},
     {VEBS_RETARGET_MU, VEBS__PARAM_F64, "VEBS_RETARGET_MU", 0, MAX_WEIGHT, offsetof(vebs_retarget, mu), 0, NULL},
 };
-static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_retarget", PARAMS, VEBS__PARAM_F64);
+static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_retarget", "rt", PARAMS, VEBS__PARAM_F64);
 
 VEBS_API int32_t vebs_retarget_bounds_f64(int32_t key, double *min_value, double *max_value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(min_value);
-    VEBS__CHECK_NULL(max_value);
     return vebs__param_bounds(&TABLE, key, min_value, max_value);
 }
 
 VEBS_API int32_t vebs_retarget_set_f64(vebs_retarget *rt, int32_t key, double value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(rt);
     return vebs__param_set_f64(&TABLE, rt, key, value, NULL);
 }
 

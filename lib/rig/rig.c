@@ -228,27 +228,20 @@ static const vebs__param PARAMS[] = {
     {VEBS_RIG_WEIGHT_NORM, VEBS__PARAM_I32, "VEBS_RIG_WEIGHT_NORM", VEBS_RIG_NORM_EDGES, VEBS_RIG_NORM_VERTICES,
      offsetof(vebs_rig, weight_norm), 0, "must be VEBS_RIG_NORM_EDGES (1) or VEBS_RIG_NORM_VERTICES (2)"},
 };
-static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_rig", PARAMS, VEBS__PARAM_F64);
+static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_rig", "rig", PARAMS, VEBS__PARAM_F64);
 
 VEBS_API int32_t vebs_rig_bounds_f64(int32_t key, double *min_value, double *max_value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(min_value);
-    VEBS__CHECK_NULL(max_value);
     return vebs__param_bounds(&TABLE, key, min_value, max_value);
 }
 
 VEBS_API int32_t vebs_rig_set_f64(vebs_rig *rig, int32_t key, double value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(rig);
     return vebs__param_set_f64(&TABLE, rig, key, value, NULL);
 }
 
 VEBS_API int32_t vebs_rig_set_i32(vebs_rig *rig, int32_t key, int32_t value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(rig);
     return vebs__param_set_i32(&TABLE, rig, key, value, NULL);
 }
 

@@ -219,20 +219,15 @@ static const vebs__param PARAMS[] = {
      offsetof(vebs_solver, mode), 0,
      "must be VEBS_VE_MODE_GRADIENT (1), _SOURCE_RELATIVE (2) or _CLOSING_RELATIVE (3)"},
 };
-static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_solver", PARAMS, VEBS__PARAM_F64);
+static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_solver", "solver", PARAMS, VEBS__PARAM_F64);
 
 VEBS_API int32_t vebs_solver_bounds_f64(int32_t key, double *min_value, double *max_value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(min_value);
-    VEBS__CHECK_NULL(max_value);
     return vebs__param_bounds(&TABLE, key, min_value, max_value);
 }
 
 VEBS_API int32_t vebs_solver_set_f64(vebs_solver *solver, int32_t key, double value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(solver);
     int stale = 0;
     int32_t status = vebs__param_set_f64(&TABLE, solver, key, value, &stale);
     if (stale)
@@ -242,8 +237,6 @@ VEBS_API int32_t vebs_solver_set_f64(vebs_solver *solver, int32_t key, double va
 
 VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(solver);
     return vebs__param_set_i32(&TABLE, solver, key, value, NULL);
 }
 

@@ -252,27 +252,21 @@ static const vebs__param PARAMS[] = {
     {VEBS_VE_CROSS_COMPONENTS, VEBS__PARAM_I32, "VEBS_VE_CROSS_COMPONENTS", 0, 1,
      offsetof(vebs_vedges, cross_components), 0, "must be 0 or 1"},
 };
-static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_vedges", PARAMS, VEBS__PARAM_F64 | VEBS__PARAM_I32);
+static const vebs__param_table TABLE =
+    VEBS__PARAM_TABLE("vebs_vedges", "ve", PARAMS, VEBS__PARAM_F64 | VEBS__PARAM_I32);
 
 VEBS_API int32_t vebs_vedges_bounds_f64(int32_t key, double *min_value, double *max_value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(min_value);
-    VEBS__CHECK_NULL(max_value);
     return vebs__param_bounds(&TABLE, key, min_value, max_value);
 }
 
 VEBS_API int32_t vebs_vedges_set_f64(vebs_vedges *ve, int32_t key, double value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(ve);
     return vebs__param_set_f64(&TABLE, ve, key, value, NULL);
 }
 
 VEBS_API int32_t vebs_vedges_set_i32(vebs_vedges *ve, int32_t key, int32_t value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(ve);
     return vebs__param_set_i32(&TABLE, ve, key, value, NULL);
 }
 
