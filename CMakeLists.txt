@@ -53,13 +53,9 @@ target_link_libraries(vebs_static PUBLIC ${VEBS_DEPS})
 target_include_directories(vebs_static PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 
-# The command-line program: the fullest example of a host.
-file(GLOB VEBS_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/examples/vebs/*.c)
-add_executable(vebs_cli ${VEBS_CLI_SOURCES})
-set_target_properties(vebs_cli PROPERTIES OUTPUT_NAME vebs)
-target_link_libraries(vebs_cli PRIVATE vebs m)
-target_compile_definitions(vebs_cli PRIVATE _GNU_SOURCE)
-# The other example hosts (engine importer, tutorial program): examples/CMakeLists.txt.
+# The programs built on the library, the vebs command-line program first: programs/CMakeLists.txt.
+add_subdirectory(programs)
+# The example hosts (engine importer, tutorial program): examples/CMakeLists.txt.
 add_subdirectory(examples)
 
 # Installation: headers, both libraries, pkg-config file and CMake package.

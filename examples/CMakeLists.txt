@@ -1,6 +1,6 @@
 # Example hosts, built with the library and run by ctest (tests/check_examples.sh, tests/check_tutorial.sh):
 # the engine importer (examples/importer) and the tutorial's C program (examples/tutorial), linked to the
-# shared library as a host would. The vebs CLI (examples/vebs) is defined at the top level.
+# shared library as a host would. The vebs command-line program is in programs/vebs.
 add_executable(vebs_example_importer importer/importer.c)
 add_executable(vebs_example_transfer tutorial/transfer.c)
 foreach(example vebs_example_importer vebs_example_transfer)

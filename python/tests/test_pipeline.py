@@ -98,7 +98,7 @@ def cli_has(cli, command):
 
 def test_ict_equals_cli_transfer(cli, ict_dir, tmp_path):
     """vebs transfer with its defaults (one batch solve) and generate_blendshapes(batch=True) give the
-    same results. vebs transfer writes 9 significant digits (examples/vebs/cmd_transfer.c, OBJ_DIGITS),
+    same results. vebs transfer writes 9 significant digits (programs/vebs/cmd_transfer.c, OBJ_DIGITS),
     so the comparison is of the files: the Python results written alike are the same bytes."""
     assert cli_has(cli, "transfer"), "the vebs CLI has no transfer command"
     rest, paths = ict_transfer_args(ict_dir)

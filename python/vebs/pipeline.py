@@ -22,7 +22,7 @@ from .vedges import VirtualEdges
 PART_PAIRS = {"skin_mouth_socket": (0, 2), "skin_eye_sockets": (0, 3)}
 
 #: Default thinning spacing in mean target edge lengths: the product default of `vebs transfer`
-#: (examples/vebs/cmd_transfer.c), the widest spacing at which the ICT head's shapes keep every skin /
+#: (programs/vebs/cmd_transfer.c), the widest spacing at which the ICT head's shapes keep every skin /
 #: mouth-socket pair out with alpha 1.
 DEFAULT_THIN_EDGES = 0.4
 

@@ -1,0 +1,8 @@
+# The vebs command-line program (programs/vebs): one source per subcommand (cmd_<name>.c) and one per
+# shared idea. Built into the top of the build tree as `vebs`, where the tests find it
+# ($<TARGET_FILE:vebs_cli>) and tests/gltf/setup.sh stages the viewer next to it.
+file(GLOB VEBS_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/vebs/*.c)
+add_executable(vebs_cli ${VEBS_CLI_SOURCES})
+set_target_properties(vebs_cli PROPERTIES OUTPUT_NAME vebs RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+target_link_libraries(vebs_cli PRIVATE vebs m)
+target_compile_definitions(vebs_cli PRIVATE _GNU_SOURCE)
