@@ -1,4 +1,6 @@
 #include "cli_corr.h"
+#include "cli_messages.h"
+#include "cli_options.h"
 
 #include <stdlib.h>
 #include <string.h>

@@ -4,7 +4,9 @@
 #ifndef VEBS_CLI_CORR_H
 #define VEBS_CLI_CORR_H
 
-#include "cli.h"
+#include <stdint.h>
+
+#include "vebs/vebs.h"
 
 typedef struct {
     const char *markers_path;   /* --markers MARKERS.txt (NULL: not given) */

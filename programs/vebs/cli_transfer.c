@@ -1,9 +1,11 @@
 #include "cli_transfer.h"
+#include "cli_messages.h"
+#include "cli_options.h"
 
-#include <unistd.h>
-
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 const char *const CLI_TRANSFER_USAGE =
     "  --ve on|off           virtual edges (default on)\n"
@@ -161,46 +163,6 @@ int cli_transfer_configure(const char *command, vebs_context *ctx, vebs_solver *
         (what = "virtual edges", status = vebs_solver_set_vedges(solver, o->ve ? ve : NULL)) < 0)
         return cli_fail(command, what, status);
     return o->pins ? read_pins(command, ctx, solver, o->pins, pin_count) : 0;
-}
-
-/* ---- Progress on a terminal ------------------------------------------------------------------- */
-
-static const char *stage_name(int32_t stage)
-{
-    switch (stage) {
-    case VEBS_STAGE_DETECT: return "detecting";
-    case VEBS_STAGE_THIN: return "thinning";
-    case VEBS_STAGE_ASSEMBLE: return "factorizing";
-    case VEBS_STAGE_SOLVE: return "solving";
-    case VEBS_STAGE_RIG: return "rigging";
-    case VEBS_STAGE_RETARGET: return "fitting";
-    case VEBS_STAGE_INTERSECT: return "measuring";
-    case VEBS_STAGE_CORRESPOND: return "corresponding";
-    default: return "working";
-    }
-}
-
-void cli_progress_draw(const char *what, double fraction)
-{
-    int filled = (int)(fraction * 30 + 0.5);
-    fprintf(stderr, "\r  %-12s [%.*s%*s] %3d%%", what, filled, "##############################", 30 - filled, "",
-            (int)(100 * fraction + 0.5));
-    if (fraction >= 1)
-        fputs("\n", stderr);
-    fflush(stderr);
-}
-
-int32_t cli_progress_callback(void *user, int32_t stage, double fraction)
-{
-    cli_progress_bar *b = user;
-    int step = (int)(fraction * 100);
-    if (b->enabled && (stage != b->stage || step != b->last)) {
-        if (stage != b->stage && b->stage != 0 && b->last < 100)
-            fputs("\n", stderr);
-        b->stage = stage, b->last = step;
-        cli_progress_draw(stage_name(stage), fraction);
-    }
-    return 0;
 }
 
 int cli_transfer_context(const char *command, const cli_transfer_options *o, cli_progress_bar *bar,

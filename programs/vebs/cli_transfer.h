@@ -1,11 +1,14 @@
 /* Command-line support shared by the commands that run the transfer solver (`vebs transfer`,
  * `vebs rig`): the transfer options (virtual edges, their detection and thinning, alpha, eps, mode,
- * pins, threads), building the virtual edges and configuring a solver from them, and the progress
- * bar on a terminal. The defaults are the product (docs/energy.md). */
+ * pins, threads), building the virtual edges, configuring a solver from them, and the context with
+ * its progress bar. The defaults are the product (docs/energy.md). */
 #ifndef VEBS_CLI_TRANSFER_H
 #define VEBS_CLI_TRANSFER_H
 
-#include "cli.h"
+#include <stdint.h>
+
+#include "cli_progress.h"
+#include "vebs/vebs.h"
 
 /* vebs transfer's default thinning spacing, in mean target edge lengths: the widest spacing at which
  * the ICT head's shapes keep every skin / mouth-socket pair out with alpha 1 (docs/energy.md,
@@ -51,16 +54,6 @@ int cli_transfer_vedges(const char *command, vebs_context *ctx, const vebs_mesh 
 int cli_transfer_configure(const char *command, vebs_context *ctx, vebs_solver *solver, const vebs_vedges *ve,
                            const cli_transfer_options *o, int64_t *pin_count);
 
-/* A progress bar on stderr, drawn when `enabled` (a terminal): pass cli_progress_callback and the bar
- * to vebs_context_set_progress. */
-typedef struct {
-    int enabled;
-    int32_t stage;
-    int last;
-} cli_progress_bar;
-int32_t cli_progress_callback(void *user, int32_t stage, double fraction);
-/* Draws one state of a bar under the label `what` (ends the line at 1). */
-void cli_progress_draw(const char *what, double fraction);
 /* Creates the context of a transfer-like command: o->threads worker threads and `bar` as its progress
  * hook, drawn when stderr is a terminal. Returns 0, or prints the error and returns an exit code. */
 int cli_transfer_context(const char *command, const cli_transfer_options *o, cli_progress_bar *bar,

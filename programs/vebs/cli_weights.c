@@ -1,6 +1,10 @@
 #include "cli_weights.h"
+#include "cli_messages.h"
+#include "cli_files.h"
+#include "cli_options.h"
 
 #include <errno.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 

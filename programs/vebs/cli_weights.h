@@ -4,7 +4,7 @@
 #ifndef VEBS_CLI_WEIGHTS_H
 #define VEBS_CLI_WEIGHTS_H
 
-#include "cli.h"
+#include <stdint.h>
 
 typedef struct {
     uint32_t rows, columns;

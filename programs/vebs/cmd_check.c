@@ -1,6 +1,9 @@
 /* vebs check MESH.obj: self-intersections of a mesh, overall, new relative to a reference pose, and
  * between labelled parts. */
-#include "cli.h"
+#include "cli_messages.h"
+#include "cli_options.h"
+#include "cli_json.h"
+#include "vebs/vebs.h"
 
 #include <errno.h>
 #include <stdlib.h>

@@ -2,6 +2,10 @@
  * of another topology, written for inspection: the fitted source (the source deformed onto the target),
  * the triangle pairs, every target vertex's corresponding source point, and a JSON report. */
 #include "cli_corr.h"
+#include "cli_messages.h"
+#include "cli_options.h"
+#include "cli_json.h"
+#include "cli_progress.h"
 
 #include <stdlib.h>
 #include <string.h>

@@ -7,7 +7,12 @@
  * not have, and the mouth opening (distance of the lips' midpoints). Prints a table, writes every
  * mesh as OBJ under DIR and a JSON report.
  */
-#include "cli.h"
+#include "cli_messages.h"
+#include "cli_options.h"
+#include "cli_json.h"
+#include "cli_files.h"
+#include "cli_progress.h"
+#include "vebs/vebs.h"
 
 #include <math.h>
 #include <stdlib.h>

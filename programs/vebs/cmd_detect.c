@@ -1,7 +1,11 @@
 /* vebs detect MESH.obj: virtual-edge detection (and optional thinning), written as an edges file and,
  * to look at next to the mesh, as OBJ line elements. */
-#include "cli.h"
+#include "cli_messages.h"
+#include "cli_options.h"
+#include "cli_progress.h"
+#include "vebs/vebs.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 

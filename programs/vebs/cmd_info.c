@@ -1,6 +1,8 @@
 /* vebs info MESH.obj: what the library sees in a mesh file. */
-#include "cli.h"
+#include "cli_messages.h"
+#include "vebs/vebs.h"
 
+#include <stdio.h>
 #include <string.h>
 
 int cmd_info(int argc, char **argv)

@@ -16,8 +16,13 @@
  * counted on the source frame and on the target frame, and frames where the target has more are
  * reported.
  */
-#include "cli.h"
+#include "cli_messages.h"
+#include "cli_options.h"
+#include "cli_json.h"
+#include "cli_files.h"
+#include "cli_progress.h"
 #include "cli_weights.h" /* W.csv lines */
+#include "vebs/vebs.h"
 
 #include <errno.h>
 #include <math.h>

@@ -6,6 +6,10 @@
  * format). The transfer options apply to the solver that starts and rebuilds the shapes; virtual edges
  * are on by default.
  */
+#include "cli_files.h"
+#include "cli_json.h"
+#include "cli_messages.h"
+#include "cli_options.h"
 #include "cli_transfer.h"
 #include "cli_weights.h"
 

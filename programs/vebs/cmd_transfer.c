@@ -9,6 +9,10 @@
  */
 #include "cli_corr.h"     /* other topology: --markers, --source-vertices */
 #include "cli_transfer.h" /* the transfer options, virtual edges, solver settings, progress bar */
+#include "cli_files.h"
+#include "cli_json.h"
+#include "cli_messages.h"
+#include "cli_options.h"
 
 #include <math.h>
 #include <stdlib.h>

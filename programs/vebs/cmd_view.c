@@ -1,7 +1,10 @@
 /* vebs view RESULT.glb: shows a GLB in the libvebs viewer (docs/viewer, a static three.js page), either
  * served by a minimal HTTP server on the loopback address until interrupted, or written as a folder
  * that any static web server can serve (module scripts do not load from file:// pages). */
-#include "cli.h"
+#include "cli_messages.h"
+#include "cli_options.h"
+#include "cli_files.h"
+#include "vebs/vebs.h"
 
 #include <arpa/inet.h>
 #include <dirent.h>
@@ -9,6 +12,7 @@
 #include <limits.h>
 #include <netinet/in.h>
 #include <signal.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>

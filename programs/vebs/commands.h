@@ -2,6 +2,9 @@
 #ifndef VEBS_COMMANDS_H
 #define VEBS_COMMANDS_H
 
+/* Each subcommand: argv[0] is the subcommand's name. Returns the process exit code. */
+typedef int (*cli_command_fn)(int argc, char **argv);
+
 #define VEBS_COMMANDS                                                                               \
     VEBS_COMMAND(info, "print a mesh's counts, components and checks")                            \
     VEBS_COMMAND(transfer, "transfer template blendshapes onto a target with virtual-edge constraints") \

@@ -1,7 +1,10 @@
 /* vebs: the command-line host of libvebs. Each subcommand lives in cmd_<name>.c. */
-#include "cli.h"
 #include "commands.h"
+#include "vebs/vebs.h"
 
+#include <stdio.h>
+
+#include <stdio.h>
 #include <string.h>
 
 typedef struct {

@@ -1,0 +1,84 @@
+#include "cli_json.h"
+
+#include <math.h>
+#include <string.h>
+
+static void write_escaped(FILE *f, const char *text)
+{
+    fputc('"', f);
+    for (const char *c = text; *c; c++)
+        if (*c == '"' || *c == '\\')
+            fprintf(f, "\\%c", *c);
+        else if ((unsigned char)*c < 0x20)
+            fprintf(f, "\\u%04x", (unsigned)(unsigned char)*c);
+        else
+            fputc(*c, f);
+    fputc('"', f);
+}
+
+static void json_key(cli_json *j, const char *key)
+{
+    if (j->depth > 0) {
+        if (!j->first[j->depth])
+            fputc(',', j->file);
+        j->first[j->depth] = 0;
+        fprintf(j->file, "\n%*s", 2 * j->depth, "");
+    }
+    if (key) {
+        write_escaped(j->file, key);
+        fputs(": ", j->file);
+    }
+}
+
+void cli_json_begin(cli_json *j, FILE *file)
+{
+    memset(j, 0, sizeof *j);
+    j->file = file;
+}
+
+static void open_scope(cli_json *j, const char *key, char c)
+{
+    json_key(j, key);
+    fputc(c, j->file);
+    if (j->depth < 31)
+        j->depth++;
+    j->first[j->depth] = 1;
+}
+
+static void close_scope(cli_json *j, char c)
+{
+    int empty = j->first[j->depth];
+    if (j->depth > 0)
+        j->depth--;
+    if (!empty)
+        fprintf(j->file, "\n%*s", 2 * j->depth, "");
+    fputc(c, j->file);
+    if (j->depth == 0)
+        fputc('\n', j->file);
+}
+
+void cli_json_object(cli_json *j, const char *key) { open_scope(j, key, '{'); }
+void cli_json_array(cli_json *j, const char *key) { open_scope(j, key, '['); }
+void cli_json_end_object(cli_json *j) { close_scope(j, '}'); }
+void cli_json_end_array(cli_json *j) { close_scope(j, ']'); }
+
+void cli_json_number(cli_json *j, const char *key, double value)
+{
+    json_key(j, key);
+    if (isfinite(value))
+        fprintf(j->file, "%.17g", value);
+    else
+        fputs("null", j->file);
+}
+
+void cli_json_integer(cli_json *j, const char *key, int64_t value)
+{
+    json_key(j, key);
+    fprintf(j->file, "%lld", (long long)value);
+}
+
+void cli_json_string(cli_json *j, const char *key, const char *value)
+{
+    json_key(j, key);
+    write_escaped(j->file, value);
+}
