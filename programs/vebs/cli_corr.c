@@ -8,43 +8,10 @@
 #define MAX_RANGES 1024
 #define MAX_SCHEDULE 64
 
-const char *const CLI_CORR_USAGE =
-    "  --markers FILE          marker pairs 'source_vertex target_vertex' (0-based, in the source file's\n"
-    "                          numbering, '#' comments): marker correspondence for a target of another\n"
-    "                          topology (docs/correspondence.md)\n"
-    "  --source-vertices RANGES  cut the source (rest and shapes) to these vertices, e.g. 0-14061\n"
-    "  --schedule W1,W2,...    closeness weights w_C after the first solve (default 1,50,500,5000)\n"
-    "  --w-smooth X            smoothness weight w_S (default 1)\n"
-    "  --w-identity X          identity weight w_I (default 0.001)\n"
-    "  --cutoff D              reject closest points farther than D (mesh units; default: none)\n"
-    "  --centroid-threshold D  triangle pairs need centroids closer than D (default: 2 x the larger mean\n"
-    "                          edge length)\n";
-
 void cli_corr_defaults(cli_corr_options *o)
 {
     memset(o, 0, sizeof *o);
     o->w_smooth = o->w_identity = o->cutoff = o->threshold = -1;
-}
-
-int cli_corr_parse(int argc, char **argv, int *i, const char *command, cli_corr_options *o)
-{
-    static const char *const names[] = {"--markers", "--source-vertices", "--schedule", "--w-smooth",
-                                        "--w-identity", "--cutoff", "--centroid-threshold"};
-    int which;
-    const char *v;
-    int taken = cli_option_take(argc, argv, i, command, names, (int)(sizeof names / sizeof names[0]), &which, &v);
-    if (taken != 1)
-        return taken;
-    double *number[] = {&o->w_smooth, &o->w_identity, &o->cutoff, &o->threshold};
-    switch (which) {
-    case 0: o->markers_path = v; return 1;
-    case 1: o->source_ranges = v; return 1;
-    case 2: o->schedule = v; return 1;
-    default:
-        if (cli_parse_f64(v, number[which - 3]) != 0 || *number[which - 3] < 0)
-            return cli_usage_error(command, "%s needs a number >= 0, not '%s'", names[which], v);
-        return 1;
-    }
 }
 
 int cli_corr_cut(const char *command, const vebs_mesh *source, const cli_corr_options *o, cli_source *out)

@@ -4,8 +4,10 @@
 #ifndef VEBS_CLI_CORR_H
 #define VEBS_CLI_CORR_H
 
+#include <math.h>
 #include <stdint.h>
 
+#include "cli_options.h"
 #include "vebs/vebs.h"
 
 typedef struct {
@@ -15,13 +17,34 @@ typedef struct {
     double w_smooth, w_identity, cutoff, threshold; /* negative: the library's default */
 } cli_corr_options;
 
-/* Help lines for the options above, for a command's usage text. */
-extern const char *const CLI_CORR_USAGE;
-
 void cli_corr_defaults(cli_corr_options *o);
-/* If argv[*i] is one of the options above, takes its value (advancing *i) and returns 1; returns 0 for
- * any other argument and 2 (after printing a usage error) for a bad value. */
-int cli_corr_parse(int argc, char **argv, int *i, const char *command, cli_corr_options *o);
+
+/* The rows of the options above, for a command's table, into the cli_corr_options `field` of `type`:
+ * the inputs (--markers, with `markers_flags` for the synopsis, and --source-vertices), then the fit's
+ * weights and thresholds. */
+#define CLI_CORR_INPUT_OPTIONS(type, field, markers_flags)                                               \
+    {.kind = CLI_TEXT, .name = "--markers", .value = "FILE", .flags = (markers_flags),                   \
+     .help = "marker pairs 'source_vertex target_vertex' (0-based, in the source file's numbering, '#' " \
+             "comments): marker correspondence for a target of another topology "                        \
+             "(docs/correspondence.md)",                                                                 \
+     .offset = offsetof(type, field.markers_path)},                                                      \
+    {.kind = CLI_TEXT, .name = "--source-vertices", .value = "RANGES",                                   \
+     .help = "cut the source (rest and shapes) to these vertices, e.g. 0-14061",                         \
+     .offset = offsetof(type, field.source_ranges)}
+#define CLI_CORR_FIT_OPTION(type, member, option, letter, text)                                          \
+    {.kind = CLI_F64, .name = option, .value = letter, .help = text, .offset = offsetof(type, member),   \
+     .min = 0, .max = INFINITY, .invalid = option " needs a number >= 0, not '%s'"}
+#define CLI_CORR_FIT_OPTIONS(type, field)                                                                \
+    {.kind = CLI_TEXT, .name = "--schedule", .value = "W1,W2,...",                                       \
+     .help = "closeness weights w_C after the first solve (default 1,50,500,5000)",                      \
+     .offset = offsetof(type, field.schedule)},                                                          \
+    CLI_CORR_FIT_OPTION(type, field.w_smooth, "--w-smooth", "X", "smoothness weight w_S (default 1)"),   \
+    CLI_CORR_FIT_OPTION(type, field.w_identity, "--w-identity", "X", "identity weight w_I (default 0.001)"), \
+    CLI_CORR_FIT_OPTION(type, field.cutoff, "--cutoff", "D",                                             \
+                        "reject closest points farther than D (mesh units; default: none)"),             \
+    CLI_CORR_FIT_OPTION(type, field.threshold, "--centroid-threshold", "D",                              \
+                        "triangle pairs need centroids closer than D (default: 2 x the larger mean edge " \
+                        "length)")
 
 /* The source to use: `source` cut to o->source_ranges (or `source` itself, not owned), with old_index[i]
  * the source file's index of vertex i of the cut (NULL when not cut). */

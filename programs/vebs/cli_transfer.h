@@ -8,6 +8,7 @@
 #include <stdint.h>
 
 #include "cli_progress.h"
+#include "cli_shared_options.h"
 #include "vebs/vebs.h"
 
 /* vebs transfer's default thinning spacing, in mean target edge lengths: the widest spacing at which
@@ -16,22 +17,44 @@
 #define CLI_DEFAULT_THIN_EDGES 0.4
 
 typedef struct {
-    int ve;                      /* --ve on|off (default on) */
-    int32_t mode, per_vertex, threads;
-    double alpha, eps, tau_d, tau_f, thin;
-    int have_tau_d, have_thin;
+    int32_t ve;                  /* --ve on|off (default on) */
+    int32_t mode, threads;
+    double alpha, eps;
+    cli_detection_options detection;
     double default_thin_edges;   /* the spacing without --thin, in mean target edge lengths (a command
                                     may change it after cli_transfer_defaults) */
     const char *ve_edges, *pins; /* NULL when not given */
 } cli_transfer_options;
 
-/* Help lines for the options above, for a command's usage text. */
-extern const char *const CLI_TRANSFER_USAGE;
-
 void cli_transfer_defaults(cli_transfer_options *o);
-/* If argv[*i] is one of the options above, takes its value (advancing *i) and returns 1; returns 0 for
- * any other argument and 2 (after printing a usage error) for a bad value. */
-int cli_transfer_parse(int argc, char **argv, int *i, const char *command, cli_transfer_options *o);
+
+/* --ve on|off, --ve-mode. */
+extern const cli_choice CLI_VE_SWITCH[], CLI_VE_MODES[];
+
+/* The rows of the options above, for a command's table, into the cli_transfer_options `field` of
+ * `type`. */
+#define CLI_TRANSFER_OPTIONS(type, field)                                                                \
+    {.kind = CLI_CHOICE, .name = "--ve", .value = "on|off", .help = "virtual edges (default on)",        \
+     .offset = offsetof(type, field.ve), .choices = CLI_VE_SWITCH, .invalid = "--ve is on or off, not '%s'"}, \
+    {.kind = CLI_CHOICE, .name = "--ve-mode", .value = "M",                                              \
+     .help = "target of the virtual edges: gradient, source-relative or closing-relative (default)",     \
+     .offset = offsetof(type, field.mode), .choices = CLI_VE_MODES,                                      \
+     .invalid = "--ve-mode is gradient, source-relative or closing-relative, not '%s'"},                 \
+    {.kind = CLI_F64, .name = "--alpha", .value = "A", .help = "virtual-edge weight (default 1)",        \
+     .offset = offsetof(type, field.alpha), .min = -INFINITY, .max = INFINITY,                           \
+     .invalid = "--alpha needs a number, not '%s'"},                                                     \
+    {.kind = CLI_F64, .name = "--eps", .value = "E", .help = "anchor weight (default 1e-3)",             \
+     .offset = offsetof(type, field.eps), .min = -INFINITY, .max = INFINITY,                             \
+     .invalid = "--eps needs a number, not '%s'"},                                                       \
+    CLI_DETECTION_OPTIONS(type, field.detection),                                                        \
+    {.kind = CLI_TEXT, .name = "--ve-edges", .value = "FILE",                                            \
+     .help = "use these edges (vebs detect's format) instead of detecting",                              \
+     .offset = offsetof(type, field.ve_edges)},                                                          \
+    {.kind = CLI_TEXT, .name = "--pins", .value = "FILE",                                                \
+     .help = "target vertices to pin, one index per line ('#' comments); each follows its source "       \
+             "vertex's displacement",                                                                    \
+     .offset = offsetof(type, field.pins)},                                                              \
+    CLI_THREADS_OPTION(type, field.threads)
 /* Checks the combination once every option is read: returns 0, or 2 after a usage error. */
 int cli_transfer_check(const char *command, const cli_transfer_options *o);
 /* "gradient", "source-relative" or "closing-relative". */

@@ -1,6 +1,6 @@
 #include "cli_weights.h"
-#include "cli_messages.h"
 #include "cli_files.h"
+#include "cli_messages.h"
 #include "cli_options.h"
 
 #include <errno.h>

@@ -1,8 +1,10 @@
 /* vebs check MESH.obj: self-intersections of a mesh, overall, new relative to a reference pose, and
  * between labelled parts. */
+#include "cli_json.h"
 #include "cli_messages.h"
 #include "cli_options.h"
-#include "cli_json.h"
+#include "cli_shared_options.h"
+#include "commands.h"
 #include "vebs/vebs.h"
 
 #include <errno.h>
@@ -12,57 +14,51 @@
 /* The table by part pair is printed for at most this many parts. */
 #define MAX_TABLE_PARTS 256
 
-static void usage(FILE *f)
-{
-    fprintf(f, "usage: vebs check MESH.obj [--reference REF.obj] [--parts PARTS.txt] [--between P Q]\n"
-               "                  [--report R.json] [--threads N]\n"
-               "  counts the intersecting triangle pairs of MESH (closed triangles that share a point and\n"
-               "  no vertex index), those absent from REF (same topology), and with part labels (one\n"
-               "  integer per vertex and line, '#' comments) the pairs by part pair; --between P Q counts\n"
-               "  the pairs of a triangle in part P and one in part Q (-1: any). --report writes the\n"
-               "  counts as JSON (\"total\", \"new\", \"between\", \"between_new\", \"by_part\").\n"
-               "  --threads N: worker threads (default 0: all cores).\n");
-}
-
 typedef struct {
     const char *mesh_path, *reference_path, *parts_path, *report_path;
-    int32_t between, part_p, part_q, threads;
+    int between;
+    int32_t part[2], threads; /* --between P Q */
 } options;
+
+static const cli_option OPTIONS[] = {
+    {.kind = CLI_OPERAND, .value = "MESH.obj", .flags = CLI_REQUIRED, .help = "the mesh",
+     .offset = offsetof(options, mesh_path)},
+    {.kind = CLI_TEXT, .name = "--reference", .value = "REF.obj",
+     .help = "a pose of MESH (same topology): also count the pairs absent from it",
+     .offset = offsetof(options, reference_path)},
+    {.kind = CLI_TEXT, .name = "--parts", .value = "PARTS.txt",
+     .help = "part labels, one integer per vertex and line ('#' comments): also count the pairs by part pair",
+     .offset = offsetof(options, parts_path)},
+    {.kind = CLI_I32_PAIR, .name = "--between", .value = "P Q",
+     .help = "count the pairs of a triangle in part P and one in part Q (-1: any); needs --parts",
+     .offset = offsetof(options, part), .given = CLI_GIVEN(options, between), .min = -1, .max = INT32_MAX,
+     .invalid = "--between needs two part labels >= 0 (or -1 for any), not '%s %s'",
+     .missing = "--between needs two part labels P Q"},
+    {.kind = CLI_TEXT, .name = "--report", .value = "R.json",
+     .help = "write the counts as JSON (\"total\", \"new\", \"between\", \"between_new\", \"by_part\")",
+     .offset = offsetof(options, report_path)},
+    CLI_THREADS_OPTION(options, threads),
+};
+
+static int run_command(int argc, char **argv);
+
+const cli_command cmd_check = {
+    .run = run_command,
+    .options = OPTIONS,
+    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    .description = "  counts the intersecting triangle pairs of MESH (closed triangles that share a point and\n"
+                   "  no vertex index), those absent from REF (same topology), and with part labels the pairs\n"
+                   "  by part pair.\n",
+    .unknown = "unknown option %s (see vebs check --help)",
+    .extra = "one mesh only: '%s' is extra",
+};
 
 static int parse(int argc, char **argv, options *o)
 {
     memset(o, 0, sizeof *o);
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i], *v;
-        if (strcmp(a, "--reference") == 0 || strcmp(a, "--parts") == 0 || strcmp(a, "--report") == 0 ||
-            strcmp(a, "--threads") == 0) {
-            if ((v = cli_arg_value(argc, argv, &i, "check")) == NULL)
-                return 2;
-            if (strcmp(a, "--reference") == 0)
-                o->reference_path = v;
-            else if (strcmp(a, "--parts") == 0)
-                o->parts_path = v;
-            else if (strcmp(a, "--report") == 0)
-                o->report_path = v;
-            else if (cli_parse_i32(v, &o->threads) != 0 || o->threads < 0)
-                return cli_usage_error("check", "--threads needs a count >= 0, not '%s'", v);
-        } else if (strcmp(a, "--between") == 0) {
-            if (i + 2 >= argc)
-                return cli_usage_error("check", "--between needs two part labels P Q");
-            if (cli_parse_i32(argv[i + 1], &o->part_p) != 0 || cli_parse_i32(argv[i + 2], &o->part_q) != 0 ||
-                o->part_p < -1 || o->part_q < -1)
-                return cli_usage_error("check", "--between needs two part labels >= 0 (or -1 for any), not '%s %s'",
-                                       argv[i + 1], argv[i + 2]);
-            o->between = 1;
-            i += 2;
-        } else if (a[0] == '-' && a[1] == '-') {
-            return cli_usage_error("check", "unknown option %s (see vebs check --help)", a);
-        } else if (o->mesh_path == NULL) {
-            o->mesh_path = a;
-        } else {
-            return cli_usage_error("check", "one mesh only: '%s' is extra", a);
-        }
-    }
+    int code = cli_parse(&cmd_check, argc, argv, o);
+    if (code != 0)
+        return code;
     if (o->mesh_path == NULL)
         return cli_usage_error("check", "no mesh given (see vebs check --help)");
     if (o->between && o->parts_path == NULL)
@@ -141,9 +137,9 @@ static int gather(vebs_intersector *isect, const options *o, int has_labels, cou
     memset(c, 0, sizeof *c);
     if ((status = vebs_intersector_count(isect, -1, -1, 0, &c->total)) < 0 ||
         (o->reference_path && (status = vebs_intersector_count(isect, -1, -1, 1, &c->fresh)) < 0) ||
-        (o->between && (status = vebs_intersector_count(isect, o->part_p, o->part_q, 0, &c->between)) < 0) ||
+        (o->between && (status = vebs_intersector_count(isect, o->part[0], o->part[1], 0, &c->between)) < 0) ||
         (o->between && o->reference_path &&
-         (status = vebs_intersector_count(isect, o->part_p, o->part_q, 1, &c->between_fresh)) < 0))
+         (status = vebs_intersector_count(isect, o->part[0], o->part[1], 1, &c->between_fresh)) < 0))
         return cli_fail("check", "counting pairs", status);
     if (!has_labels)
         return 0;
@@ -175,7 +171,7 @@ static void print_counts(const options *o, const counts *c, int64_t vertices, in
                o->reference_path);
     if (o->between) {
         char label[64];
-        snprintf(label, sizeof label, "between parts %d and %d", o->part_p, o->part_q);
+        snprintf(label, sizeof label, "between parts %d and %d", o->part[0], o->part[1]);
         printf("%-34s %llu", label, (unsigned long long)c->between);
         if (o->reference_path)
             printf(" (new %llu)", (unsigned long long)c->between_fresh);
@@ -224,8 +220,8 @@ static int write_report(const options *o, const counts *c, int64_t vertices, int
         cli_json_string(&j, "parts", o->parts_path);
     if (o->between) {
         cli_json_array(&j, "between_parts");
-        cli_json_integer(&j, NULL, o->part_p);
-        cli_json_integer(&j, NULL, o->part_q);
+        cli_json_integer(&j, NULL, o->part[0]);
+        cli_json_integer(&j, NULL, o->part[1]);
         cli_json_end_array(&j);
         cli_json_integer(&j, "between", (int64_t)c->between);
         if (o->reference_path)
@@ -257,12 +253,8 @@ static int write_report(const options *o, const counts *c, int64_t vertices, int
     return 0;
 }
 
-int cmd_check(int argc, char **argv)
+static int run_command(int argc, char **argv)
 {
-    if (argc == 2 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0)) {
-        usage(stdout);
-        return 0;
-    }
     options o;
     int code = parse(argc, argv, &o);
     if (code != 0)

@@ -2,33 +2,15 @@
  * of another topology, written for inspection: the fitted source (the source deformed onto the target),
  * the triangle pairs, every target vertex's corresponding source point, and a JSON report. */
 #include "cli_corr.h"
+#include "cli_json.h"
 #include "cli_messages.h"
 #include "cli_options.h"
-#include "cli_json.h"
 #include "cli_progress.h"
+#include "cli_shared_options.h"
+#include "commands.h"
 
 #include <stdlib.h>
 #include <string.h>
-
-static void usage(FILE *f)
-{
-    fprintf(f,
-            "usage: vebs correspond --source S.obj --target T.obj --markers M.txt [--source-vertices RANGES]\n"
-            "                       [--fit FIT.obj] [--pairs PAIRS.txt] [--points POINTS.txt]\n"
-            "                       [--report REPORT.json] [--threads N] [fit options]\n"
-            "  deforms the source onto the target with the markers held (Sumner and Popovic 2004, section 5),\n"
-            "  pairs the triangles of the fit with the target's, and prints the fit's residuals.\n"
-            "  --fit FIT.obj        the fitted source: the source's polygons at the fitted positions\n"
-            "  --pairs PAIRS.txt    one 'source_triangle target_triangle' pair per line (0-based; source -1:\n"
-            "                       the identity deformation, for a target triangle nothing matched)\n"
-            "  --points POINTS.txt  per target vertex 'target_vertex s0 s1 s2 w0 w1 w2': its corresponding\n"
-            "                       point on the source as three source vertices and barycentric weights\n"
-            "                       (source vertices in the source file's numbering)\n"
-            "  --report FILE        counts, timings and residuals as JSON\n"
-            "  --threads N          worker threads (default 0: all cores)\n"
-            "fit options:\n%s",
-            CLI_CORR_USAGE);
-}
 
 typedef struct {
     const char *source_path, *target_path, *fit_path, *pairs_path, *points_path, *report_path;
@@ -36,33 +18,49 @@ typedef struct {
     cli_corr_options corr;
 } options;
 
+static const cli_option OPTIONS[] = {
+    {.kind = CLI_TEXT, .name = "--source", .value = "S.obj", .flags = CLI_REQUIRED,
+     .help = "the source mesh", .offset = offsetof(options, source_path)},
+    {.kind = CLI_TEXT, .name = "--target", .value = "T.obj", .flags = CLI_REQUIRED,
+     .help = "the target mesh, of another topology", .offset = offsetof(options, target_path)},
+    CLI_CORR_INPUT_OPTIONS(options, corr, CLI_REQUIRED),
+    {.kind = CLI_TEXT, .name = "--fit", .value = "FIT.obj",
+     .help = "the fitted source: the source's polygons at the fitted positions",
+     .offset = offsetof(options, fit_path)},
+    {.kind = CLI_TEXT, .name = "--pairs", .value = "PAIRS.txt",
+     .help = "one 'source_triangle target_triangle' pair per line (0-based; source -1: the identity "
+             "deformation, for a target triangle nothing matched)",
+     .offset = offsetof(options, pairs_path)},
+    {.kind = CLI_TEXT, .name = "--points", .value = "POINTS.txt",
+     .help = "per target vertex 'target_vertex s0 s1 s2 w0 w1 w2': its corresponding point on the source as "
+             "three source vertices and barycentric weights (source vertices in the source file's numbering)",
+     .offset = offsetof(options, points_path)},
+    {.kind = CLI_TEXT, .name = "--report", .value = "REPORT.json", .help = "counts, timings and residuals as JSON",
+     .offset = offsetof(options, report_path)},
+    CLI_THREADS_OPTION(options, threads),
+    {.kind = CLI_HEADING, .value = "fit options", .help = "fit options:"},
+    CLI_CORR_FIT_OPTIONS(options, corr),
+};
+
+static int run_command(int argc, char **argv);
+
+const cli_command cmd_correspond = {
+    .run = run_command,
+    .options = OPTIONS,
+    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    .description =
+        "  deforms the source onto the target with the markers held (Sumner and Popovic 2004, section 5),\n"
+        "  pairs the triangles of the fit with the target's, and prints the fit's residuals.\n",
+    .unknown = "unknown argument %s (see vebs correspond --help)",
+};
+
 static int parse(int argc, char **argv, options *o)
 {
     memset(o, 0, sizeof *o);
     cli_corr_defaults(&o->corr);
-    for (int i = 1; i < argc; i++) {
-        int taken = cli_corr_parse(argc, argv, &i, "correspond", &o->corr);
-        if (taken == 1)
-            continue;
-        if (taken != 0)
-            return taken;
-        const char *a = argv[i], *v;
-        const char **path = strcmp(a, "--source") == 0   ? &o->source_path
-                            : strcmp(a, "--target") == 0 ? &o->target_path
-                            : strcmp(a, "--fit") == 0    ? &o->fit_path
-                            : strcmp(a, "--pairs") == 0  ? &o->pairs_path
-                            : strcmp(a, "--points") == 0 ? &o->points_path
-                            : strcmp(a, "--report") == 0 ? &o->report_path
-                                                         : NULL;
-        if (path == NULL && strcmp(a, "--threads") != 0)
-            return cli_usage_error("correspond", "unknown argument %s (see vebs correspond --help)", a);
-        if ((v = cli_arg_value(argc, argv, &i, "correspond")) == NULL)
-            return 2;
-        if (path)
-            *path = v;
-        else if (cli_parse_i32(v, &o->threads) != 0 || o->threads < 0)
-            return cli_usage_error("correspond", "--threads needs a count >= 0, not '%s'", v);
-    }
+    int code = cli_parse(&cmd_correspond, argc, argv, o);
+    if (code != 0)
+        return code;
     if (!o->source_path || !o->target_path || !o->corr.markers_path)
         return cli_usage_error("correspond", "--source, --target and --markers are needed (see vebs correspond --help)");
     return 0;
@@ -188,12 +186,8 @@ static int write_report(const char *path, const options *o, const vebs_corr *cor
     return close_text(f, path);
 }
 
-int cmd_correspond(int argc, char **argv)
+static int run_command(int argc, char **argv)
 {
-    if (argc >= 2 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0)) {
-        usage(stdout);
-        return 0;
-    }
     options o;
     int code = parse(argc, argv, &o);
     if (code != 0)

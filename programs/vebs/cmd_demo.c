@@ -7,11 +7,12 @@
  * not have, and the mouth opening (distance of the lips' midpoints). Prints a table, writes every
  * mesh as OBJ under DIR and a JSON report.
  */
+#include "cli_files.h"
+#include "cli_json.h"
 #include "cli_messages.h"
 #include "cli_options.h"
-#include "cli_json.h"
-#include "cli_files.h"
 #include "cli_progress.h"
+#include "commands.h"
 #include "vebs/vebs.h"
 
 #include <math.h>
@@ -58,16 +59,33 @@ static void demo_free(demo_state *s)
     free(s->rows);
 }
 
-static int usage(int code)
-{
-    printf("usage: vebs demo [--out DIR] [--threads N]\n"
-           "  runs detection and transfer, plain and with virtual edges, on the embedded demo head\n"
-           "  (a template with a mouth cavity, eye pockets and expressions, and a thin-cheeked target);\n"
-           "  prints a table and writes DIR (default ./vebs-demo): template/, plain/, ve/ (one OBJ per\n"
-           "  shape), target.obj, vedges.txt, labels.txt and report.json\n"
-           "  --threads N   worker threads (0 = all cores; default 1); results do not depend on it\n");
-    return code;
-}
+typedef struct {
+    const char *out_dir;
+    int32_t threads;
+} options;
+
+static const cli_option OPTIONS[] = {
+    {.kind = CLI_TEXT, .name = "--out", .value = "DIR", .help = "the folder written (default ./vebs-demo)",
+     .offset = offsetof(options, out_dir)},
+    {.kind = CLI_I32, .name = "--threads", .value = "N",
+     .help = "worker threads (0 = all cores; default 1); results do not depend on it",
+     .offset = offsetof(options, threads), .min = 0, .max = INT32_MAX,
+     .invalid = "--threads needs a count >= 0, got '%s'"},
+};
+
+static int run_command(int argc, char **argv);
+
+const cli_command cmd_demo = {
+    .run = run_command,
+    .options = OPTIONS,
+    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    .description = "  runs detection and transfer, plain and with virtual edges, on the embedded demo head\n"
+                   "  (a template with a mouth cavity, eye pockets and expressions, and a thin-cheeked target);\n"
+                   "  prints a table and writes DIR (default ./vebs-demo): template/, plain/, ve/ (one OBJ per\n"
+                   "  shape), target.obj, vedges.txt, labels.txt and report.json\n",
+    .unknown = "unknown option '%s'",
+    .usage_after_unknown = 1,
+};
 
 /* Writes positions on the target's topology as DIR/sub/name.obj (shortest round-trip digits). */
 static int write_obj(const vebs_mesh *like, const double *positions, uint32_t n, const char *dir,
@@ -360,30 +378,15 @@ static int run(demo_state *s, const char *out_dir, int32_t threads)
     return 0;
 }
 
-int cmd_demo(int argc, char **argv)
+static int run_command(int argc, char **argv)
 {
-    const char *out_dir = "vebs-demo";
-    int32_t threads = 1;
-    for (int i = 1; i < argc; i++) {
-        if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0)
-            return usage(0);
-        if (strcmp(argv[i], "--out") == 0) {
-            if ((out_dir = cli_arg_value(argc, argv, &i, "demo")) == NULL)
-                return 2;
-        } else if (strcmp(argv[i], "--threads") == 0) {
-            const char *v = cli_arg_value(argc, argv, &i, "demo");
-            if (v == NULL)
-                return 2;
-            if (cli_parse_i32(v, &threads) != 0 || threads < 0)
-                return cli_usage_error("demo", "--threads needs a count >= 0, got '%s'", v);
-        } else {
-            cli_usage_error("demo", "unknown option '%s'", argv[i]);
-            return usage(2);
-        }
-    }
+    options o = {.out_dir = "vebs-demo", .threads = 1};
+    int code = cli_parse(&cmd_demo, argc, argv, &o);
+    if (code != 0)
+        return code;
     demo_state s;
     memset(&s, 0, sizeof s);
-    int code = run(&s, out_dir, threads);
+    code = run(&s, o.out_dir, o.threads);
     demo_free(&s);
     return code;
 }

@@ -3,6 +3,8 @@
 #include "cli_messages.h"
 #include "cli_options.h"
 #include "cli_progress.h"
+#include "cli_shared_options.h"
+#include "commands.h"
 #include "vebs/vebs.h"
 
 #include <stdio.h>
@@ -11,103 +13,69 @@
 
 #define MAX_RANGES 1024
 
-static void usage(FILE *f)
-{
-    fprintf(f,
-            "usage: vebs detect MESH.obj -o EDGES.txt [--tau-d X | --pick A B] [--tau-f R] [--per-vertex K]\n"
-            "                   [--thin R] [--mask RANGES] [--cross-components 0|1] [--lines OUT.obj]\n"
-            "                   [--parts PARTS.txt] [--threads N]\n"
-            "  finds the virtual edges of MESH: pairs of vertices closer than tau_d in space but farther than\n"
-            "  tau_f times that apart along the surface (two layers of a thin region); each vertex keeps its\n"
-            "  K nearest (default 3). See docs/virtual-edges.md.\n"
-            "  --tau-d X          Euclidean threshold in mesh units (default: automatic, max(bounding\n"
-            "                     diagonal / 32, 4 x mean edge length))\n"
-            "  --pick A B         tau_d = 1.25 x the distance of vertices A and B (0-based), picked on\n"
-            "                     either side of the thinnest region to protect\n"
-            "  --tau-f R          geodesic / Euclidean ratio threshold, > 1 (default 2)\n"
-            "  --thin R           thin to spacing R (mesh units; 0 = keep all, the default)\n"
-            "  --mask RANGES      only vertices in the ranges may be endpoints, e.g. 0-14061,21451-24590\n"
-            "  --cross-components 1 (default): pairs between connected components count; 0: they do not\n"
-            "  -o, --out FILE     the edges: one 'a b' pair per line (0-based, anchor first), '#' header\n"
-            "  --lines OUT.obj    the mesh's vertices with the edges as 'l' elements (Blender, MeshLab)\n"
-            "  --parts PARTS.txt  print the edge counts by part pair (one integer label per vertex)\n"
-            "  --threads N        worker threads (default 0: all cores)\n");
-}
-
 typedef struct {
     const char *mesh_path, *out_path, *lines_path, *parts_path, *mask_text;
-    double tau_d, tau_f, thin;
-    int32_t per_vertex, cross, threads, have_tau_d, have_pick;
+    cli_detection_options detection;
+    int32_t cross, threads;
+    int have_pick;
     uint32_t pick[2];
 } options;
 
-static int parse_number(const char *option, const char *value, double *out)
-{
-    if (cli_parse_f64(value, out) != 0)
-        return cli_usage_error("detect", "%s needs a number, not '%s'", option, value);
-    return 0;
-}
+static const cli_option OPTIONS[] = {
+    {.kind = CLI_OPERAND, .value = "MESH.obj", .flags = CLI_REQUIRED, .help = "the mesh",
+     .offset = offsetof(options, mesh_path)},
+    {.kind = CLI_TEXT, .name = "--out", .alias = "-o", .value = "EDGES.txt", .flags = CLI_REQUIRED,
+     .help = "the edges: one 'a b' pair per line (0-based, anchor first), '#' header",
+     .offset = offsetof(options, out_path)},
+    CLI_DETECTION_OPTIONS(options, detection),
+    {.kind = CLI_I32_PAIR, .name = "--pick", .value = "A B",
+     .help = "instead of --tau-d: tau_d = 1.25 x the distance of vertices A and B (0-based), picked on "
+             "either side of the thinnest region to protect",
+     .offset = offsetof(options, pick), .given = CLI_GIVEN(options, have_pick), .min = 0, .max = INT32_MAX,
+     .invalid = "--pick needs two vertex indices A B (0-based)"},
+    {.kind = CLI_TEXT, .name = "--mask", .value = "RANGES",
+     .help = "only vertices in the ranges may be endpoints, e.g. 0-14061,21451-24590",
+     .offset = offsetof(options, mask_text)},
+    {.kind = CLI_I32, .name = "--cross-components", .value = "0|1",
+     .help = "1 (default): pairs between connected components count; 0: they do not",
+     .offset = offsetof(options, cross), .min = 0, .max = 1,
+     .invalid = "--cross-components is 0 or 1, not '%s'"},
+    {.kind = CLI_TEXT, .name = "--lines", .value = "OUT.obj",
+     .help = "the mesh's vertices with the edges as 'l' elements (Blender, MeshLab)",
+     .offset = offsetof(options, lines_path)},
+    {.kind = CLI_TEXT, .name = "--parts", .value = "PARTS.txt",
+     .help = "print the edge counts by part pair (one integer label per vertex)",
+     .offset = offsetof(options, parts_path)},
+    CLI_THREADS_OPTION(options, threads),
+};
+
+static int run_command(int argc, char **argv);
+
+const cli_command cmd_detect = {
+    .run = run_command,
+    .options = OPTIONS,
+    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    .description =
+        "  finds the virtual edges of MESH: pairs of vertices closer than tau_d in space but farther than\n"
+        "  tau_f times that apart along the surface (two layers of a thin region); each vertex keeps its\n"
+        "  K nearest (default 3). See docs/virtual-edges.md.\n",
+    .unknown = "unknown option %s (see vebs detect --help)",
+    .extra = "one mesh only: '%s' is extra",
+};
 
 static int parse(int argc, char **argv, options *o)
 {
     memset(o, 0, sizeof *o);
-    o->tau_f = 2, o->per_vertex = 3, o->cross = 1;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i], *v;
-        if (strcmp(a, "--pick") == 0) {
-            int32_t x, y;
-            if (i + 2 >= argc || cli_parse_i32(argv[i + 1], &x) != 0 || cli_parse_i32(argv[i + 2], &y) != 0 || x < 0 ||
-                y < 0)
-                return cli_usage_error("detect", "--pick needs two vertex indices A B (0-based)");
-            o->pick[0] = (uint32_t)x, o->pick[1] = (uint32_t)y, o->have_pick = 1;
-            i += 2;
-            continue;
-        }
-        if (a[0] == '-' && strcmp(a, "-o") != 0 && (a[1] != '-' || a[2] == '\0'))
-            return cli_usage_error("detect", "unknown option %s (see vebs detect --help)", a);
-        if (a[0] != '-') {
-            if (o->mesh_path)
-                return cli_usage_error("detect", "one mesh only: '%s' is extra", a);
-            o->mesh_path = a;
-            continue;
-        }
-        if ((v = cli_arg_value(argc, argv, &i, "detect")) == NULL)
-            return 2;
-        int bad = 0;
-        if (strcmp(a, "-o") == 0 || strcmp(a, "--out") == 0)
-            o->out_path = v;
-        else if (strcmp(a, "--lines") == 0)
-            o->lines_path = v;
-        else if (strcmp(a, "--parts") == 0)
-            o->parts_path = v;
-        else if (strcmp(a, "--mask") == 0)
-            o->mask_text = v;
-        else if (strcmp(a, "--tau-d") == 0)
-            bad = parse_number(a, v, &o->tau_d), o->have_tau_d = 1;
-        else if (strcmp(a, "--tau-f") == 0)
-            bad = parse_number(a, v, &o->tau_f);
-        else if (strcmp(a, "--thin") == 0)
-            bad = parse_number(a, v, &o->thin);
-        else if (strcmp(a, "--per-vertex") == 0)
-            bad = cli_parse_i32(v, &o->per_vertex) != 0 ? cli_usage_error("detect", "--per-vertex needs a count") : 0;
-        else if (strcmp(a, "--cross-components") == 0)
-            bad = cli_parse_i32(v, &o->cross) != 0 || (o->cross != 0 && o->cross != 1)
-                      ? cli_usage_error("detect", "--cross-components is 0 or 1, not '%s'", v)
-                      : 0;
-        else if (strcmp(a, "--threads") == 0)
-            bad = cli_parse_i32(v, &o->threads) != 0 || o->threads < 0
-                      ? cli_usage_error("detect", "--threads needs a count >= 0, not '%s'", v)
-                      : 0;
-        else
-            return cli_usage_error("detect", "unknown option %s (see vebs detect --help)", a);
-        if (bad)
-            return bad;
-    }
+    cli_detection_defaults(&o->detection);
+    o->cross = 1;
+    int code = cli_parse(&cmd_detect, argc, argv, o);
+    if (code != 0)
+        return code;
     if (o->mesh_path == NULL)
         return cli_usage_error("detect", "no mesh given (see vebs detect --help)");
     if (o->out_path == NULL && o->lines_path == NULL)
         return cli_usage_error("detect", "nothing to write: give -o EDGES.txt and/or --lines OUT.obj");
-    if (o->have_tau_d && o->have_pick)
+    if (o->detection.have_tau_d && o->have_pick)
         return cli_usage_error("detect", "give --tau-d or --pick, not both");
     return 0;
 }
@@ -173,12 +141,8 @@ static int print_parts(const char *path, const vebs_vedges *ve, uint32_t n)
     return 0;
 }
 
-int cmd_detect(int argc, char **argv)
+static int run_command(int argc, char **argv)
 {
-    if (argc >= 2 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0)) {
-        usage(stdout);
-        return 0;
-    }
     options o;
     int code = parse(argc, argv, &o);
     if (code != 0)
@@ -198,24 +162,25 @@ int cmd_detect(int argc, char **argv)
     int64_t n = 0, components = 0;
     vebs_mesh_get_i64(mesh, VEBS_MESH_VERTEX_COUNT, &n);
     vebs_mesh_get_i64(mesh, VEBS_MESH_COMPONENT_COUNT, &components);
+    cli_detection_options *d = &o.detection;
     const char *tau_d_source = "given";
     what = "tau_d";
     if (o.have_pick) {
-        status = vebs_vedges_estimate_tau_d(mesh, o.pick[0], o.pick[1], &o.tau_d);
+        status = vebs_vedges_estimate_tau_d(mesh, o.pick[0], o.pick[1], &d->tau_d);
         tau_d_source = "1.25 x the picked pair";
-    } else if (!o.have_tau_d) {
-        status = vebs_vedges_estimate_tau_d_auto(mesh, &o.tau_d);
+    } else if (!d->have_tau_d) {
+        status = vebs_vedges_estimate_tau_d_auto(mesh, &d->tau_d);
         tau_d_source = "automatic: max(bounding diagonal / 32, 4 x mean edge)";
     }
     if (status != VEBS_OK || (status = vebs_vedges_create(ctx, mesh, &ve)) != VEBS_OK)
         goto fail;
-    if ((status = vebs_vedges_set_f64(ve, VEBS_VE_TAU_D, o.tau_d)) != VEBS_OK)
+    if ((status = vebs_vedges_set_f64(ve, VEBS_VE_TAU_D, d->tau_d)) != VEBS_OK)
         goto fail;
     what = "--tau-f";
-    if ((status = vebs_vedges_set_f64(ve, VEBS_VE_TAU_F, o.tau_f)) != VEBS_OK)
+    if ((status = vebs_vedges_set_f64(ve, VEBS_VE_TAU_F, d->tau_f)) != VEBS_OK)
         goto fail;
     what = "--per-vertex";
-    if ((status = vebs_vedges_set_i32(ve, VEBS_VE_PER_VERTEX, o.per_vertex)) != VEBS_OK)
+    if ((status = vebs_vedges_set_i32(ve, VEBS_VE_PER_VERTEX, d->per_vertex)) != VEBS_OK)
         goto fail;
     what = "--cross-components";
     if ((status = vebs_vedges_set_i32(ve, VEBS_VE_CROSS_COMPONENTS, o.cross)) != VEBS_OK)
@@ -233,8 +198,8 @@ int cmd_detect(int argc, char **argv)
             goto fail;
     }
     printf("%-22s %lld vertices, %lld connected components\n", "mesh", (long long)n, (long long)components);
-    printf("%-22s %.6g (%s)\n", "tau_d", o.tau_d, tau_d_source);
-    printf("%-22s tau_f %.6g, per vertex %d, cross components %d, mask %s\n", "parameters", o.tau_f, o.per_vertex,
+    printf("%-22s %.6g (%s)\n", "tau_d", d->tau_d, tau_d_source);
+    printf("%-22s tau_f %.6g, per vertex %d, cross components %d, mask %s\n", "parameters", d->tau_f, d->per_vertex,
            o.cross, o.mask_text ? o.mask_text : "none");
     double t0 = cli_now();
     what = "detection";
@@ -244,15 +209,15 @@ int cmd_detect(int argc, char **argv)
     int64_t detected = 0, count = 0, vertices = 0;
     vebs_vedges_get_i64(ve, VEBS_VE_EDGE_COUNT, &detected);
     printf("%-22s %lld edges in %.3f s\n", "detected", (long long)detected, t1 - t0);
-    if (o.thin != 0) {
+    if (d->thin != 0) {
         what = "--thin";
-        if ((status = vebs_vedges_thin(ve, o.thin)) != VEBS_OK)
+        if ((status = vebs_vedges_thin(ve, d->thin)) != VEBS_OK)
             goto fail;
     }
     vebs_vedges_get_i64(ve, VEBS_VE_EDGE_COUNT, &count);
     vebs_vedges_get_i64(ve, VEBS_VE_VERTEX_COUNT, &vertices);
-    if (o.thin != 0)
-        printf("%-22s %lld edges at spacing %.6g\n", "thinned", (long long)count, o.thin);
+    if (d->thin != 0)
+        printf("%-22s %lld edges at spacing %.6g\n", "thinned", (long long)count, d->thin);
     printf("%-22s %lld\n", "vertices on edges", (long long)vertices);
     if (o.parts_path && (code = print_parts(o.parts_path, ve, (uint32_t)n)) != 0)
         goto done;

@@ -1,21 +1,45 @@
 /* vebs info MESH.obj: what the library sees in a mesh file. */
 #include "cli_messages.h"
+#include "commands.h"
 #include "vebs/vebs.h"
 
 #include <stdio.h>
-#include <string.h>
 
-int cmd_info(int argc, char **argv)
+typedef struct {
+    const char *mesh_path;
+} options;
+
+static const cli_option OPTIONS[] = {
+    {.kind = CLI_OPERAND, .value = "MESH.obj", .flags = CLI_REQUIRED, .help = "the mesh",
+     .offset = offsetof(options, mesh_path)},
+};
+
+static int run_command(int argc, char **argv);
+
+const cli_command cmd_info = {
+    .run = run_command,
+    .options = OPTIONS,
+    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    .description = "  prints vertex, triangle, polygon, edge and component counts,\n"
+                   "  degenerate and duplicate triangles, non-manifold and boundary edges, bounds\n",
+    .unknown = "unknown option %s (see vebs info --help)",
+    .extra = "one mesh only: '%s' is extra",
+};
+
+static int run_command(int argc, char **argv)
 {
-    if (argc != 2 || strcmp(argv[1], "--help") == 0) {
-        printf("usage: vebs info MESH.obj\n  prints vertex, triangle, polygon, edge and component counts,\n"
-               "  degenerate and duplicate triangles, non-manifold and boundary edges, bounds\n");
-        return argc == 2 ? 0 : 2;
+    if (argc != 2) { /* not one mesh: the usage */
+        cli_usage(stdout, argv[0], &cmd_info);
+        return 2;
     }
+    options o = {0};
+    int code = cli_parse(&cmd_info, argc, argv, &o);
+    if (code != 0)
+        return code;
     vebs_mesh *mesh = NULL;
-    int32_t status = vebs_obj_read(NULL, argv[1], &mesh);
+    int32_t status = vebs_obj_read(NULL, o.mesh_path, &mesh);
     if (status < 0)
-        return cli_fail("info", argv[1], status);
+        return cli_fail("info", o.mesh_path, status);
     static const struct {
         int32_t key;
         const char *name;

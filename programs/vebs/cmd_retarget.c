@@ -1,10 +1,6 @@
 /*
- * vebs retarget: replays a performance captured on the template onto a target.
- *
- *   vebs retarget --source-rest A0.obj --source-dir DIR --target-dir DIR_OF_B [--target-rest B0.obj]
- *                 (--frames FRAMES_DIR | --weights W.csv) --out DIR [--csv W_OUT.csv] [--glb OUT.glb]
- *                 [--fps F] [--lambda L] [--mu M] [--parts PARTS.txt] [--target-parts PARTS.txt]
- *                 [--part-pair P,Q] [--threads N] [--report R.json]
+ * vebs retarget: replays a performance captured on the template onto a target (its options: the
+ * table OPTIONS below, which `vebs retarget --help` prints).
  *
  * The template's shapes are the OBJs of DIR (file-name order; the rest mesh is skipped if it is
  * there); DIR_OF_B holds the target's neutral as neutral.obj (or --target-rest) and one OBJ per template
@@ -16,15 +12,17 @@
  * counted on the source frame and on the target frame, and frames where the target has more are
  * reported.
  */
+#include "cli_files.h"
+#include "cli_json.h"
 #include "cli_messages.h"
 #include "cli_options.h"
-#include "cli_json.h"
-#include "cli_files.h"
 #include "cli_progress.h"
 #include "cli_weights.h" /* W.csv lines */
+#include "commands.h"
 #include "vebs/vebs.h"
 
 #include <errno.h>
+#include <float.h>
 #include <math.h>
 #include <stddef.h>
 #include <stdlib.h>
@@ -88,31 +86,82 @@ static void state_free(state *s)
     vebs_context_destroy(s->ctx);
 }
 
-static int usage(int code)
+/* --part-pair P,Q */
+static int take_part_pair(const char *command, const char *v, void *into)
 {
-    printf("usage: vebs retarget --source-rest A0.obj --source-dir DIR --target-dir DIR_OF_B\n"
-           "                     (--frames FRAMES_DIR | --weights W.csv) --out DIR [options]\n"
-           "  fits each frame of a performance on the template in template blendshape weights and replays\n"
-           "  it on the target: OUT/<frame>.obj, written like the target's rest file\n"
-           "  --source-dir DIR        the template's blendshapes (every OBJ but the rest mesh), name order\n"
-           "  --target-dir DIR_OF_B   the target's neutral.obj and one OBJ per template shape, same names\n"
-           "  --target-rest B0.obj    the target's neutral, when it is not DIR_OF_B/neutral.obj\n"
-           "  --frames FRAMES_DIR     the performance: OBJs on the template, in file-name order\n"
-           "  --weights W.csv         or its weights: first line frame,<shape>,..., then <frame>,<w>,...\n"
-           "                          (missing shape columns mean 0)\n"
-           "  --csv W_OUT.csv         write the fitted weights in the same format\n"
-           "  --glb OUT.glb           write the target with one morph target per shape and the weights\n"
-           "                          as an animation at --fps F frames per second (default 30)\n"
-           "  --lambda L, --mu M      ridge and temporal weights of the fit (defaults 1e-7, 1e-6;\n"
-           "                          see docs/retargeting.md)\n"
-           "  --parts PARTS.txt       per-vertex part labels of the template: count the intersecting\n"
-           "                          triangle pairs between two parts that the rest pose lacks, per frame\n"
-           "  --target-parts FILE     the target's labels (default: --parts, same topology)\n"
-           "  --part-pair P,Q         the two parts (default 0,2: ICT skin against mouth socket)\n"
-           "  --threads N             worker threads (0 = all cores; default 1)\n"
-           "  --report R.json         counts, parameters, timings and per-frame figures\n");
-    return code;
+    options *o = into;
+    char *comma = strchr(v, ',');
+    char p[32];
+    if (comma == NULL || comma - v >= (ptrdiff_t)sizeof p)
+        return cli_usage_error(command, "--part-pair needs two part numbers P,Q, not '%s'", v);
+    memcpy(p, v, (size_t)(comma - v));
+    p[comma - v] = '\0';
+    if (cli_parse_i32(p, &o->part_p) != 0 || cli_parse_i32(comma + 1, &o->part_q) != 0 || o->part_p < 0 ||
+        o->part_q < 0)
+        return cli_usage_error(command, "--part-pair needs two part numbers P,Q, not '%s'", v);
+    return 0;
 }
+
+#define NUMBER_OPTION(option, letter, field, flag, text)                                                  \
+    {.kind = CLI_F64, .name = option, .value = letter, .help = text, .offset = offsetof(options, field),  \
+     .given = flag, .min = -INFINITY, .max = INFINITY, .invalid = option " needs a number, not '%s'"}
+
+static const cli_option OPTIONS[] = {
+    {.kind = CLI_TEXT, .name = "--source-rest", .value = "A0.obj", .flags = CLI_REQUIRED,
+     .help = "the template's neutral", .offset = offsetof(options, source_rest)},
+    {.kind = CLI_TEXT, .name = "--source-dir", .value = "DIR", .flags = CLI_REQUIRED,
+     .help = "the template's blendshapes (every OBJ but the rest mesh), name order",
+     .offset = offsetof(options, source_dir)},
+    {.kind = CLI_TEXT, .name = "--target-dir", .value = "DIR_OF_B", .flags = CLI_REQUIRED,
+     .help = "the target's neutral.obj and one OBJ per template shape, same names",
+     .offset = offsetof(options, target_dir)},
+    {.kind = CLI_TEXT, .name = "--target-rest", .value = "B0.obj",
+     .help = "the target's neutral, when it is not DIR_OF_B/neutral.obj", .offset = offsetof(options, target_rest)},
+    {.kind = CLI_TEXT, .name = "--frames", .value = "FRAMES_DIR", .flags = CLI_REQUIRED,
+     .help = "the performance: OBJs on the template, in file-name order", .offset = offsetof(options, frames_dir)},
+    {.kind = CLI_TEXT, .name = "--weights", .value = "W.csv", .flags = CLI_REQUIRED | CLI_OR,
+     .help = "or its weights: first line frame,<shape>,..., then <frame>,<w>,... (missing shape columns mean 0)",
+     .offset = offsetof(options, weights_csv)},
+    {.kind = CLI_TEXT, .name = "--out", .value = "DIR", .flags = CLI_REQUIRED,
+     .help = "the target frames, OUT/<frame>.obj", .offset = offsetof(options, out_dir)},
+    {.kind = CLI_TEXT, .name = "--csv", .value = "W_OUT.csv", .help = "write the fitted weights in the same format",
+     .offset = offsetof(options, csv_out)},
+    {.kind = CLI_TEXT, .name = "--glb", .value = "OUT.glb",
+     .help = "write the target with one morph target per shape and the weights as an animation at --fps F "
+             "frames per second",
+     .offset = offsetof(options, glb)},
+    {.kind = CLI_F64, .name = "--fps", .value = "F", .help = "the animation's frames per second (default 30)",
+     .offset = offsetof(options, fps), .min = DBL_TRUE_MIN, .max = INFINITY, /* positive */
+     .invalid = "--fps needs a number, not '%s'", .outside = "--fps must be positive, not '%s'"},
+    NUMBER_OPTION("--lambda", "L", lambda, CLI_GIVEN(options, has_lambda), NULL),
+    NUMBER_OPTION("--mu", "M", mu, CLI_GIVEN(options, has_mu),
+                  "ridge and temporal weights of the fit (defaults 1e-7, 1e-6; see docs/retargeting.md)"),
+    {.kind = CLI_TEXT, .name = "--parts", .value = "PARTS.txt",
+     .help = "per-vertex part labels of the template: count the intersecting triangle pairs between two parts "
+             "that the rest pose lacks, per frame",
+     .offset = offsetof(options, parts)},
+    {.kind = CLI_TEXT, .name = "--target-parts", .value = "FILE",
+     .help = "the target's labels (default: --parts, same topology)", .offset = offsetof(options, target_parts)},
+    {.kind = CLI_CUSTOM, .name = "--part-pair", .value = "P,Q",
+     .help = "the two parts (default 0,2: ICT skin against mouth socket)", .take = take_part_pair},
+    {.kind = CLI_I32, .name = "--threads", .value = "N", .help = "worker threads (0 = all cores; default 1)",
+     .offset = offsetof(options, threads), .min = INT32_MIN, .max = INT32_MAX,
+     .invalid = "--threads needs an integer, not '%s'"},
+    {.kind = CLI_TEXT, .name = "--report", .value = "R.json",
+     .help = "counts, parameters, timings and per-frame figures", .offset = offsetof(options, report)},
+};
+
+static int run_command(int argc, char **argv);
+
+const cli_command cmd_retarget = {
+    .run = run_command,
+    .options = OPTIONS,
+    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    .description =
+        "  fits each frame of a performance on the template in template blendshape weights and replays\n"
+        "  it on the target: OUT/<frame>.obj, written like the target's rest file\n",
+    .unknown = "unknown option '%s' (see vebs retarget --help)",
+};
 
 static int parse_options(int argc, char **argv, options *o)
 {
@@ -120,62 +169,9 @@ static int parse_options(int argc, char **argv, options *o)
     o->fps = 30;
     o->threads = 1;
     o->part_p = 0, o->part_q = 2;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i], *v;
-        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0)
-            return -1;
-        static const char *const text_options[] = {"--source-rest", "--source-dir", "--target-dir",
-                                                   "--target-rest", "--frames",     "--weights",
-                                                   "--out",         "--csv",        "--glb",
-                                                   "--parts",       "--target-parts", "--report"};
-        const char **slots[] = {&o->source_rest, &o->source_dir, &o->target_dir, &o->target_rest,
-                                &o->frames_dir,  &o->weights_csv, &o->out_dir,   &o->csv_out,
-                                &o->glb,         &o->parts,       &o->target_parts, &o->report};
-        int matched = 0;
-        for (size_t k = 0; k < sizeof text_options / sizeof text_options[0]; k++)
-            if (strcmp(a, text_options[k]) == 0) {
-                if ((v = cli_arg_value(argc, argv, &i, COMMAND)) == NULL)
-                    return 2;
-                *slots[k] = v;
-                matched = 1;
-            }
-        if (matched)
-            continue;
-        if (strcmp(a, "--lambda") == 0 || strcmp(a, "--mu") == 0 || strcmp(a, "--fps") == 0) {
-            double x;
-            if ((v = cli_arg_value(argc, argv, &i, COMMAND)) == NULL)
-                return 2;
-            if (cli_parse_f64(v, &x) != 0)
-                return cli_usage_error(COMMAND, "%s needs a number, not '%s'", a, v);
-            if (a[2] == 'l')
-                o->lambda = x, o->has_lambda = 1;
-            else if (a[2] == 'm')
-                o->mu = x, o->has_mu = 1;
-            else if (!(x > 0))
-                return cli_usage_error(COMMAND, "--fps must be positive, not '%s'", v);
-            else
-                o->fps = x;
-        } else if (strcmp(a, "--threads") == 0) {
-            if ((v = cli_arg_value(argc, argv, &i, COMMAND)) == NULL)
-                return 2;
-            if (cli_parse_i32(v, &o->threads) != 0)
-                return cli_usage_error(COMMAND, "--threads needs an integer, not '%s'", v);
-        } else if (strcmp(a, "--part-pair") == 0) {
-            if ((v = cli_arg_value(argc, argv, &i, COMMAND)) == NULL)
-                return 2;
-            char *comma = strchr(v, ',');
-            char p[32];
-            if (comma == NULL || comma - v >= (ptrdiff_t)sizeof p)
-                return cli_usage_error(COMMAND, "--part-pair needs two part numbers P,Q, not '%s'", v);
-            memcpy(p, v, (size_t)(comma - v));
-            p[comma - v] = '\0';
-            if (cli_parse_i32(p, &o->part_p) != 0 || cli_parse_i32(comma + 1, &o->part_q) != 0 || o->part_p < 0 ||
-                o->part_q < 0)
-                return cli_usage_error(COMMAND, "--part-pair needs two part numbers P,Q, not '%s'", v);
-        } else {
-            return cli_usage_error(COMMAND, "unknown option '%s' (see vebs retarget --help)", a);
-        }
-    }
+    int code = cli_parse(&cmd_retarget, argc, argv, o);
+    if (code != 0)
+        return code;
     if (!o->source_rest || !o->source_dir || !o->target_dir || !o->out_dir)
         return cli_usage_error(COMMAND, "--source-rest, --source-dir, --target-dir and --out are required");
     if (!o->frames_dir == !o->weights_csv)
@@ -712,12 +708,12 @@ static int run(state *s, const options *o)
     return 0;
 }
 
-int cmd_retarget(int argc, char **argv)
+static int run_command(int argc, char **argv)
 {
     options o;
     int rc = parse_options(argc, argv, &o);
     if (rc != 0)
-        return rc < 0 ? usage(0) : rc;
+        return rc;
     state s;
     memset(&s, 0, sizeof s);
     rc = run(&s, &o);

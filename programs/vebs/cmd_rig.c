@@ -12,6 +12,7 @@
 #include "cli_options.h"
 #include "cli_transfer.h"
 #include "cli_weights.h"
+#include "commands.h"
 
 #include <errno.h>
 #include <math.h>
@@ -23,44 +24,35 @@
 /* Significant digits of written coordinates, as vebs transfer writes them. */
 #define OBJ_DIGITS 9
 
-static void usage(FILE *f)
-{
-    fprintf(f,
-            "usage: vebs rig --source-rest A0.obj --source-dir DIR --target B0.obj --examples EXDIR --weights W.csv\n"
-            "                --out OUT [--report R.json] [rig options] [transfer options]\n"
-            "  refines the target's blendshapes, transferred from the template's, so that they reproduce the\n"
-            "  target's example poses (Li, Weise and Pauly 2010, with virtual edges; docs/rig.md). Writes\n"
-            "  OUT/<shape>.obj for every template shape, written like B0.obj, and OUT/weights.csv.\n"
-            "  --source-dir DIR      the template's blendshapes: every *.obj in DIR except A0 (by name)\n"
-            "  --examples EXDIR      the example poses: every *.obj in EXDIR (B0's topology)\n"
-            "  --weights W.csv       initial weights: first line example,<shape>,<shape>,... (shape = template\n"
-            "                        file name without .obj), then <example>,<w>,... (example = file name\n"
-            "                        without .obj); absent rows or columns mean 0; values in [0, 1]\n"
-            "  --report R.json       counts, options, timings, per-shape and per-example figures\n"
-            "rig options (the defaults are the library's):\n"
-            "  --rounds N            rounds of the alternation (default 10)\n"
-            "  --tolerance T         stop after a round whose change is below T (default 0: every round)\n"
-            "  --beta-start B, --beta-end B   prior weight of the blendshape step (default 0.5 -> 0.002)\n"
-            "  --eta-start E, --eta-end E     prior weight of the weight step (default 10 -> 1)\n"
-            "                        (both geometric over the rounds; linear when a start or end is 0)\n"
-            "  --kappa K, --theta T  the prior's stiffness c = ((1 + d) / (K + d))^T (default 0.1, 2)\n"
-            "  --weight-norm N       the weight step's norm: edges (the target's edge vectors, default) or\n"
-            "                        vertices (its vertex positions), in units of its mean edge length\n"
-            "transfer options:\n%s",
-            CLI_TRANSFER_USAGE);
-}
+/* The rig's real parameters, given on the command line by key: its name in VEBS_RIG_<id>, the option,
+ * its value and report key, and its help (NULL: said on the next one's line). */
+#define RIG_PARAMETERS(X)                                                                                \
+    X(TOLERANCE, "--tolerance", "T", "tolerance",                                                        \
+      "stop after a round whose change is below T (default 0: every round)")                             \
+    X(BETA_START, "--beta-start", "B", "beta_start", NULL)                                               \
+    X(BETA_END, "--beta-end", "B", "beta_end", "prior weight of the blendshape step (default 0.5 -> 0.002)") \
+    X(ETA_START, "--eta-start", "E", "eta_start", NULL)                                                  \
+    X(ETA_END, "--eta-end", "E", "eta_end",                                                              \
+      "prior weight of the weight step (default 10 -> 1); both geometric over the rounds, linear when a " \
+      "start or end is 0")                                                                               \
+    X(KAPPA, "--kappa", "K", "kappa", NULL)                                                              \
+    X(THETA, "--theta", "T", "theta", "the prior's stiffness c = ((1 + d) / (K + d))^T (default 0.1, 2)")
 
-/* Rig parameters given on the command line, by key. */
+enum {
+#define RIG_INDEX(id, option, letter, report, text) RIG_##id,
+    RIG_PARAMETERS(RIG_INDEX)
+#undef RIG_INDEX
+    RIG_OPTION_COUNT
+};
+
 static const struct {
     const char *name, *report_key;
     int32_t key;
 } RIG_OPTIONS[] = {
-    {"--tolerance", "tolerance", VEBS_RIG_TOLERANCE}, {"--beta-start", "beta_start", VEBS_RIG_BETA_START},
-    {"--beta-end", "beta_end", VEBS_RIG_BETA_END},    {"--eta-start", "eta_start", VEBS_RIG_ETA_START},
-    {"--eta-end", "eta_end", VEBS_RIG_ETA_END},       {"--kappa", "kappa", VEBS_RIG_KAPPA},
-    {"--theta", "theta", VEBS_RIG_THETA},
+#define RIG_KEY(id, option, letter, report, text) {option, report, VEBS_RIG_##id},
+    RIG_PARAMETERS(RIG_KEY)
+#undef RIG_KEY
 };
-#define RIG_OPTION_COUNT (sizeof RIG_OPTIONS / sizeof RIG_OPTIONS[0])
 
 typedef struct {
     const char *source_rest, *source_dir, *target, *examples, *weights, *out, *report;
@@ -71,6 +63,60 @@ typedef struct {
     int given[RIG_OPTION_COUNT];
 } options;
 
+static const cli_choice WEIGHT_NORMS[] = {{"edges", VEBS_RIG_NORM_EDGES}, {"vertices", VEBS_RIG_NORM_VERTICES}, {NULL, 0}};
+
+static const cli_option OPTIONS[] = {
+    {.kind = CLI_TEXT, .name = "--source-rest", .value = "A0.obj", .flags = CLI_REQUIRED,
+     .help = "the template's neutral", .offset = offsetof(options, source_rest)},
+    {.kind = CLI_TEXT, .name = "--source-dir", .value = "DIR", .flags = CLI_REQUIRED,
+     .help = "the template's blendshapes: every *.obj in DIR except A0 (by name)",
+     .offset = offsetof(options, source_dir)},
+    {.kind = CLI_TEXT, .name = "--target", .value = "B0.obj", .flags = CLI_REQUIRED,
+     .help = "the target's neutral", .offset = offsetof(options, target)},
+    {.kind = CLI_TEXT, .name = "--examples", .value = "EXDIR", .flags = CLI_REQUIRED,
+     .help = "the example poses: every *.obj in EXDIR (B0's topology)", .offset = offsetof(options, examples)},
+    {.kind = CLI_TEXT, .name = "--weights", .value = "W.csv", .flags = CLI_REQUIRED,
+     .help = "initial weights: first line example,<shape>,<shape>,... (shape = template file name without "
+             ".obj), then <example>,<w>,... (example = file name without .obj); absent rows or columns mean 0; "
+             "values in [0, 1]",
+     .offset = offsetof(options, weights)},
+    {.kind = CLI_TEXT, .name = "--out", .value = "OUT", .flags = CLI_REQUIRED,
+     .help = "the results: OUT/<shape>.obj and OUT/weights.csv", .offset = offsetof(options, out)},
+    {.kind = CLI_TEXT, .name = "--report", .value = "R.json",
+     .help = "counts, options, timings, per-shape and per-example figures", .offset = offsetof(options, report)},
+    {.kind = CLI_HEADING, .value = "rig options", .help = "rig options (the defaults are the library's):"},
+    {.kind = CLI_I32, .name = "--rounds", .value = "N", .help = "rounds of the alternation (default 10)",
+     .offset = offsetof(options, rounds), .given = CLI_GIVEN(options, have_rounds), .min = INT32_MIN,
+     .max = INT32_MAX, .invalid = "--rounds needs a count, not '%s'"},
+#define RIG_ROW(id, option, letter, report, text)                                                        \
+    {.kind = CLI_F64, .name = option, .value = letter, .help = text,                                     \
+     .offset = offsetof(options, values[RIG_##id]), .given = CLI_GIVEN(options, given[RIG_##id]),        \
+     .min = -INFINITY, .max = INFINITY, .invalid = option " needs a number, not '%s'"},
+    RIG_PARAMETERS(RIG_ROW)
+#undef RIG_ROW
+    {.kind = CLI_CHOICE, .name = "--weight-norm", .value = "N",
+     .help = "the weight step's norm: edges (the target's edge vectors, default) or vertices (its vertex "
+             "positions), in units of its mean edge length",
+     .offset = offsetof(options, weight_norm), .given = CLI_GIVEN(options, have_weight_norm),
+     .choices = WEIGHT_NORMS, .invalid = "--weight-norm is edges or vertices, not '%s'"},
+    {.kind = CLI_HEADING, .value = "transfer options", .help = "transfer options:"},
+    CLI_TRANSFER_OPTIONS(options, transfer),
+};
+
+static int run_command(int argc, char **argv);
+
+const cli_command cmd_rig = {
+    .run = run_command,
+    .options = OPTIONS,
+    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    .description =
+        "  refines the target's blendshapes, transferred from the template's, so that they reproduce the\n"
+        "  target's example poses (Li, Weise and Pauly 2010, with virtual edges; docs/rig.md). Writes\n"
+        "  OUT/<shape>.obj for every template shape, written like B0.obj, and OUT/weights.csv.\n",
+    .unknown = "unknown option %s (see vebs rig --help)",
+    .unexpected = "unexpected argument '%s' (see vebs rig --help)",
+};
+
 static int parse(int argc, char **argv, options *o)
 {
     memset(o, 0, sizeof *o);
@@ -79,48 +125,9 @@ static int parse(int argc, char **argv, options *o)
      * the ICT head's thin-cheeked target the transfer's thinned set lets mouthClose reach more skin /
      * mouth-socket pairs than its template shape has (docs/rig.md). */
     o->transfer.default_thin_edges = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i], *v;
-        int taken = cli_transfer_parse(argc, argv, &i, COMMAND, &o->transfer);
-        if (taken == 2)
-            return 2;
-        if (taken)
-            continue;
-        if (strncmp(a, "--", 2) != 0)
-            return cli_usage_error(COMMAND, "unexpected argument '%s' (see vebs rig --help)", a);
-        if ((v = cli_arg_value(argc, argv, &i, COMMAND)) == NULL)
-            return 2;
-        static const char *const paths[] = {"--source-rest", "--source-dir", "--target", "--examples",
-                                            "--weights",     "--out",        "--report"};
-        const char **slots[] = {&o->source_rest, &o->source_dir, &o->target, &o->examples,
-                                &o->weights,     &o->out,        &o->report};
-        int matched = 0;
-        for (size_t k = 0; k < sizeof paths / sizeof paths[0]; k++)
-            if (strcmp(a, paths[k]) == 0)
-                *slots[k] = v, matched = 1;
-        for (size_t k = 0; k < RIG_OPTION_COUNT && !matched; k++)
-            if (strcmp(a, RIG_OPTIONS[k].name) == 0) {
-                if (cli_parse_f64(v, &o->values[k]) != 0)
-                    return cli_usage_error(COMMAND, "%s needs a number, not '%s'", a, v);
-                o->given[k] = matched = 1;
-            }
-        if (!matched && strcmp(a, "--rounds") == 0) {
-            if (cli_parse_i32(v, &o->rounds) != 0)
-                return cli_usage_error(COMMAND, "--rounds needs a count, not '%s'", v);
-            o->have_rounds = matched = 1;
-        }
-        if (!matched && strcmp(a, "--weight-norm") == 0) {
-            if (strcmp(v, "edges") == 0)
-                o->weight_norm = VEBS_RIG_NORM_EDGES;
-            else if (strcmp(v, "vertices") == 0)
-                o->weight_norm = VEBS_RIG_NORM_VERTICES;
-            else
-                return cli_usage_error(COMMAND, "--weight-norm is edges or vertices, not '%s'", v);
-            o->have_weight_norm = matched = 1;
-        }
-        if (!matched)
-            return cli_usage_error(COMMAND, "unknown option %s (see vebs rig --help)", a);
-    }
+    int code = cli_parse(&cmd_rig, argc, argv, o);
+    if (code != 0)
+        return code;
     if (!o->source_rest || !o->source_dir || !o->target || !o->examples || !o->weights || !o->out)
         return cli_usage_error(COMMAND, "--source-rest, --source-dir, --target, --examples, --weights and --out "
                                         "are required (see --help)");
@@ -431,8 +438,8 @@ static int write_report(run *r)
         cli_json_string(&j, "ve_edges", o->transfer.ve_edges);
     else if (o->transfer.ve) {
         cli_json_number(&j, "tau_d", r->ve_info.tau_d);
-        cli_json_number(&j, "tau_f", o->transfer.tau_f);
-        cli_json_integer(&j, "per_vertex", o->transfer.per_vertex);
+        cli_json_number(&j, "tau_f", o->transfer.detection.tau_f);
+        cli_json_integer(&j, "per_vertex", o->transfer.detection.per_vertex);
         cli_json_number(&j, "thin", r->ve_info.thin);
     }
     int32_t rounds = 0;
@@ -519,12 +526,8 @@ static int write_report(run *r)
     return 0;
 }
 
-int cmd_rig(int argc, char **argv)
+static int run_command(int argc, char **argv)
 {
-    if (argc >= 2 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0)) {
-        usage(stdout);
-        return 0;
-    }
     run r;
     memset(&r, 0, sizeof r);
     int code = parse(argc, argv, &r.o);

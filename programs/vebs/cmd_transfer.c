@@ -8,11 +8,12 @@
  * mean edge length, CLOSING_RELATIVE mode, alpha 1, eps 1e-3.
  */
 #include "cli_corr.h"     /* other topology: --markers, --source-vertices */
-#include "cli_transfer.h" /* the transfer options, virtual edges, solver settings, progress bar */
 #include "cli_files.h"
 #include "cli_json.h"
 #include "cli_messages.h"
 #include "cli_options.h"
+#include "cli_transfer.h" /* the transfer options, virtual edges, solver settings, context */
+#include "commands.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -23,32 +24,6 @@
 /* Significant digits of written coordinates: every float32 value round-trips, and writing takes a
  * fifth of the time of the shortest round-trip text of the doubles. */
 #define OBJ_DIGITS 9
-
-static void usage(FILE *f)
-{
-    fprintf(f,
-            "usage: vebs transfer --source-rest S0.obj (--source-dir DIR | --source FILE ...) --target T.obj\n"
-            "                     --out DIR [--ve on|off] [--ve-mode gradient|source-relative|closing-relative]\n"
-            "                     [--alpha A] [--eps E] [--tau-d X] [--tau-f R] [--per-vertex K] [--thin R]\n"
-            "                     [--ve-edges EDGES.txt] [--pins FILE] [--threads N] [--report REPORT.json]\n"
-            "                     [--parts PARTS.txt] [--opening A B] [--glb OUT.glb]\n"
-            "  transfers every source blendshape (the same topology as S0) onto the target T (the same\n"
-            "  topology) by deformation transfer with virtual-edge constraints, and writes DIR/<name>.obj\n"
-            "  for each, written like T.obj. See docs/energy.md.\n"
-            "  --source-dir DIR      every *.obj in DIR except S0 itself (sorted by name)\n"
-            "  --source FILE         one source shape (repeat for more)\n"
-            "%s"
-            "  --report FILE         JSON report: counts, timings, per-shape measures\n"
-            "  --parts FILE          one part label per target vertex: new intersecting triangle pairs\n"
-            "                        (absent from the source shape) by part pair in the report\n"
-            "  --opening A B         report the distance of vertices A and B in every result (e.g. lips)\n"
-            "  --glb OUT.glb         also write the target with one morph target per result, vertex\n"
-            "                        normals and the virtual edges as lines (docs/gltf.md)\n"
-            "a target of another topology (docs/correspondence.md):\n%s"
-            "  with --markers, intersecting pairs are counted against the target rest pose (the source's\n"
-            "  triangles are not the target's), and --opening measures the result only\n",
-            CLI_TRANSFER_USAGE, CLI_CORR_USAGE);
-}
 
 typedef struct {
     const char *source_rest, *source_dir, *target, *out, *report, *parts;
@@ -62,56 +37,72 @@ typedef struct {
     cli_corr_options corr; /* other topology */
 } options;
 
+/* --source FILE: one more source shape. */
+static int take_source(const char *command, const char *value, void *into)
+{
+    options *o = into;
+    if (o->source_count == MAX_SOURCES)
+        return cli_usage_error(command, "more than %d --source files", MAX_SOURCES);
+    o->sources[o->source_count++] = value;
+    return 0;
+}
+
+static const cli_option OPTIONS[] = {
+    {.kind = CLI_TEXT, .name = "--source-rest", .value = "S0.obj", .flags = CLI_REQUIRED,
+     .help = "the template's neutral", .offset = offsetof(options, source_rest)},
+    {.kind = CLI_TEXT, .name = "--source-dir", .value = "DIR", .flags = CLI_REQUIRED,
+     .help = "the source shapes: every *.obj in DIR except S0 itself (sorted by name)",
+     .offset = offsetof(options, source_dir)},
+    {.kind = CLI_CUSTOM, .name = "--source", .value = "FILE", .flags = CLI_REQUIRED | CLI_OR | CLI_REPEAT,
+     .help = "or one source shape (repeat for more)", .take = take_source},
+    {.kind = CLI_TEXT, .name = "--target", .value = "T.obj", .flags = CLI_REQUIRED,
+     .help = "the target's neutral", .offset = offsetof(options, target)},
+    {.kind = CLI_TEXT, .name = "--out", .value = "DIR", .flags = CLI_REQUIRED,
+     .help = "the results, DIR/<name>.obj", .offset = offsetof(options, out)},
+    CLI_TRANSFER_OPTIONS(options, t),
+    {.kind = CLI_TEXT, .name = "--report", .value = "REPORT.json",
+     .help = "JSON report: counts, timings, per-shape measures", .offset = offsetof(options, report)},
+    {.kind = CLI_TEXT, .name = "--parts", .value = "PARTS.txt",
+     .help = "one part label per target vertex: new intersecting triangle pairs (absent from the source "
+             "shape) by part pair in the report",
+     .offset = offsetof(options, parts)},
+    {.kind = CLI_I32_PAIR, .name = "--opening", .value = "A B",
+     .help = "report the distance of vertices A and B in every result (e.g. lips)",
+     .offset = offsetof(options, opening), .given = CLI_GIVEN(options, have_opening), .min = 0,
+     .max = INT32_MAX, .invalid = "--opening needs two vertex indices A B (0-based)"},
+    {.kind = CLI_TEXT, .name = "--glb", .value = "OUT.glb",
+     .help = "also write the target with one morph target per result, vertex normals and the virtual edges "
+             "as lines (docs/gltf.md)",
+     .offset = offsetof(options, glb)},
+    {.kind = CLI_HEADING, .value = "other-topology options",
+     .help = "a target of another topology (docs/correspondence.md):"},
+    CLI_CORR_INPUT_OPTIONS(options, corr, 0),
+    CLI_CORR_FIT_OPTIONS(options, corr),
+};
+
+static int run_command(int argc, char **argv);
+
+const cli_command cmd_transfer = {
+    .run = run_command,
+    .options = OPTIONS,
+    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    .description = "  transfers every source blendshape (the same topology as S0) onto the target T (the same\n"
+                   "  topology) by deformation transfer with virtual-edge constraints, and writes DIR/<name>.obj\n"
+                   "  for each, written like T.obj. See docs/energy.md.\n",
+    .notes = "  with --markers, intersecting pairs are counted against the target rest pose (the source's\n"
+             "  triangles are not the target's), and --opening measures the result only\n",
+    .unknown = "unknown option %s (see vebs transfer --help)",
+    .unexpected = "unexpected argument '%s' (see vebs transfer --help)",
+};
+
 static int parse(int argc, char **argv, options *o)
 {
     memset(o, 0, sizeof *o);
     cli_transfer_defaults(&o->t);
     cli_corr_defaults(&o->corr);
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i], *v;
-        int taken = cli_corr_parse(argc, argv, &i, "transfer", &o->corr); /* other topology */
-        if (taken == 1)
-            continue;
-        if (taken != 0)
-            return taken;
-        if ((taken = cli_transfer_parse(argc, argv, &i, "transfer", &o->t)) == 1)
-            continue;
-        if (taken != 0)
-            return taken;
-        if (strcmp(a, "--opening") == 0) {
-            int32_t x, y;
-            if (i + 2 >= argc || cli_parse_i32(argv[i + 1], &x) != 0 || cli_parse_i32(argv[i + 2], &y) != 0 || x < 0 ||
-                y < 0)
-                return cli_usage_error("transfer", "--opening needs two vertex indices A B (0-based)");
-            o->opening[0] = (uint32_t)x, o->opening[1] = (uint32_t)y, o->have_opening = 1;
-            i += 2;
-            continue;
-        }
-        if (strncmp(a, "--", 2) != 0)
-            return cli_usage_error("transfer", "unexpected argument '%s' (see vebs transfer --help)", a);
-        if ((v = cli_arg_value(argc, argv, &i, "transfer")) == NULL)
-            return 2;
-        if (strcmp(a, "--source-rest") == 0)
-            o->source_rest = v;
-        else if (strcmp(a, "--source-dir") == 0)
-            o->source_dir = v;
-        else if (strcmp(a, "--source") == 0) {
-            if (o->source_count == MAX_SOURCES)
-                return cli_usage_error("transfer", "more than %d --source files", MAX_SOURCES);
-            o->sources[o->source_count++] = v;
-        } else if (strcmp(a, "--target") == 0)
-            o->target = v;
-        else if (strcmp(a, "--out") == 0)
-            o->out = v;
-        else if (strcmp(a, "--report") == 0)
-            o->report = v;
-        else if (strcmp(a, "--parts") == 0)
-            o->parts = v;
-        else if (strcmp(a, "--glb") == 0)
-            o->glb = v;
-        else
-            return cli_usage_error("transfer", "unknown option %s (see vebs transfer --help)", a);
-    }
+    int code = cli_parse(&cmd_transfer, argc, argv, o);
+    if (code != 0)
+        return code;
     if (!o->source_rest || !o->target || !o->out)
         return cli_usage_error("transfer", "--source-rest, --target and --out are required (see --help)");
     if (!o->source_dir == !o->source_count)
@@ -454,9 +445,9 @@ static int write_report(const run *r)
         cli_json_string(&j, "ve_edges", o->t.ve_edges);
     else {
         cli_json_number(&j, "tau_d", r->tau_d);
-        cli_json_string(&j, "tau_d_from", o->t.have_tau_d ? "given" : "vebs_vedges_estimate_tau_d_auto");
-        cli_json_number(&j, "tau_f", o->t.tau_f);
-        cli_json_integer(&j, "per_vertex", o->t.per_vertex);
+        cli_json_string(&j, "tau_d_from", o->t.detection.have_tau_d ? "given" : "vebs_vedges_estimate_tau_d_auto");
+        cli_json_number(&j, "tau_f", o->t.detection.tau_f);
+        cli_json_integer(&j, "per_vertex", o->t.detection.per_vertex);
         cli_json_number(&j, "thin", r->thin);
     }
     int32_t threads = 0;
@@ -527,12 +518,8 @@ static int write_report(const run *r)
     return 0;
 }
 
-int cmd_transfer(int argc, char **argv)
+static int run_command(int argc, char **argv)
 {
-    if (argc >= 2 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0)) {
-        usage(stdout);
-        return 0;
-    }
     run r;
     memset(&r, 0, sizeof r);
     int code = parse(argc, argv, &r.o);

@@ -1,9 +1,10 @@
 /* vebs view RESULT.glb: shows a GLB in the libvebs viewer (docs/viewer, a static three.js page), either
  * served by a minimal HTTP server on the loopback address until interrupted, or written as a folder
  * that any static web server can serve (module scripts do not load from file:// pages). */
+#include "cli_files.h"
 #include "cli_messages.h"
 #include "cli_options.h"
-#include "cli_files.h"
+#include "commands.h"
 #include "vebs/vebs.h"
 
 #include <arpa/inet.h>
@@ -22,18 +23,42 @@
 #define GLB_URL "result.glb"
 #define REPORT_URL "report.json"
 
-static int usage(int code)
-{
-    printf("usage: vebs view RESULT.glb [--report REPORT.json] [--port N] [--out DIR]\n"
-           "  serves the libvebs viewer and RESULT.glb on http://127.0.0.1:N/ (default 8000; 0 picks a\n"
-           "  free port) until interrupted, and prints the address to open: a slider per blendshape,\n"
-           "  the virtual edges as lines, and the triangles REPORT.json lists as intersecting in red.\n"
-           "  --out DIR  writes the page, three.js, RESULT.glb and the report into DIR instead, and prints\n"
-           "             how to serve and open it.\n"
-           "  The viewer's files come from $VEBS_VIEWER_DIR, else viewer/ next to this program, else\n"
-           "  ../share/vebs/viewer from it (tests/gltf/setup.sh stages them in the build tree).\n");
-    return code;
-}
+typedef struct {
+    const char *glb, *report, *out;
+    int32_t port;
+} options;
+
+static const cli_option OPTIONS[] = {
+    {.kind = CLI_OPERAND, .value = "RESULT.glb", .flags = CLI_REQUIRED,
+     .help = "the GLB to show", .offset = offsetof(options, glb)},
+    {.kind = CLI_TEXT, .name = "--report", .value = "REPORT.json",
+     .help = "a report: the triangles it lists as intersecting are shown in red",
+     .offset = offsetof(options, report)},
+    {.kind = CLI_I32, .name = "--port", .value = "N", .help = "the port served (default 8000; 0 picks a free port)",
+     .offset = offsetof(options, port), .min = 0, .max = 65535,
+     .invalid = "--port takes a number from 0 to 65535, not '%s'"},
+    {.kind = CLI_TEXT, .name = "--out", .value = "DIR",
+     .help = "writes the page, three.js, RESULT.glb and the report into DIR instead, and prints how to serve "
+             "and open it",
+     .offset = offsetof(options, out)},
+};
+
+static int run_command(int argc, char **argv);
+
+const cli_command cmd_view = {
+    .run = run_command,
+    .options = OPTIONS,
+    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    .description =
+        "  serves the libvebs viewer and RESULT.glb on http://127.0.0.1:N/ (default 8000; 0 picks a\n"
+        "  free port) until interrupted, and prints the address to open: a slider per blendshape,\n"
+        "  the virtual edges as lines, and the triangles REPORT.json lists as intersecting in red.\n",
+    .notes = "  The viewer's files come from $VEBS_VIEWER_DIR, else viewer/ next to this program, else\n"
+             "  ../share/vebs/viewer from it (tests/gltf/setup.sh stages them in the build tree).\n",
+    .unknown = "unknown option '%s' (see vebs view --help)",
+    /* given the extra GLB and the first: POSIX numbered arguments name the first first */
+    .extra = "one GLB file at a time ('%2$s' and '%1$s' given)",
+};
 
 static int is_file(const char *path)
 {
@@ -290,34 +315,17 @@ static int serve(const char *viewer, const char *glb, const char *report, int32_
     }
 }
 
-int cmd_view(int argc, char **argv)
+static int run_command(int argc, char **argv)
 {
-    const char *glb = NULL, *report = NULL, *out = NULL;
-    int32_t port = 8000;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (strcmp(a, "--help") == 0)
-            return usage(0);
-        if (strcmp(a, "--report") == 0 || strcmp(a, "--out") == 0 || strcmp(a, "--port") == 0) {
-            const char *value = cli_arg_value(argc, argv, &i, "view");
-            if (!value)
-                return 2;
-            if (strcmp(a, "--port") == 0) {
-                if (cli_parse_i32(value, &port) != 0 || port < 0 || port > 65535)
-                    return cli_usage_error("view", "--port takes a number from 0 to 65535, not '%s'", value);
-            } else {
-                *(strcmp(a, "--report") == 0 ? &report : &out) = value;
-            }
-        } else if (a[0] == '-') {
-            return cli_usage_error("view", "unknown option '%s' (see vebs view --help)", a);
-        } else if (glb) {
-            return cli_usage_error("view", "one GLB file at a time ('%s' and '%s' given)", glb, a);
-        } else {
-            glb = a;
-        }
+    options o = {.port = 8000};
+    int code = cli_parse(&cmd_view, argc, argv, &o);
+    if (code != 0)
+        return code;
+    if (!o.glb) {
+        cli_usage(stdout, argv[0], &cmd_view);
+        return 2;
     }
-    if (!glb)
-        return usage(2);
+    const char *glb = o.glb, *report = o.report;
     FILE *f = fopen(glb, "rb");
     unsigned char magic[4] = {0};
     int readable = f && fread(magic, 1, 4, f) == 4;
@@ -338,7 +346,7 @@ int cmd_view(int argc, char **argv)
                         "three/\n");
         return 1;
     }
-    int code = out ? write_folder(viewer, glb, report, out) : serve(viewer, glb, report, port);
+    code = o.out ? write_folder(viewer, glb, report, o.out) : serve(viewer, glb, report, o.port);
     free(viewer);
     return code;
 }

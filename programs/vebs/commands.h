@@ -1,9 +1,9 @@
-/* The subcommands of vebs: add a line here and a cmd_<name>.c defining int cmd_<name>(int, char **). */
+/* The subcommands of vebs: add a line here and a cmd_<name>.c defining `const cli_command cmd_<name>`,
+ * its option table, usage texts and run function (cli_options.h). */
 #ifndef VEBS_COMMANDS_H
 #define VEBS_COMMANDS_H
 
-/* Each subcommand: argv[0] is the subcommand's name. Returns the process exit code. */
-typedef int (*cli_command_fn)(int argc, char **argv);
+#include "cli_options.h"
 
 #define VEBS_COMMANDS                                                                               \
     VEBS_COMMAND(info, "print a mesh's counts, components and checks")                            \
@@ -16,7 +16,7 @@ typedef int (*cli_command_fn)(int argc, char **argv);
     VEBS_COMMAND(retarget, "fit a performance in template weights and replay it on a target") \
     VEBS_COMMAND(correspond, "marker correspondence for a target of another topology; write the fit")
 
-#define VEBS_COMMAND(name, summary) int cmd_##name(int argc, char **argv);
+#define VEBS_COMMAND(name, summary) extern const cli_command cmd_##name;
 VEBS_COMMANDS
 #undef VEBS_COMMAND
 

@@ -3,18 +3,16 @@
 #include "vebs/vebs.h"
 
 #include <stdio.h>
-
-#include <stdio.h>
 #include <string.h>
 
 typedef struct {
     const char *name;
-    cli_command_fn run;
+    const cli_command *command;
     const char *summary;
 } command;
 
 static const command COMMANDS[] = {
-#define VEBS_COMMAND(name, summary) {#name, cmd_##name, summary},
+#define VEBS_COMMAND(name, summary) {#name, &cmd_##name, summary},
     VEBS_COMMANDS
 #undef VEBS_COMMAND
 };
@@ -26,6 +24,15 @@ static void usage(FILE *f)
     for (size_t i = 0; i < sizeof COMMANDS / sizeof COMMANDS[0]; i++)
         fprintf(f, "  %-12s %s\n", COMMANDS[i].name, COMMANDS[i].summary);
     fprintf(f, "\n'vebs <command> --help' describes a command's options.\n");
+}
+
+/* The one --help rule of every command: --help or -h anywhere among its arguments. */
+static int wants_help(int argc, char **argv)
+{
+    for (int i = 1; i < argc; i++)
+        if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0)
+            return 1;
+    return 0;
 }
 
 int main(int argc, char **argv)
@@ -40,8 +47,13 @@ int main(int argc, char **argv)
         return 0;
     }
     for (size_t i = 0; i < sizeof COMMANDS / sizeof COMMANDS[0]; i++)
-        if (strcmp(argv[1], COMMANDS[i].name) == 0)
-            return COMMANDS[i].run(argc - 1, argv + 1);
+        if (strcmp(argv[1], COMMANDS[i].name) == 0) {
+            if (wants_help(argc - 1, argv + 1)) {
+                cli_usage(stdout, COMMANDS[i].name, COMMANDS[i].command);
+                return 0;
+            }
+            return COMMANDS[i].command->run(argc - 1, argv + 1);
+        }
     fprintf(stderr, "vebs: unknown command '%s'\n\n", argv[1]);
     usage(stderr);
     return 2;
