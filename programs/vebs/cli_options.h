@@ -65,9 +65,13 @@ typedef struct {
     int usage_after_unknown; /* print the usage (to stdout) after the unknown-option message */
 } cli_command;
 
+/* In a cli_command initializer: the rows, an array, and their count. */
+#define CLI_TABLE(rows) .options = (rows), .count = sizeof(rows) / sizeof((rows)[0])
+
 /* Reads argv[1..argc-1] into `options` by the command's table; argv[0] is the command's name, which
- * the messages use. Options may come in any order, each at most once (a repeated one keeps the last
- * value; CLI_CUSTOM decides for itself). Returns 0, or 2 after printing a usage error. */
+ * the messages use. Options may come in any order (a repeated one keeps the last value; CLI_CUSTOM
+ * decides for itself); an argument starting with '-' that names no row is an unknown option. The
+ * operand's field must be NULL before. Returns 0, or 2 after printing a usage error. */
 int cli_parse(const cli_command *command, int argc, char **argv, void *options);
 /* The usage of `vebs <name>`: the synopsis, the description, every option's help and the notes. */
 void cli_usage(FILE *file, const char *name, const cli_command *command);

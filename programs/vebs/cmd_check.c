@@ -44,8 +44,7 @@ static int run_command(int argc, char **argv);
 
 const cli_command cmd_check = {
     .run = run_command,
-    .options = OPTIONS,
-    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    CLI_TABLE(OPTIONS),
     .description = "  counts the intersecting triangle pairs of MESH (closed triangles that share a point and\n"
                    "  no vertex index), those absent from REF (same topology), and with part labels the pairs\n"
                    "  by part pair.\n",

@@ -46,8 +46,7 @@ static int run_command(int argc, char **argv);
 
 const cli_command cmd_correspond = {
     .run = run_command,
-    .options = OPTIONS,
-    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    CLI_TABLE(OPTIONS),
     .description =
         "  deforms the source onto the target with the markers held (Sumner and Popovic 2004, section 5),\n"
         "  pairs the triangles of the fit with the target's, and prints the fit's residuals.\n",

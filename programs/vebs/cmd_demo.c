@@ -77,8 +77,7 @@ static int run_command(int argc, char **argv);
 
 const cli_command cmd_demo = {
     .run = run_command,
-    .options = OPTIONS,
-    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    CLI_TABLE(OPTIONS),
     .description = "  runs detection and transfer, plain and with virtual edges, on the embedded demo head\n"
                    "  (a template with a mouth cavity, eye pockets and expressions, and a thin-cheeked target);\n"
                    "  prints a table and writes DIR (default ./vebs-demo): template/, plain/, ve/ (one OBJ per\n"

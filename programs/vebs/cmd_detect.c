@@ -53,8 +53,7 @@ static int run_command(int argc, char **argv);
 
 const cli_command cmd_detect = {
     .run = run_command,
-    .options = OPTIONS,
-    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    CLI_TABLE(OPTIONS),
     .description =
         "  finds the virtual edges of MESH: pairs of vertices closer than tau_d in space but farther than\n"
         "  tau_f times that apart along the surface (two layers of a thin region); each vertex keeps its\n"

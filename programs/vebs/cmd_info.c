@@ -18,8 +18,7 @@ static int run_command(int argc, char **argv);
 
 const cli_command cmd_info = {
     .run = run_command,
-    .options = OPTIONS,
-    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    CLI_TABLE(OPTIONS),
     .description = "  prints vertex, triangle, polygon, edge and component counts,\n"
                    "  degenerate and duplicate triangles, non-manifold and boundary edges, bounds\n",
     .unknown = "unknown option %s (see vebs info --help)",

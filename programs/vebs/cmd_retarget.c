@@ -155,8 +155,7 @@ static int run_command(int argc, char **argv);
 
 const cli_command cmd_retarget = {
     .run = run_command,
-    .options = OPTIONS,
-    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    CLI_TABLE(OPTIONS),
     .description =
         "  fits each frame of a performance on the template in template blendshape weights and replays\n"
         "  it on the target: OUT/<frame>.obj, written like the target's rest file\n",

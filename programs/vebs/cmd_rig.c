@@ -107,8 +107,7 @@ static int run_command(int argc, char **argv);
 
 const cli_command cmd_rig = {
     .run = run_command,
-    .options = OPTIONS,
-    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    CLI_TABLE(OPTIONS),
     .description =
         "  refines the target's blendshapes, transferred from the template's, so that they reproduce the\n"
         "  target's example poses (Li, Weise and Pauly 2010, with virtual edges; docs/rig.md). Writes\n"

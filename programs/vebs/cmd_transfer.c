@@ -84,8 +84,7 @@ static int run_command(int argc, char **argv);
 
 const cli_command cmd_transfer = {
     .run = run_command,
-    .options = OPTIONS,
-    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    CLI_TABLE(OPTIONS),
     .description = "  transfers every source blendshape (the same topology as S0) onto the target T (the same\n"
                    "  topology) by deformation transfer with virtual-edge constraints, and writes DIR/<name>.obj\n"
                    "  for each, written like T.obj. See docs/energy.md.\n",

@@ -47,8 +47,7 @@ static int run_command(int argc, char **argv);
 
 const cli_command cmd_view = {
     .run = run_command,
-    .options = OPTIONS,
-    .count = sizeof OPTIONS / sizeof OPTIONS[0],
+    CLI_TABLE(OPTIONS),
     .description =
         "  serves the libvebs viewer and RESULT.glb on http://127.0.0.1:N/ (default 8000; 0 picks a\n"
         "  free port) until interrupted, and prints the address to open: a slider per blendshape,\n"
