@@ -40,18 +40,6 @@ static const cli_option OPTIONS[] = {
     CLI_THREADS_OPTION(options, threads),
 };
 
-static int run_command(int argc, char **argv);
-
-const cli_command cmd_check = {
-    .run = run_command,
-    CLI_TABLE(OPTIONS),
-    .description = "  counts the intersecting triangle pairs of MESH (closed triangles that share a point and\n"
-                   "  no vertex index), those absent from REF (same topology), and with part labels the pairs\n"
-                   "  by part pair.\n",
-    .unknown = "unknown option %s (see vebs check --help)",
-    .extra = "one mesh only: '%s' is extra",
-};
-
 static int parse(int argc, char **argv, options *o)
 {
     memset(o, 0, sizeof *o);
@@ -318,3 +306,13 @@ done:
     vebs_context_destroy(ctx);
     return code;
 }
+
+const cli_command cmd_check = {
+    .run = run_command,
+    CLI_TABLE(OPTIONS),
+    .description = "  counts the intersecting triangle pairs of MESH (closed triangles that share a point and\n"
+                   "  no vertex index), those absent from REF (same topology), and with part labels the pairs\n"
+                   "  by part pair.\n",
+    .unknown = "unknown option %s (see vebs check --help)",
+    .extra = "one mesh only: '%s' is extra",
+};

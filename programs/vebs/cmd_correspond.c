@@ -42,17 +42,6 @@ static const cli_option OPTIONS[] = {
     CLI_CORR_FIT_OPTIONS(options, corr),
 };
 
-static int run_command(int argc, char **argv);
-
-const cli_command cmd_correspond = {
-    .run = run_command,
-    CLI_TABLE(OPTIONS),
-    .description =
-        "  deforms the source onto the target with the markers held (Sumner and Popovic 2004, section 5),\n"
-        "  pairs the triangles of the fit with the target's, and prints the fit's residuals.\n",
-    .unknown = "unknown argument %s (see vebs correspond --help)",
-};
-
 static int parse(int argc, char **argv, options *o)
 {
     memset(o, 0, sizeof *o);
@@ -254,3 +243,12 @@ static int run_command(int argc, char **argv)
     vebs_context_destroy(ctx);
     return code;
 }
+
+const cli_command cmd_correspond = {
+    .run = run_command,
+    CLI_TABLE(OPTIONS),
+    .description =
+        "  deforms the source onto the target with the markers held (Sumner and Popovic 2004, section 5),\n"
+        "  pairs the triangles of the fit with the target's, and prints the fit's residuals.\n",
+    .unknown = "unknown argument %s (see vebs correspond --help)",
+};

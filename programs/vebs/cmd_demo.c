@@ -73,19 +73,6 @@ static const cli_option OPTIONS[] = {
      .invalid = "--threads needs a count >= 0, got '%s'"},
 };
 
-static int run_command(int argc, char **argv);
-
-const cli_command cmd_demo = {
-    .run = run_command,
-    CLI_TABLE(OPTIONS),
-    .description = "  runs detection and transfer, plain and with virtual edges, on the embedded demo head\n"
-                   "  (a template with a mouth cavity, eye pockets and expressions, and a thin-cheeked target);\n"
-                   "  prints a table and writes DIR (default ./vebs-demo): template/, plain/, ve/ (one OBJ per\n"
-                   "  shape), target.obj, vedges.txt, labels.txt and report.json\n",
-    .unknown = "unknown option '%s'",
-    .usage_after_unknown = 1,
-};
-
 /* Writes positions on the target's topology as DIR/sub/name.obj (shortest round-trip digits). */
 static int write_obj(const vebs_mesh *like, const double *positions, uint32_t n, const char *dir,
                      const char *sub, const char *name)
@@ -389,3 +376,14 @@ static int run_command(int argc, char **argv)
     demo_free(&s);
     return code;
 }
+
+const cli_command cmd_demo = {
+    .run = run_command,
+    CLI_TABLE(OPTIONS),
+    .description = "  runs detection and transfer, plain and with virtual edges, on the embedded demo head\n"
+                   "  (a template with a mouth cavity, eye pockets and expressions, and a thin-cheeked target);\n"
+                   "  prints a table and writes DIR (default ./vebs-demo): template/, plain/, ve/ (one OBJ per\n"
+                   "  shape), target.obj, vedges.txt, labels.txt and report.json\n",
+    .unknown = "unknown option '%s'",
+    .usage_after_unknown = 1,
+};

@@ -49,19 +49,6 @@ static const cli_option OPTIONS[] = {
     CLI_THREADS_OPTION(options, threads),
 };
 
-static int run_command(int argc, char **argv);
-
-const cli_command cmd_detect = {
-    .run = run_command,
-    CLI_TABLE(OPTIONS),
-    .description =
-        "  finds the virtual edges of MESH: pairs of vertices closer than tau_d in space but farther than\n"
-        "  tau_f times that apart along the surface (two layers of a thin region); each vertex keeps its\n"
-        "  K nearest (default 3). See docs/virtual-edges.md.\n",
-    .unknown = "unknown option %s (see vebs detect --help)",
-    .extra = "one mesh only: '%s' is extra",
-};
-
 static int parse(int argc, char **argv, options *o)
 {
     memset(o, 0, sizeof *o);
@@ -248,3 +235,14 @@ done:
     vebs_context_destroy(ctx);
     return code;
 }
+
+const cli_command cmd_detect = {
+    .run = run_command,
+    CLI_TABLE(OPTIONS),
+    .description =
+        "  finds the virtual edges of MESH: pairs of vertices closer than tau_d in space but farther than\n"
+        "  tau_f times that apart along the surface (two layers of a thin region); each vertex keeps its\n"
+        "  K nearest (default 3). See docs/virtual-edges.md.\n",
+    .unknown = "unknown option %s (see vebs detect --help)",
+    .extra = "one mesh only: '%s' is extra",
+};

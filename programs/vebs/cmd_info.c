@@ -14,17 +14,6 @@ static const cli_option OPTIONS[] = {
      .offset = offsetof(options, mesh_path)},
 };
 
-static int run_command(int argc, char **argv);
-
-const cli_command cmd_info = {
-    .run = run_command,
-    CLI_TABLE(OPTIONS),
-    .description = "  prints vertex, triangle, polygon, edge and component counts,\n"
-                   "  degenerate and duplicate triangles, non-manifold and boundary edges, bounds\n",
-    .unknown = "unknown option %s (see vebs info --help)",
-    .extra = "one mesh only: '%s' is extra",
-};
-
 static int run_command(int argc, char **argv)
 {
     if (argc != 2) { /* not one mesh: the usage */
@@ -65,3 +54,12 @@ static int run_command(int argc, char **argv)
     vebs_mesh_destroy(mesh);
     return 0;
 }
+
+const cli_command cmd_info = {
+    .run = run_command,
+    CLI_TABLE(OPTIONS),
+    .description = "  prints vertex, triangle, polygon, edge and component counts,\n"
+                   "  degenerate and duplicate triangles, non-manifold and boundary edges, bounds\n",
+    .unknown = "unknown option %s (see vebs info --help)",
+    .extra = "one mesh only: '%s' is extra",
+};

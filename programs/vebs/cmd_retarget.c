@@ -151,17 +151,6 @@ static const cli_option OPTIONS[] = {
      .help = "counts, parameters, timings and per-frame figures", .offset = offsetof(options, report)},
 };
 
-static int run_command(int argc, char **argv);
-
-const cli_command cmd_retarget = {
-    .run = run_command,
-    CLI_TABLE(OPTIONS),
-    .description =
-        "  fits each frame of a performance on the template in template blendshape weights and replays\n"
-        "  it on the target: OUT/<frame>.obj, written like the target's rest file\n",
-    .unknown = "unknown option '%s' (see vebs retarget --help)",
-};
-
 static int parse_options(int argc, char **argv, options *o)
 {
     memset(o, 0, sizeof *o);
@@ -719,3 +708,12 @@ static int run_command(int argc, char **argv)
     state_free(&s);
     return rc;
 }
+
+const cli_command cmd_retarget = {
+    .run = run_command,
+    CLI_TABLE(OPTIONS),
+    .description =
+        "  fits each frame of a performance on the template in template blendshape weights and replays\n"
+        "  it on the target: OUT/<frame>.obj, written like the target's rest file\n",
+    .unknown = "unknown option '%s' (see vebs retarget --help)",
+};

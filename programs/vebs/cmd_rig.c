@@ -103,19 +103,6 @@ static const cli_option OPTIONS[] = {
     CLI_TRANSFER_OPTIONS(options, transfer),
 };
 
-static int run_command(int argc, char **argv);
-
-const cli_command cmd_rig = {
-    .run = run_command,
-    CLI_TABLE(OPTIONS),
-    .description =
-        "  refines the target's blendshapes, transferred from the template's, so that they reproduce the\n"
-        "  target's example poses (Li, Weise and Pauly 2010, with virtual edges; docs/rig.md). Writes\n"
-        "  OUT/<shape>.obj for every template shape, written like B0.obj, and OUT/weights.csv.\n",
-    .unknown = "unknown option %s (see vebs rig --help)",
-    .unexpected = "unexpected argument '%s' (see vebs rig --help)",
-};
-
 static int parse(int argc, char **argv, options *o)
 {
     memset(o, 0, sizeof *o);
@@ -559,3 +546,14 @@ done:
     run_free(&r);
     return code;
 }
+
+const cli_command cmd_rig = {
+    .run = run_command,
+    CLI_TABLE(OPTIONS),
+    .description =
+        "  refines the target's blendshapes, transferred from the template's, so that they reproduce the\n"
+        "  target's example poses (Li, Weise and Pauly 2010, with virtual edges; docs/rig.md). Writes\n"
+        "  OUT/<shape>.obj for every template shape, written like B0.obj, and OUT/weights.csv.\n",
+    .unknown = "unknown option %s (see vebs rig --help)",
+    .unexpected = "unexpected argument '%s' (see vebs rig --help)",
+};

@@ -80,20 +80,6 @@ static const cli_option OPTIONS[] = {
     CLI_CORR_FIT_OPTIONS(options, corr),
 };
 
-static int run_command(int argc, char **argv);
-
-const cli_command cmd_transfer = {
-    .run = run_command,
-    CLI_TABLE(OPTIONS),
-    .description = "  transfers every source blendshape (the same topology as S0) onto the target T (the same\n"
-                   "  topology) by deformation transfer with virtual-edge constraints, and writes DIR/<name>.obj\n"
-                   "  for each, written like T.obj. See docs/energy.md.\n",
-    .notes = "  with --markers, intersecting pairs are counted against the target rest pose (the source's\n"
-             "  triangles are not the target's), and --opening measures the result only\n",
-    .unknown = "unknown option %s (see vebs transfer --help)",
-    .unexpected = "unexpected argument '%s' (see vebs transfer --help)",
-};
-
 static int parse(int argc, char **argv, options *o)
 {
     memset(o, 0, sizeof *o);
@@ -564,3 +550,15 @@ done:
     run_free(&r);
     return code;
 }
+
+const cli_command cmd_transfer = {
+    .run = run_command,
+    CLI_TABLE(OPTIONS),
+    .description = "  transfers every source blendshape (the same topology as S0) onto the target T (the same\n"
+                   "  topology) by deformation transfer with virtual-edge constraints, and writes DIR/<name>.obj\n"
+                   "  for each, written like T.obj. See docs/energy.md.\n",
+    .notes = "  with --markers, intersecting pairs are counted against the target rest pose (the source's\n"
+             "  triangles are not the target's), and --opening measures the result only\n",
+    .unknown = "unknown option %s (see vebs transfer --help)",
+    .unexpected = "unexpected argument '%s' (see vebs transfer --help)",
+};

@@ -43,22 +43,6 @@ static const cli_option OPTIONS[] = {
      .offset = offsetof(options, out)},
 };
 
-static int run_command(int argc, char **argv);
-
-const cli_command cmd_view = {
-    .run = run_command,
-    CLI_TABLE(OPTIONS),
-    .description =
-        "  serves the libvebs viewer and RESULT.glb on http://127.0.0.1:N/ (default 8000; 0 picks a\n"
-        "  free port) until interrupted, and prints the address to open: a slider per blendshape,\n"
-        "  the virtual edges as lines, and the triangles REPORT.json lists as intersecting in red.\n",
-    .notes = "  The viewer's files come from $VEBS_VIEWER_DIR, else viewer/ next to this program, else\n"
-             "  ../share/vebs/viewer from it (tests/gltf/setup.sh stages them in the build tree).\n",
-    .unknown = "unknown option '%s' (see vebs view --help)",
-    /* given the extra GLB and the first: POSIX numbered arguments name the first first */
-    .extra = "one GLB file at a time ('%2$s' and '%1$s' given)",
-};
-
 static int is_file(const char *path)
 {
     struct stat st;
@@ -349,3 +333,17 @@ static int run_command(int argc, char **argv)
     free(viewer);
     return code;
 }
+
+const cli_command cmd_view = {
+    .run = run_command,
+    CLI_TABLE(OPTIONS),
+    .description =
+        "  serves the libvebs viewer and RESULT.glb on http://127.0.0.1:N/ (default 8000; 0 picks a\n"
+        "  free port) until interrupted, and prints the address to open: a slider per blendshape,\n"
+        "  the virtual edges as lines, and the triangles REPORT.json lists as intersecting in red.\n",
+    .notes = "  The viewer's files come from $VEBS_VIEWER_DIR, else viewer/ next to this program, else\n"
+             "  ../share/vebs/viewer from it (tests/gltf/setup.sh stages them in the build tree).\n",
+    .unknown = "unknown option '%s' (see vebs view --help)",
+    /* given the extra GLB and the first: POSIX numbered arguments name the first first */
+    .extra = "one GLB file at a time ('%2$s' and '%1$s' given)",
+};
