@@ -1,6 +1,9 @@
-/* The subcommands of vebs: add a line here and a cmd_<name>.c defining int cmd_<name>(int, char **). */
+/* The subcommands of vebs: add a line here and a cmd_<name>.c defining `const cli_command cmd_<name>`,
+ * its option table, usage texts and run function (cli_options.h). */
 #ifndef VEBS_COMMANDS_H
 #define VEBS_COMMANDS_H
+
+#include "cli_options.h"
 
 #define VEBS_COMMANDS                                                                               \
     VEBS_COMMAND(info, "print a mesh's counts, components and checks")                            \
@@ -13,7 +16,7 @@
     VEBS_COMMAND(retarget, "fit a performance in template weights and replay it on a target") \
     VEBS_COMMAND(correspond, "marker correspondence for a target of another topology; write the fit")
 
-#define VEBS_COMMAND(name, summary) int cmd_##name(int argc, char **argv);
+#define VEBS_COMMAND(name, summary) extern const cli_command cmd_##name;
 VEBS_COMMANDS
 #undef VEBS_COMMAND
 

@@ -1,0 +1,85 @@
+/* Command-line support shared by the commands that run the transfer solver (`vebs transfer`,
+ * `vebs rig`): the transfer options (virtual edges, their detection and thinning, alpha, eps, mode,
+ * pins, threads), building the virtual edges, configuring a solver from them, and the context with
+ * its progress bar. The defaults are the product (docs/energy.md). */
+#ifndef VEBS_CLI_TRANSFER_H
+#define VEBS_CLI_TRANSFER_H
+
+#include <stdint.h>
+
+#include "cli_progress.h"
+#include "cli_shared_options.h"
+#include "vebs/vebs.h"
+
+/* vebs transfer's default thinning spacing, in mean target edge lengths: the widest spacing at which
+ * the ICT head's shapes keep every skin / mouth-socket pair out with alpha 1 (docs/energy.md,
+ * "Defaults"). */
+#define CLI_DEFAULT_THIN_EDGES 0.4
+
+typedef struct {
+    int32_t ve;                  /* --ve on|off (default on) */
+    int32_t mode, threads;
+    double alpha, eps;
+    cli_detection_options detection;
+    double default_thin_edges;   /* the spacing without --thin, in mean target edge lengths (a command
+                                    may change it after cli_transfer_defaults) */
+    const char *ve_edges, *pins; /* NULL when not given */
+} cli_transfer_options;
+
+void cli_transfer_defaults(cli_transfer_options *o);
+
+/* --ve on|off, --ve-mode. */
+extern const cli_choice CLI_VE_SWITCH[], CLI_VE_MODES[];
+
+/* The rows of the options above, for a command's table, into the cli_transfer_options `field` of
+ * `type`. */
+#define CLI_TRANSFER_OPTIONS(type, field)                                                                \
+    {.kind = CLI_CHOICE, .name = "--ve", .value = "on|off", .help = "virtual edges (default on)",        \
+     .offset = offsetof(type, field.ve), .choices = CLI_VE_SWITCH, .invalid = "--ve is on or off, not '%s'"}, \
+    {.kind = CLI_CHOICE, .name = "--ve-mode", .value = "M",                                              \
+     .help = "target of the virtual edges: gradient, source-relative or closing-relative (default)",     \
+     .offset = offsetof(type, field.mode), .choices = CLI_VE_MODES,                                      \
+     .invalid = "--ve-mode is gradient, source-relative or closing-relative, not '%s'"},                 \
+    {.kind = CLI_F64, .name = "--alpha", .value = "A", .help = "virtual-edge weight (default 1)",        \
+     .offset = offsetof(type, field.alpha), .min = -INFINITY, .max = INFINITY,                           \
+     .invalid = "--alpha needs a number, not '%s'"},                                                     \
+    {.kind = CLI_F64, .name = "--eps", .value = "E", .help = "anchor weight (default 1e-3)",             \
+     .offset = offsetof(type, field.eps), .min = -INFINITY, .max = INFINITY,                             \
+     .invalid = "--eps needs a number, not '%s'"},                                                       \
+    CLI_DETECTION_OPTIONS(type, field.detection),                                                        \
+    {.kind = CLI_TEXT, .name = "--ve-edges", .value = "FILE",                                            \
+     .help = "use these edges (vebs detect's format) instead of detecting",                              \
+     .offset = offsetof(type, field.ve_edges)},                                                          \
+    {.kind = CLI_TEXT, .name = "--pins", .value = "FILE",                                                \
+     .help = "target vertices to pin, one index per line ('#' comments); each follows its source "       \
+             "vertex's displacement",                                                                    \
+     .offset = offsetof(type, field.pins)},                                                              \
+    CLI_THREADS_OPTION(type, field.threads)
+/* Checks the combination once every option is read: returns 0, or 2 after a usage error. */
+int cli_transfer_check(const char *command, const cli_transfer_options *o);
+/* "gradient", "source-relative" or "closing-relative". */
+const char *cli_ve_mode_name(int32_t mode);
+
+/* What building the virtual edges did. */
+typedef struct {
+    int64_t detected;      /* edges detected (or read) */
+    double tau_d, thin;    /* the detection threshold and the thinning spacing used (0: none) */
+    double detect_seconds, thin_seconds;
+} cli_vedges_info;
+
+/* The virtual edges of the options on `target`: read from o->ve_edges, or detected (tau_d given or
+ * vebs_vedges_estimate_tau_d_auto) and thinned (--thin, default o->default_thin_edges mean edge
+ * lengths). Returns 0, or prints the error and returns an exit code. */
+int cli_transfer_vedges(const char *command, vebs_context *ctx, const vebs_mesh *target,
+                        const cli_transfer_options *o, vebs_vedges **out, cli_vedges_info *info);
+/* Sets the options on `solver` (alpha, eps, mode, the virtual edges `ve` when o->ve, and the pins of
+ * o->pins, whose count goes to *pin_count). Returns 0, or prints the error and returns an exit code. */
+int cli_transfer_configure(const char *command, vebs_context *ctx, vebs_solver *solver, const vebs_vedges *ve,
+                           const cli_transfer_options *o, int64_t *pin_count);
+
+/* Creates the context of a transfer-like command: o->threads worker threads and `bar` as its progress
+ * hook, drawn when stderr is a terminal. Returns 0, or prints the error and returns an exit code. */
+int cli_transfer_context(const char *command, const cli_transfer_options *o, cli_progress_bar *bar,
+                         vebs_context **ctx);
+
+#endif
