@@ -6,11 +6,13 @@
 #define VEBS_BENCH_COMMON_H
 
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
+#include "ict_expressions.h" /* tests/: the template's expression names, shared with the tests */
 #include "vebs/vebs.h"
 
 /* Monotonic wall-clock seconds. */
@@ -52,7 +54,6 @@ static inline void check(int32_t status, const char *what)
     }
 }
 
-/* dir/name, newly allocated (exits when out of memory). */
 /* malloc that exits with a message when memory runs out. */
 static inline void *xmalloc(size_t size)
 {
@@ -64,6 +65,7 @@ static inline void *xmalloc(size_t size)
     return p;
 }
 
+/* dir/name, newly allocated (exits when out of memory). */
 static inline char *join(const char *dir, const char *name)
 {
     size_t n = strlen(dir) + strlen(name) + 2;
@@ -97,6 +99,122 @@ static inline double *copy_positions(const vebs_mesh *mesh, uint32_t *count)
     if (count)
         *count = (uint32_t)n;
     return p;
+}
+
+/* The ICT folder from argv[1] or $VEBS_ICT_DIR, the part labels from argv[2] or
+ * $VEBS_DATA_DIR/ict-facekit/parts.txt (into `parts`, `size` bytes). Prints the usage and returns 0
+ * when there is no ICT folder. */
+static inline int ict_arguments(int argc, char **argv, const char **ict, char *parts, size_t size)
+{
+    const char *data = getenv("VEBS_DATA_DIR");
+    *ict = argc > 1 ? argv[1] : getenv("VEBS_ICT_DIR");
+    if (argc > 2)
+        snprintf(parts, size, "%s", argv[2]);
+    else
+        snprintf(parts, size, "%s/ict-facekit/parts.txt", data ? data : ".");
+    if (*ict == NULL)
+        fprintf(stderr, "usage: %s ICT_DIR [PARTS.txt]  (or set VEBS_ICT_DIR and VEBS_DATA_DIR)\n",
+                program_invocation_short_name);
+    return *ict != NULL;
+}
+
+/* The ICT template: its neutral, its 57 expressions as packed doubles and the part of every vertex. */
+typedef struct {
+    uint32_t n, m, count;
+    char **names;    /* file names without .obj */
+    double *shapes;  /* count poses, 3n each */
+    vebs_mesh *rest; /* the template neutral */
+    int32_t *parts;
+} template_set;
+
+/* Reads ICT_DIR/FaceXModel (neutral and expressions) and the part labels (exits on any failure). */
+static inline void load_template(vebs_context *ctx, const char *ict, const char *parts_path, template_set *t)
+{
+    char path[4096];
+    snprintf(path, sizeof path, "%s/FaceXModel", ict);
+    t->names = ict_expressions_list(path, &t->count);
+    if (t->names == NULL) {
+        fprintf(stderr, "%s: cannot open %s\n", program_invocation_short_name, path);
+        exit(1);
+    }
+    t->rest = load_obj(ctx, path, "generic_neutral_mesh.obj");
+    int64_t n = 0, m = 0;
+    vebs_mesh_get_i64(t->rest, VEBS_MESH_VERTEX_COUNT, &n);
+    vebs_mesh_get_i64(t->rest, VEBS_MESH_TRIANGLE_COUNT, &m);
+    t->n = (uint32_t)n, t->m = (uint32_t)m;
+    t->shapes = xmalloc(3 * (size_t)t->n * t->count * sizeof(double));
+    for (uint32_t s = 0; s < t->count; s++) {
+        snprintf(path, sizeof path, "%s/FaceXModel/%s.obj", ict, t->names[s]);
+        vebs_mesh *shape;
+        check(vebs_obj_read(ctx, path, &shape), path);
+        check(vebs_mesh_copy_positions(shape, t->shapes + 3 * (size_t)t->n * s, t->n, 24, VEBS_TYPE_FLOAT64), path);
+        vebs_mesh_destroy(shape);
+    }
+    t->parts = xmalloc(t->n * sizeof *t->parts);
+    uint32_t count = 0;
+    check(vebs_labels_read(ctx, parts_path, t->parts, t->n, &count), parts_path);
+    if (count != t->n) {
+        fprintf(stderr, "%s: %s has %u labels for %u vertices\n", program_invocation_short_name, parts_path, count,
+                t->n);
+        exit(1);
+    }
+}
+
+static inline void free_template(template_set *t)
+{
+    ict_expressions_free(t->names, t->count);
+    free(t->shapes), free(t->parts);
+    vebs_mesh_destroy(t->rest);
+}
+
+/* The index of the expression `name` (exits when there is none). */
+static inline int shape_index(const template_set *t, const char *name)
+{
+    for (uint32_t s = 0; s < t->count; s++)
+        if (strcmp(t->names[s], name) == 0)
+            return (int)s;
+    fprintf(stderr, "%s: no shape %s\n", program_invocation_short_name, name);
+    exit(1);
+}
+
+/* A region of the paper's Table 3: its virtual edges (pairs of vertex indices). */
+typedef struct {
+    const char *name;
+    uint32_t count;
+    uint32_t *pairs;
+} region;
+
+static inline int in_nostrils(const double *q) { return fabs(q[0]) < 2 && q[1] > 0 && q[1] < 2.5 && q[2] > 9.5; }
+
+/* Regions of the paper's Table 3 from the (unthinned) virtual edges `pairs` of the target rest `x0`:
+ * eyes (eyelid skin, part 0, against eyeball, part 6), nose (skin against skin, both ends in the
+ * nostril box |x| < 2, 0 < y < 2.5, z > 9.5 cm), mouth-cheek (cheek skin, |x| > 2.5 cm, against the
+ * mouth socket, part 2). Each region's pairs are newly allocated. */
+static inline void make_regions(const template_set *t, const double *x0, const uint32_t *pairs, uint32_t count,
+                                region *regions)
+{
+    static const char *names[3] = {"eyes", "nose", "mouth-cheek"};
+    for (int r = 0; r < 3; r++) {
+        regions[r].name = names[r];
+        regions[r].count = 0;
+        regions[r].pairs = xmalloc(2 * (size_t)count * sizeof(uint32_t));
+    }
+    for (uint32_t e = 0; e < count; e++) {
+        uint32_t a = pairs[2 * e], b = pairs[2 * e + 1];
+        int32_t pa = t->parts[a], pb = t->parts[b];
+        int r = -1;
+        if ((pa == 0 && pb == 6) || (pa == 6 && pb == 0))
+            r = 0;
+        else if (pa == 0 && pb == 0 && in_nostrils(x0 + 3 * (size_t)a) && in_nostrils(x0 + 3 * (size_t)b))
+            r = 1;
+        else if ((pa == 0 && pb == 2 && fabs(x0[3 * (size_t)a]) > 2.5) || (pa == 2 && pb == 0 && fabs(x0[3 * (size_t)b]) > 2.5))
+            r = 2;
+        if (r >= 0) {
+            regions[r].pairs[2 * regions[r].count] = a;
+            regions[r].pairs[2 * regions[r].count + 1] = b;
+            regions[r].count++;
+        }
+    }
 }
 
 #endif

@@ -12,7 +12,6 @@
  * the sensitive regions; the paper's Table 3 gap change for eyes, nose and mouth-cheek.
  * Usage: bench_transfer [ICT_DIR [PARTS.txt]]  (or VEBS_ICT_DIR, VEBS_DATA_DIR/ict-facekit/parts.txt). */
 #include "bench_common.h"
-#include "ict_expressions.h"
 #include "vebs/vebs.h"
 
 #include <math.h>
@@ -43,55 +42,6 @@ static long vm_hwm_kb(void)
     if (f)
         fclose(f);
     return kb;
-}
-
-typedef struct {
-    uint32_t n, m, count;
-    char **names;    /* file names without .obj */
-    double *shapes;  /* count poses, 3n each */
-    vebs_mesh *rest; /* the template neutral */
-    int32_t *parts;
-} template_set;
-
-static void load_template(const char *ict, const char *parts_path, template_set *t)
-{
-    char path[4096];
-    snprintf(path, sizeof path, "%s/FaceXModel", ict);
-    t->names = ict_expressions_list(path, &t->count);
-    if (t->names == NULL) {
-        fprintf(stderr, "bench_transfer: cannot open %s\n", path);
-        exit(1);
-    }
-    snprintf(path, sizeof path, "%s/FaceXModel/generic_neutral_mesh.obj", ict);
-    check(vebs_obj_read(g_ctx, path, &t->rest), path);
-    int64_t n = 0, m = 0;
-    vebs_mesh_get_i64(t->rest, VEBS_MESH_VERTEX_COUNT, &n);
-    vebs_mesh_get_i64(t->rest, VEBS_MESH_TRIANGLE_COUNT, &m);
-    t->n = (uint32_t)n, t->m = (uint32_t)m;
-    t->shapes = xmalloc(3 * (size_t)t->n * t->count * sizeof(double));
-    for (uint32_t s = 0; s < t->count; s++) {
-        snprintf(path, sizeof path, "%s/FaceXModel/%s.obj", ict, t->names[s]);
-        vebs_mesh *shape;
-        check(vebs_obj_read(g_ctx, path, &shape), path);
-        check(vebs_mesh_copy_positions(shape, t->shapes + 3 * (size_t)t->n * s, t->n, 24, VEBS_TYPE_FLOAT64), path);
-        vebs_mesh_destroy(shape);
-    }
-    t->parts = xmalloc(t->n * sizeof *t->parts);
-    uint32_t count = 0;
-    check(vebs_labels_read(g_ctx, parts_path, t->parts, t->n, &count), parts_path);
-    if (count != t->n) {
-        fprintf(stderr, "bench_transfer: %s has %u labels for %u vertices\n", parts_path, count, t->n);
-        exit(1);
-    }
-}
-
-static int shape_index(const template_set *t, const char *name)
-{
-    for (uint32_t s = 0; s < t->count; s++)
-        if (strcmp(t->names[s], name) == 0)
-            return (int)s;
-    fprintf(stderr, "bench_transfer: no shape %s\n", name);
-    exit(1);
 }
 
 static double median(double *v, int n)
@@ -208,44 +158,6 @@ static void speed(const template_set *t, const char *target_name, const vebs_mes
 }
 
 /* ---- Part B ---------------------------------------------------------------------------------- */
-
-typedef struct {
-    const char *name;
-    uint32_t count;
-    uint32_t *pairs; /* region's virtual edges (unthinned set) */
-} region;
-
-static int in_nostrils(const double *q) { return fabs(q[0]) < 2 && q[1] > 0 && q[1] < 2.5 && q[2] > 9.5; }
-
-/* Regions of the paper's Table 3 from the unthinned virtual edges of the target rest: eyes (eyelid
- * skin against eyeball), nose (skin against skin inside the nostrils), mouth-cheek (cheek skin, |x| >
- * 2.5 cm, against the mouth socket). */
-static void make_regions(const template_set *t, const double *x0, const uint32_t *pairs, uint32_t count,
-                         region *regions)
-{
-    static const char *names[3] = {"eyes", "nose", "mouth-cheek"};
-    for (int r = 0; r < 3; r++) {
-        regions[r].name = names[r];
-        regions[r].count = 0;
-        regions[r].pairs = xmalloc(2 * (size_t)count * sizeof(uint32_t));
-    }
-    for (uint32_t e = 0; e < count; e++) {
-        uint32_t a = pairs[2 * e], b = pairs[2 * e + 1];
-        int32_t pa = t->parts[a], pb = t->parts[b];
-        int r = -1;
-        if ((pa == 0 && pb == 6) || (pa == 6 && pb == 0))
-            r = 0;
-        else if (pa == 0 && pb == 0 && in_nostrils(x0 + 3 * (size_t)a) && in_nostrils(x0 + 3 * (size_t)b))
-            r = 1;
-        else if ((pa == 0 && pb == 2 && fabs(x0[3 * (size_t)a]) > 2.5) || (pa == 2 && pb == 0 && fabs(x0[3 * (size_t)b]) > 2.5))
-            r = 2;
-        if (r >= 0) {
-            regions[r].pairs[2 * regions[r].count] = a;
-            regions[r].pairs[2 * regions[r].count + 1] = b;
-            regions[r].count++;
-        }
-    }
-}
 
 /* 10 x mean pose separation / mean rest separation over a region's pairs: the gap when the rest gap
  * is 10, as the paper's Table 3 reports it. */
@@ -440,21 +352,15 @@ static void results(const template_set *t, const char *target_name, const vebs_m
 
 int main(int argc, char **argv)
 {
-    const char *ict = argc > 1 ? argv[1] : getenv("VEBS_ICT_DIR");
+    const char *ict;
     char parts[4096];
-    if (argc > 2)
-        snprintf(parts, sizeof parts, "%s", argv[2]);
-    else
-        snprintf(parts, sizeof parts, "%s/ict-facekit/parts.txt", getenv("VEBS_DATA_DIR") ? getenv("VEBS_DATA_DIR") : ".");
-    if (ict == NULL) {
-        fprintf(stderr, "usage: bench_transfer ICT_DIR [PARTS.txt]  (or set VEBS_ICT_DIR and VEBS_DATA_DIR)\n");
+    if (!ict_arguments(argc, argv, &ict, parts, sizeof parts))
         return 2;
-    }
     check(vebs_context_create(&g_ctx), "context");
     check(vebs_context_set_i32(g_ctx, VEBS_CONTEXT_THREADS, 0), "threads");
     template_set t;
     double l0 = now();
-    load_template(ict, parts, &t);
+    load_template(g_ctx, ict, parts, &t);
     printf("loaded the ICT template: %u vertices, %u triangles, %u shapes in %.2f s\n", t.n, t.m, t.count, now() - l0);
     const char *targets[2] = {"thin_cheek_a", "identity_b"};
     vebs_mesh *meshes[2];
@@ -478,9 +384,7 @@ int main(int argc, char **argv)
         free(out[v]);
     for (int i = 0; i < 2; i++)
         vebs_mesh_destroy(meshes[i]);
-    ict_expressions_free(t.names, t.count);
-    free(t.shapes), free(t.parts);
-    vebs_mesh_destroy(t.rest);
+    free_template(&t);
     vebs_context_destroy(g_ctx);
     return 0;
 }
