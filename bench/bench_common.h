@@ -177,6 +177,36 @@ static inline int shape_index(const template_set *t, const char *name)
     exit(1);
 }
 
+#define THIN_EDGES 0.4 /* the CLI's default spacing, in mean target edge lengths */
+
+/* Virtual edges of `target` as the product detects them: tau_d from vebs_vedges_estimate_tau_d_auto and
+ * the other detection defaults (whole mesh), then thinned at `spacing` (mesh units; negative: THIN_EDGES
+ * x the mean edge length, the CLI's default; 0: not thinned). The unthinned set goes to `*all_pairs`
+ * (newly allocated, `*all_count` edges) when all_pairs is not NULL; tau_d, the spacing used and the
+ * detected count go to the other outputs. */
+static inline vebs_vedges *detect_vedges(vebs_context *ctx, const vebs_mesh *target, double spacing,
+                                         uint32_t **all_pairs, uint32_t *all_count, double *tau_d, double *thin,
+                                         int64_t *detected)
+{
+    vebs_vedges *ve;
+    double h;
+    check(vebs_vedges_estimate_tau_d_auto(target, tau_d), "tau_d");
+    check(vebs_mesh_get_f64(target, VEBS_MESH_MEAN_EDGE_LENGTH, &h), "mean edge");
+    *thin = spacing < 0 ? THIN_EDGES * h : spacing;
+    check(vebs_vedges_create(ctx, target, &ve), "vedges");
+    check(vebs_vedges_set_f64(ve, VEBS_VE_TAU_D, *tau_d), "tau_d");
+    check(vebs_vedges_detect(ve), "detection");
+    check(vebs_vedges_get_i64(ve, VEBS_VE_EDGE_COUNT, detected), "edge count");
+    if (all_pairs) {
+        *all_count = (uint32_t)*detected;
+        *all_pairs = xmalloc(2 * (size_t)*all_count * sizeof **all_pairs);
+        check(vebs_vedges_copy_pairs(ve, *all_pairs, *all_count), "pairs");
+    }
+    if (*thin > 0)
+        check(vebs_vedges_thin(ve, *thin), "thinning");
+    return ve;
+}
+
 /* A region of the paper's Table 3: its virtual edges (pairs of vertex indices). */
 typedef struct {
     const char *name;

@@ -20,7 +20,6 @@
 #include <string.h>
 #include <time.h>
 
-#define THIN_EDGES 0.4 /* the CLI's default spacing, in mean target edge lengths */
 #define UPPER_LIP 5533u
 #define LOWER_LIP 5517u
 #define SKIN_LAST 9408u
@@ -54,29 +53,6 @@ static double median(double *v, int n)
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-/* The product pipeline's virtual edges: automatic tau_d, detection, thinning at 0.4 h. The unthinned
- * set goes to `all_pairs` (for the regions of part B) when it is not NULL. */
-static vebs_vedges *default_vedges(const vebs_mesh *target, uint32_t **all_pairs, uint32_t *all_count,
-                                   double *tau_d, double *thin, int64_t *detected)
-{
-    vebs_vedges *ve;
-    double h;
-    check(vebs_vedges_estimate_tau_d_auto(target, tau_d), "tau_d");
-    check(vebs_mesh_get_f64(target, VEBS_MESH_MEAN_EDGE_LENGTH, &h), "mean edge");
-    *thin = THIN_EDGES * h;
-    check(vebs_vedges_create(g_ctx, target, &ve), "vedges");
-    check(vebs_vedges_set_f64(ve, VEBS_VE_TAU_D, *tau_d), "tau_d");
-    check(vebs_vedges_detect(ve), "detection");
-    check(vebs_vedges_get_i64(ve, VEBS_VE_EDGE_COUNT, detected), "edge count");
-    if (all_pairs) {
-        *all_count = (uint32_t)*detected;
-        *all_pairs = xmalloc(2 * (size_t)*all_count * sizeof **all_pairs);
-        check(vebs_vedges_copy_pairs(ve, *all_pairs, *all_count), "pairs");
-    }
-    check(vebs_vedges_thin(ve, *thin), "thinning");
-    return ve;
-}
-
 /* ---- Part A ---------------------------------------------------------------------------------- */
 
 static void speed(const template_set *t, const char *target_name, const vebs_mesh *target, double *out)
@@ -90,7 +66,7 @@ static void speed(const template_set *t, const char *target_name, const vebs_mes
     double w0 = now(), c0 = cpu_now();
     double tau_d, thin;
     int64_t detected, used, nonzeros;
-    vebs_vedges *ve = default_vedges(target, NULL, NULL, &tau_d, &thin, &detected);
+    vebs_vedges *ve = detect_vedges(g_ctx, target, -1, NULL, NULL, &tau_d, &thin, &detected);
     double w_detect = now() - w0;
     vebs_corr *corr;
     vebs_solver *solver;
@@ -206,7 +182,7 @@ static void results(const template_set *t, const char *target_name, const vebs_m
     double tau_d, thin;
     int64_t detected;
     uint32_t *all_pairs, all_count;
-    vebs_vedges *ve = default_vedges(target, &all_pairs, &all_count, &tau_d, &thin, &detected);
+    vebs_vedges *ve = detect_vedges(g_ctx, target, -1, &all_pairs, &all_count, &tau_d, &thin, &detected);
     vebs_corr *corr;
     vebs_solver *solver;
     check(vebs_corr_identity(g_ctx, t->rest, target, &corr), "corr");
