@@ -20,6 +20,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #define SKIN_LAST 9408u
@@ -339,7 +340,8 @@ static void print_score(const template_set *t, const char *label, int64_t edges,
 
 static void table_density(const template_set *t, const target *tg, penetration *pen, double *out)
 {
-    const double spacings[3] = {0, -1, 0.3}; /* none, 0.4 h (the product default), 0.3 cm */
+    /* none, 0.4 h (the product default), 0.3 cm; and 0.5 cm, whose count is the paper's second row's */
+    const double spacings[4] = {0, -1, 0.3, 0.5};
     printf("\n== Table 2: density, on %s (57 shapes; whole-head detection, tau_d auto %.4f cm, tau_f 2, k 3;"
            " load %.1f)\n",
            tg->name, tg->tau_d, load_average());
@@ -347,7 +349,7 @@ static void table_density(const template_set *t, const target *tg, penetration *
            tg->regions[2].count);
     printf("%-18s %7s %12s %22s %12s %18s %18s %16s\n", "spacing", "edges", "skin-socket", "whole set s [CPU]",
            "s a shape", "change gradient", "change close-rel", "new pairs (fail)");
-    for (int i = 0; i < 3; i++) {
+    for (int i = 0; i < 4; i++) {
         double w0 = now(), c0 = cpu_now(), tau_d, thin;
         int64_t detected, edges;
         vebs_vedges *ve = detect_vedges(g_ctx, tg->mesh, spacings[i], NULL, NULL, &tau_d, &thin, &detected);
@@ -654,6 +656,16 @@ typedef struct {
     double tetgen_wall;
 } tet_info;
 
+/* CPU seconds of the child processes waited for so far: TetGen runs outside this process, so its time is
+ * not in cpu_now(). */
+static double children_cpu(void)
+{
+    struct rusage u;
+    getrusage(RUSAGE_CHILDREN, &u);
+    return (double)u.ru_utime.tv_sec + 1e-6 * (double)u.ru_utime.tv_usec + (double)u.ru_stime.tv_sec +
+           1e-6 * (double)u.ru_stime.tv_usec;
+}
+
 static int run(const char *command)
 {
     int status = system(command);
@@ -777,7 +789,7 @@ static void table_volumetric(const template_set *t, const target *tg, penetratio
     vebs_vedges_destroy(ve);
 
     tet_info info;
-    w0 = now(), c0 = cpu_now();
+    w0 = now(), c0 = cpu_now() + children_cpu();
     uint32_t *pairs = tet_pairs(tg, dir, &info);
     if (pairs == NULL) {
         printf("(no volumetric result for %s; files left in %s)\n", tg->name, dir);
@@ -789,8 +801,8 @@ static void table_volumetric(const template_set *t, const target *tg, penetratio
     double w_built = now();
     solver = make_solver(t, tg, tet);
     double w_assembled = now();
-    solve_all(solver, t, VEBS_VE_MODE_GRADIENT, out);
-    double tet_wall = now() - w0, tet_cpu = cpu_now() - c0, w_solved = now() - w_assembled;
+    solve_all(solver, t, VEBS_VE_MODE_CLOSING_RELATIVE, out); /* timed in the same mode as the edges' */
+    double tet_wall = now() - w0, tet_cpu = cpu_now() + children_cpu() - c0, w_solved = now() - w_assembled;
     int64_t nonzeros;
     check(vebs_solver_get_i64(solver, VEBS_SOLVER_NONZERO_COUNT, &nonzeros), "nonzeros");
     printf("closed surface      welded component 0-%u: %u boundary loop(s) of %u vertices capped by a centroid fan"
@@ -803,18 +815,18 @@ static void table_volumetric(const template_set *t, const target *tg, penetratio
            " not a mesh vertex, or coincident ends) against %lld virtual edges; factor %lld nonzeros\n",
            info.faces, info.edges, info.pairs, info.dropped, (long long)ve_edges, (long long)nonzeros);
     printf("whole set, 57       virtual edges %.3f s [%.3f] = %.4f s a shape; tets %.3f s [%.3f] = %.4f s a shape"
-           " (tetgen+classify %.3f, assemble %.3f, solve %.3f): ratio %.1f\n",
+           " (tetgen+classify %.3f, assemble %.3f, solve %.3f): ratio %.1f wall, %.1f CPU (tetgen's included)\n",
            ve_wall, ve_cpu, ve_wall / t->count, tet_wall, tet_cpu, tet_wall / t->count, w_built - w0,
-           w_assembled - w_built, w_solved, tet_wall / ve_wall);
+           w_assembled - w_built, w_solved, tet_wall / ve_wall, tet_cpu / ve_cpu);
     printf("paper: about 200,000 tet faces for a 20,000-vertex face against < 1,000 virtual edges; 29.6 s against"
            " 10.4 s a blendshape\n");
     print_score_header();
-    score sc;
-    score_results(t, tg, pen, out, &sc);
-    print_score(t, "tets, gradient", info.pairs, &sc);
-    solve_all(solver, t, VEBS_VE_MODE_CLOSING_RELATIVE, out);
-    score_results(t, tg, pen, out, &sc);
-    print_score(t, "tets, closing-rel.", info.pairs, &sc);
+    score closing, gradient;
+    score_results(t, tg, pen, out, &closing);
+    solve_all(solver, t, VEBS_VE_MODE_GRADIENT, out);
+    score_results(t, tg, pen, out, &gradient);
+    print_score(t, "tets, gradient", info.pairs, &gradient);
+    print_score(t, "tets, closing-rel.", info.pairs, &closing);
     vebs_solver_destroy(solver);
     vebs_vedges_destroy(tet);
     char command[4200];
