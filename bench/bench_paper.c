@@ -10,7 +10,8 @@
  * Table 5 (volumetric baseline): the welded head surface closed, tetrahedralized by TetGen (the
  * `tetgen` program, run on files this program writes), the inside tets' edges fed to the solver as
  * host pairs; structure counts, time per blendshape against the virtual edges', Table 3's figures.
- * Skipped, and said so, when `tetgen` is not on the PATH.
+ * Skipped, and said so, when `tetgen` is not on the PATH. With BENCH_PAPER_KEEP set, TetGen's files
+ * (closed.smesh, kept.smesh and what TetGen wrote) stay in the /tmp/bench_paper.* folder it names.
  *
  * Usage: bench_paper [ICT_DIR [PARTS.txt]]  (or VEBS_ICT_DIR, VEBS_DATA_DIR/ict-facekit/parts.txt).
  * Times: wall seconds and, in brackets, CPU seconds of all threads, with the load average; the machine is
@@ -831,7 +832,10 @@ static void table_volumetric(const template_set *t, const target *tg, penetratio
     vebs_vedges_destroy(tet);
     char command[4200];
     snprintf(command, sizeof command, "rm -rf %s", dir); /* the folder mkdtemp made above */
-    run(command);
+    if (getenv("BENCH_PAPER_KEEP"))
+        printf("TetGen's files kept in %s (BENCH_PAPER_KEEP is set)\n", dir);
+    else
+        run(command);
 }
 
 int main(int argc, char **argv)
