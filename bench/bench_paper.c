@@ -101,11 +101,13 @@ static void penetration_free(penetration *p, uint32_t shapes)
 }
 
 /* Over the shapes: new pairs in all (`*fresh`), and shapes failing the product's goal (`*failing`: a new
- * pair where the source has none, or more pairs than the source where it has some: mouthClose). */
+ * pair where the source has none, or more pairs than the source where it has some: mouthClose), their
+ * names into `names` (`size` bytes). */
 static void penetration_score(penetration *p, const template_set *t, const double *results, uint64_t *fresh,
-                              int *failing)
+                              int *failing, char *names, size_t size)
 {
     *fresh = 0, *failing = 0;
+    names[0] = '\0';
     for (uint32_t s = 0; s < t->count; s++) {
         uint64_t all = skin_socket_pairs(p, results + 3 * (size_t)t->n * s), fresh_here = 0, j = 0;
         const uint32_t *src = p->source[s];
@@ -116,7 +118,11 @@ static void penetration_score(penetration *p, const template_set *t, const doubl
             fresh_here += !(j < p->source_count[s] && src[2 * j] == q[0] && src[2 * j + 1] == q[1]);
         }
         *fresh += fresh_here;
-        *failing += p->source_count[s] == 0 ? fresh_here > 0 : all > p->source_count[s];
+        if (p->source_count[s] == 0 ? fresh_here > 0 : all > p->source_count[s]) {
+            size_t used = strlen(names);
+            snprintf(names + used, size - used, "%s%s", *failing ? " " : "", t->names[s]);
+            ++*failing;
+        }
     }
 }
 
@@ -291,6 +297,7 @@ typedef struct {
     int worst_shape[REGIONS];
     uint64_t fresh; /* new skin / socket pairs over the shapes */
     int failing;
+    char failing_names[256];
 } score;
 
 static void score_results(const template_set *t, const target *tg, penetration *pen, const double *results,
@@ -308,7 +315,7 @@ static void score_results(const template_set *t, const target *tg, penetration *
                 out->worst[r] = c, out->worst_shape[r] = (int)s;
         }
     }
-    penetration_score(pen, t, results, &out->fresh, &out->failing);
+    penetration_score(pen, t, results, &out->fresh, &out->failing, out->failing_names, sizeof out->failing_names);
 }
 
 static void print_score_header(void)
@@ -333,8 +340,8 @@ static void print_score(const template_set *t, const char *label, int64_t edges,
         snprintf(cell, sizeof cell, "%5.2f (%5.2f %s)", sc->mean[r], sc->worst[r], t->names[sc->worst_shape[r]]);
         printf("  %-28s", cell);
     }
-    printf("  %5.2f %5.2f %5.2f    %6llu (%d)\n", sc->known[0], sc->known[1], sc->known[2],
-           (unsigned long long)sc->fresh, sc->failing);
+    printf("  %5.2f %5.2f %5.2f    %6llu (%d%s%s)\n", sc->known[0], sc->known[1], sc->known[2],
+           (unsigned long long)sc->fresh, sc->failing, sc->failing ? ": " : "", sc->failing_names);
 }
 
 /* ---- Table 2 ------------------------------------------------------------------------------------- */
@@ -372,8 +379,9 @@ static void table_density(const template_set *t, const target *tg, penetration *
         snprintf(gcell, sizeof gcell, "%.2f (worst %.2f)", gradient.mean[2], gradient.worst[2]);
         snprintf(ccell, sizeof ccell, "%.2f (worst %.2f)", closing.mean[2], closing.worst[2]);
         snprintf(pcell, sizeof pcell, "%llu (%d)", (unsigned long long)closing.fresh, closing.failing);
-        printf("%-18s %7lld %12llu %13.3f [%6.3f] %12.4f %18s %18s %16s\n", label, (long long)edges,
-               (unsigned long long)by_part[2], wall, cpu, wall / t->count, gcell, ccell, pcell);
+        printf("%-18s %7lld %12llu %13.3f [%6.3f] %12.4f %18s %18s %16s %s\n", label, (long long)edges,
+               (unsigned long long)by_part[2], wall, cpu, wall / t->count, gcell, ccell, pcell,
+               closing.failing_names);
         vebs_solver_destroy(solver);
         vebs_vedges_destroy(ve);
     }
@@ -653,7 +661,8 @@ static int ray_inside(const ray_grid *g, const surface *s, const double *q)
 }
 
 typedef struct {
-    uint32_t loops, loop_vertices, removed, nodes, steiner, hull_tets, tets, faces, edges, pairs, dropped;
+    uint32_t loops, loop_vertices, removed, nodes, steiner, hull_tets, tets, faces, edges, pairs;
+    uint32_t to_cap, to_steiner, coincident; /* edges not fed to the solver */
     double tetgen_wall;
 } tet_info;
 
@@ -758,9 +767,17 @@ static uint32_t *tet_pairs(const target *tg, const char *dir, tet_info *info)
             continue;
         info->edges++;
         uint32_t a = (uint32_t)(edges[i] >> 32), b = (uint32_t)edges[i];
-        const double *p = tg->x0 + 3 * (size_t)a, *q = tg->x0 + 3 * (size_t)b;
-        if (a > CLOSED_LAST || b > CLOSED_LAST || (p[0] == q[0] && p[1] == q[1] && p[2] == q[2])) {
-            info->dropped++;
+        const double *p = s.p + 3 * (size_t)a, *q = s.p + 3 * (size_t)(b < s.nv ? b : a);
+        if (b >= s.nv) { /* a < b: the larger end decides */
+            info->to_steiner++;
+            continue;
+        }
+        if (b > CLOSED_LAST) {
+            info->to_cap++;
+            continue;
+        }
+        if (p[0] == q[0] && p[1] == q[1] && p[2] == q[2]) {
+            info->coincident++;
             continue;
         }
         pairs[2 * info->pairs] = a, pairs[2 * info->pairs + 1] = b;
@@ -812,9 +829,11 @@ static void table_volumetric(const template_set *t, const target *tg, penetratio
     printf("tetgen -pYcQ        %u nodes (%u interior Steiner points), %u tets in the hull, %u inside; %.3f s"
            " for both tetgen runs\n",
            info.nodes, info.steiner, info.hull_tets, info.tets, info.tetgen_wall);
-    printf("structure           inside tets: %u faces, %u edges; %u edges fed as host pairs (%u dropped: an end"
-           " not a mesh vertex, or coincident ends) against %lld virtual edges; factor %lld nonzeros\n",
-           info.faces, info.edges, info.pairs, info.dropped, (long long)ve_edges, (long long)nonzeros);
+    printf("structure           inside tets: %u faces, %u edges; %u edges fed as host pairs against %lld virtual"
+           " edges (left out: %u to a cap centroid, %u to a Steiner point, %u with coincident ends); factor %lld"
+           " nonzeros\n",
+           info.faces, info.edges, info.pairs, (long long)ve_edges, info.to_cap, info.to_steiner, info.coincident,
+           (long long)nonzeros);
     printf("whole set, 57       virtual edges %.3f s [%.3f] = %.4f s a shape; tets %.3f s [%.3f] = %.4f s a shape"
            " (tetgen+classify %.3f, assemble %.3f, solve %.3f): ratio %.1f wall, %.1f CPU (tetgen's included)\n",
            ve_wall, ve_cpu, ve_wall / t->count, tet_wall, tet_cpu, tet_wall / t->count, w_built - w0,
