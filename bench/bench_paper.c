@@ -170,6 +170,7 @@ static double gap_change(const gap_region *g, const double *pose, const double *
 static void gap_region_build(const region *edges, const double *x0, const int32_t *parts, uint32_t n, double radius,
                              gap_region *g)
 {
+    /* The sensitive vertices in index order, and each one's partners through the region's edges (CSR). */
     int32_t *slot = xmalloc(n * sizeof *slot);
     for (uint32_t v = 0; v < n; v++)
         slot[v] = -1;
@@ -181,6 +182,20 @@ static void gap_region_build(const region *edges, const double *x0, const int32_
     for (uint32_t v = 0; v < n; v++)
         if (slot[v] == 0)
             slot[v] = (int32_t)g->count, g->vertex[g->count++] = v;
+    uint32_t *degree = calloc(g->count + 1, sizeof *degree), *partner = xmalloc(2 * (size_t)edges->count * sizeof *partner + 1);
+    for (uint32_t e = 0; e < 2 * edges->count; e++)
+        degree[slot[edges->pairs[e]] + 1]++;
+    for (uint32_t i = 0; i < g->count; i++)
+        degree[i + 1] += degree[i];
+    for (uint32_t e = 0; e < edges->count; e++)
+        for (int k = 0; k < 2; k++) {
+            uint32_t a = edges->pairs[2 * e + k], b = edges->pairs[2 * e + 1 - k];
+            partner[degree[slot[a]]++] = b;
+        }
+    for (uint32_t i = g->count; i > 0; i--) /* the fill moved each start to the next one's */
+        degree[i] = degree[i - 1];
+    degree[0] = 0;
+    /* C(r): the partners in r's part, then the ends of other parts within `radius` at rest. */
     size_t capacity = 64 * (size_t)g->count + 1, used = 0;
     g->first = xmalloc((g->count + 1) * sizeof *g->first);
     g->other = xmalloc(capacity * sizeof *g->other);
@@ -190,15 +205,14 @@ static void gap_region_build(const region *edges, const double *x0, const int32_
         g->first[i] = (uint32_t)used;
         for (uint32_t j = 0; j < g->count; j++) {
             uint32_t q = g->vertex[j];
+            const double *o = x0 + 3 * (size_t)q;
             int take = 0;
-            if (parts[q] != parts[r]) {
-                const double *o = x0 + 3 * (size_t)q;
+            if (parts[q] != parts[r])
                 take = (p[0] - o[0]) * (p[0] - o[0]) + (p[1] - o[1]) * (p[1] - o[1]) + (p[2] - o[2]) * (p[2] - o[2]) <
                        radius * radius;
-            } else
-                for (uint32_t e = 0; e < edges->count && !take; e++)
-                    take = (edges->pairs[2 * e] == r && edges->pairs[2 * e + 1] == q) ||
-                           (edges->pairs[2 * e] == q && edges->pairs[2 * e + 1] == r);
+            else
+                for (uint32_t c = degree[i]; c < degree[i + 1] && !take; c++)
+                    take = partner[c] == q;
             if (!take)
                 continue;
             if (used == capacity) {
@@ -217,7 +231,7 @@ static void gap_region_build(const region *edges, const double *x0, const int32_
     for (uint32_t i = 0; i < g->count; i++)
         mean += (g->rest[i] = gap_of(g, i, x0)) / g->count;
     g->scale = 10 / mean;
-    free(slot);
+    free(slot), free(degree), free(partner);
 }
 
 /* ---- Targets, solves, scores ------------------------------------------------------------------------ */
@@ -344,6 +358,35 @@ static void print_score(const template_set *t, const char *label, int64_t edges,
            (unsigned long long)sc->fresh, sc->failing, sc->failing ? ": " : "", sc->failing_names);
 }
 
+/* ---- Whole sets, timed ------------------------------------------------------------------------------ */
+
+#define RUNS 3 /* timings are the fastest of RUNS: on a shared machine the least disturbed run */
+
+typedef struct {
+    double wall, cpu; /* the whole set: from the target's rest to all its shapes */
+} timing;
+
+static void keep_fastest(timing *best, double wall, double cpu, int run)
+{
+    if (run == 0 || wall < best->wall)
+        best->wall = wall, best->cpu = cpu;
+}
+
+/* The product's whole set for a target: detection, thinning at `spacing` (detect_vedges), assembly and
+ * factorization, all shapes solved (closing-relative) into `out`. Returns the solver (its edges stay in
+ * *ve, the spacing used in *thin); the run's time goes to keep_fastest. */
+static vebs_solver *edges_whole_set(const template_set *t, const target *tg, double spacing, double *out,
+                                    vebs_vedges **ve, double *thin, timing *best, int run)
+{
+    double w0 = now(), c0 = cpu_now(), tau_d;
+    int64_t detected;
+    *ve = detect_vedges(g_ctx, tg->mesh, spacing, NULL, NULL, &tau_d, thin, &detected);
+    vebs_solver *solver = make_solver(t, tg, *ve);
+    solve_all(solver, t, VEBS_VE_MODE_CLOSING_RELATIVE, out);
+    keep_fastest(best, now() - w0, cpu_now() - c0, run);
+    return solver;
+}
+
 /* ---- Table 2 ------------------------------------------------------------------------------------- */
 
 static void table_density(const template_set *t, const target *tg, penetration *pen, double *out)
@@ -351,19 +394,23 @@ static void table_density(const template_set *t, const target *tg, penetration *
     /* none, 0.4 h (the product default), 0.3 cm; and 0.5 cm, whose count is the paper's second row's */
     const double spacings[4] = {0, -1, 0.3, 0.5};
     printf("\n== Table 2: density, on %s (57 shapes; whole-head detection, tau_d auto %.4f cm, tau_f 2, k 3;"
-           " load %.1f)\n",
-           tg->name, tg->tau_d, load_average());
+           " times: fastest of %d; load %.1f)\n",
+           tg->name, tg->tau_d, RUNS, load_average());
     printf("mouth-cheek shape change = mean |gap change| of its %u sensitive vertices, rest gap scaled to 10\n",
            tg->regions[2].count);
     printf("%-18s %7s %12s %22s %12s %18s %18s %16s\n", "spacing", "edges", "skin-socket", "whole set s [CPU]",
            "s a shape", "change gradient", "change close-rel", "new pairs (fail)");
     for (int i = 0; i < 4; i++) {
-        double w0 = now(), c0 = cpu_now(), tau_d, thin;
-        int64_t detected, edges;
-        vebs_vedges *ve = detect_vedges(g_ctx, tg->mesh, spacings[i], NULL, NULL, &tau_d, &thin, &detected);
-        vebs_solver *solver = make_solver(t, tg, ve);
-        solve_all(solver, t, VEBS_VE_MODE_CLOSING_RELATIVE, out);
-        double wall = now() - w0, cpu = cpu_now() - c0;
+        timing best = {0, 0};
+        double thin;
+        int64_t edges;
+        vebs_vedges *ve = NULL;
+        vebs_solver *solver = NULL;
+        for (int run = 0; run < RUNS; run++) {
+            vebs_solver_destroy(solver);
+            vebs_vedges_destroy(ve);
+            solver = edges_whole_set(t, tg, spacings[i], out, &ve, &thin, &best, run);
+        }
         uint64_t by_part[81];
         check(vebs_vedges_get_i64(ve, VEBS_VE_EDGE_COUNT, &edges), "count");
         check(vebs_vedges_count_by_label(ve, t->parts, t->n, 9, by_part), "by part");
@@ -380,7 +427,7 @@ static void table_density(const template_set *t, const target *tg, penetration *
         snprintf(ccell, sizeof ccell, "%.2f (worst %.2f)", closing.mean[2], closing.worst[2]);
         snprintf(pcell, sizeof pcell, "%llu (%d)", (unsigned long long)closing.fresh, closing.failing);
         printf("%-18s %7lld %12llu %13.3f [%6.3f] %12.4f %18s %18s %16s %s\n", label, (long long)edges,
-               (unsigned long long)by_part[2], wall, cpu, wall / t->count, gcell, ccell, pcell,
+               (unsigned long long)by_part[2], best.wall, best.cpu, best.wall / t->count, gcell, ccell, pcell,
                closing.failing_names);
         vebs_solver_destroy(solver);
         vebs_vedges_destroy(ve);
@@ -483,7 +530,10 @@ static int closed_surface(const vebs_mesh *mesh, const double *x0, surface *s)
     /* Trace the loops and cap each. */
     s->p = xmalloc(3 * (size_t)(n + n) * sizeof *s->p);
     memcpy(s->p, x0, 3 * (size_t)n * sizeof *s->p);
-    s->t = realloc(s->t, 3 * ((size_t)s->nt + n) * sizeof *s->t);
+    uint32_t *grown = realloc(s->t, 3 * ((size_t)s->nt + n) * sizeof *s->t); /* room for the caps */
+    if (grown == NULL)
+        exit(1);
+    s->t = grown;
     s->nv = n, s->loops = 0, s->loop_vertices = 0;
     for (uint32_t v0 = 0; ok && v0 < n; v0++) {
         if (next[v0] == UINT32_MAX)
@@ -787,6 +837,35 @@ static uint32_t *tet_pairs(const target *tg, const char *dir, tet_info *info)
     return pairs;
 }
 
+typedef struct {
+    double build, assemble, solve; /* wall seconds of the fastest run's steps */
+} tet_times;
+
+/* The volumetric whole set: tet_pairs (both TetGen runs, classification), the pairs as host edges,
+ * assembly and factorization, all shapes solved (closing-relative) into `out`. TetGen's CPU time is
+ * counted. Returns the solver, or NULL when TetGen failed. */
+static vebs_solver *tets_whole_set(const template_set *t, const target *tg, const char *dir, double *out,
+                                   tet_info *info, timing *best, tet_times *split, int run)
+{
+    double w0 = now(), c0 = cpu_now() + children_cpu();
+    uint32_t *pairs = tet_pairs(tg, dir, info);
+    if (pairs == NULL)
+        return NULL;
+    vebs_vedges *tet;
+    check(vebs_vedges_from_pairs(g_ctx, tg->mesh, pairs, info->pairs, &tet), "tet pairs");
+    free(pairs);
+    double w1 = now();
+    vebs_solver *solver = make_solver(t, tg, tet); /* copies the edges */
+    vebs_vedges_destroy(tet);
+    double w2 = now();
+    solve_all(solver, t, VEBS_VE_MODE_CLOSING_RELATIVE, out);
+    double w3 = now();
+    if (run == 0 || w3 - w0 < best->wall)
+        split->build = w1 - w0, split->assemble = w2 - w1, split->solve = w3 - w2;
+    keep_fastest(best, w3 - w0, cpu_now() + children_cpu() - c0, run);
+    return solver;
+}
+
 static void table_volumetric(const template_set *t, const target *tg, penetration *pen, double *out)
 {
     printf("\n== Table 5: volumetric baseline on %s (load %.1f)\n", tg->name, load_average());
@@ -795,32 +874,27 @@ static void table_volumetric(const template_set *t, const target *tg, penetratio
         perror("mkdtemp");
         return;
     }
-    /* The virtual edges' whole set first, then the tets', back to back: their ratio is the figure. */
-    double w0 = now(), c0 = cpu_now(), tau_d, thin;
-    int64_t detected, ve_edges;
-    vebs_vedges *ve = detect_vedges(g_ctx, tg->mesh, -1, NULL, NULL, &tau_d, &thin, &detected);
-    vebs_solver *solver = make_solver(t, tg, ve);
-    solve_all(solver, t, VEBS_VE_MODE_CLOSING_RELATIVE, out);
-    double ve_wall = now() - w0, ve_cpu = cpu_now() - c0;
-    check(vebs_vedges_get_i64(ve, VEBS_VE_EDGE_COUNT, &ve_edges), "count");
-    vebs_solver_destroy(solver);
-    vebs_vedges_destroy(ve);
-
+    /* The virtual edges' whole set, then the tets', back to back, RUNS times: the ratio of the fastest
+     * runs is the figure. Both solve in the same mode (closing-relative). */
+    timing edges_best = {0, 0}, tets_best = {0, 0};
+    tet_times split = {0, 0, 0};
     tet_info info;
-    w0 = now(), c0 = cpu_now() + children_cpu();
-    uint32_t *pairs = tet_pairs(tg, dir, &info);
-    if (pairs == NULL) {
-        printf("(no volumetric result for %s; files left in %s)\n", tg->name, dir);
-        return;
+    int64_t ve_edges;
+    vebs_solver *solver = NULL;
+    for (int run = 0; run < RUNS; run++) {
+        vebs_vedges *ve;
+        double thin;
+        vebs_solver_destroy(solver);
+        solver = edges_whole_set(t, tg, -1, out, &ve, &thin, &edges_best, run);
+        check(vebs_vedges_get_i64(ve, VEBS_VE_EDGE_COUNT, &ve_edges), "count");
+        vebs_solver_destroy(solver);
+        vebs_vedges_destroy(ve);
+        solver = tets_whole_set(t, tg, dir, out, &info, &tets_best, &split, run);
+        if (solver == NULL) {
+            printf("(no volumetric result for %s; files left in %s)\n", tg->name, dir);
+            return;
+        }
     }
-    vebs_vedges *tet;
-    check(vebs_vedges_from_pairs(g_ctx, tg->mesh, pairs, info.pairs, &tet), "tet pairs");
-    free(pairs);
-    double w_built = now();
-    solver = make_solver(t, tg, tet);
-    double w_assembled = now();
-    solve_all(solver, t, VEBS_VE_MODE_CLOSING_RELATIVE, out); /* timed in the same mode as the edges' */
-    double tet_wall = now() - w0, tet_cpu = cpu_now() + children_cpu() - c0, w_solved = now() - w_assembled;
     int64_t nonzeros;
     check(vebs_solver_get_i64(solver, VEBS_SOLVER_NONZERO_COUNT, &nonzeros), "nonzeros");
     printf("closed surface      welded component 0-%u: %u boundary loop(s) of %u vertices capped by a centroid fan"
@@ -834,10 +908,12 @@ static void table_volumetric(const template_set *t, const target *tg, penetratio
            " nonzeros\n",
            info.faces, info.edges, info.pairs, (long long)ve_edges, info.to_cap, info.to_steiner, info.coincident,
            (long long)nonzeros);
-    printf("whole set, 57       virtual edges %.3f s [%.3f] = %.4f s a shape; tets %.3f s [%.3f] = %.4f s a shape"
-           " (tetgen+classify %.3f, assemble %.3f, solve %.3f): ratio %.1f wall, %.1f CPU (tetgen's included)\n",
-           ve_wall, ve_cpu, ve_wall / t->count, tet_wall, tet_cpu, tet_wall / t->count, w_built - w0,
-           w_assembled - w_built, w_solved, tet_wall / ve_wall, tet_cpu / ve_cpu);
+    printf("whole set, 57       fastest of %d: virtual edges %.3f s [%.3f] = %.4f s a shape; tets %.3f s [%.3f] ="
+           " %.4f s a shape (tetgen+classify %.3f, assemble %.3f, solve %.3f): ratio %.1f wall, %.1f CPU (tetgen's"
+           " included)\n",
+           RUNS, edges_best.wall, edges_best.cpu, edges_best.wall / t->count, tets_best.wall, tets_best.cpu,
+           tets_best.wall / t->count, split.build, split.assemble, split.solve, tets_best.wall / edges_best.wall,
+           tets_best.cpu / edges_best.cpu);
     printf("paper: about 200,000 tet faces for a 20,000-vertex face against < 1,000 virtual edges; 29.6 s against"
            " 10.4 s a blendshape\n");
     print_score_header();
@@ -848,7 +924,6 @@ static void table_volumetric(const template_set *t, const target *tg, penetratio
     print_score(t, "tets, gradient", info.pairs, &gradient);
     print_score(t, "tets, closing-rel.", info.pairs, &closing);
     vebs_solver_destroy(solver);
-    vebs_vedges_destroy(tet);
     char command[4200];
     snprintf(command, sizeof command, "rm -rf %s", dir); /* the folder mkdtemp made above */
     if (getenv("BENCH_PAPER_KEEP"))
