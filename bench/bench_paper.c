@@ -2,8 +2,9 @@
  * template's 57 expressions onto targets/thin_cheek_a.obj and targets/identity_b.obj.
  *
  * Table 2 (density): on thin_cheek_a, virtual edges unthinned and thinned at two spacings (0.4 x the mean
- * edge length, the product default, and 0.3 cm): edge count, time to generate the whole set (detect +
- * thin + assemble + solve all 57), and the mouth-cheek region's shape change.
+ * edge length, the product default, and 0.3 cm) and at 0.5 cm (about the paper's second count): edge
+ * count, time to generate the whole set (detect + thin + assemble + solve all 57), and the mouth-cheek
+ * region's shape change.
  * Table 3 (deformation error by region): eyes, nose, mouth-cheek, for plain transfer and each
  * virtual-edge mode, on both targets, mean and worst shape; the same measure against the ICT known
  * answer (target neutral + template offsets); new skin / mouth-socket intersecting pairs.
@@ -14,8 +15,8 @@
  * (closed.smesh, kept.smesh and what TetGen wrote) stay in the /tmp/bench_paper.* folder it names.
  *
  * Usage: bench_paper [ICT_DIR [PARTS.txt]]  (or VEBS_ICT_DIR, VEBS_DATA_DIR/ict-facekit/parts.txt).
- * Times: wall seconds and, in brackets, CPU seconds of all threads, with the load average; the machine is
- * shared, so compare ratios taken in the same run. */
+ * Times: wall seconds and, in brackets, CPU seconds of all threads, with the load average, the fastest of
+ * RUNS; the machine is shared, so compare ratios taken in the same run. */
 #include "bench_common.h"
 
 #include <stdio.h>
