@@ -498,8 +498,8 @@ static int closed_surface(const vebs_mesh *mesh, const double *x0, surface *s)
         if (all[3 * i] <= CLOSED_LAST && all[3 * i + 1] <= CLOSED_LAST && all[3 * i + 2] <= CLOSED_LAST)
             memcpy(s->t + 3 * (size_t)s->nt++, all + 3 * i, 12);
     free(all);
-    /* Undirected edges as keys (min << 32 | max) with the direction in the low bit's place kept aside:
-     * an edge used by one triangle is a boundary edge, directed a -> b as in that triangle. */
+    /* Undirected edges as keys (min << 32 | max), sorted: an edge used by one triangle only is a boundary
+     * edge, directed a -> b as in that triangle (next[a] = b). */
     uint64_t *keys = xmalloc(3 * (size_t)s->nt * sizeof *keys);
     for (uint32_t f = 0; f < s->nt; f++)
         for (int k = 0; k < 3; k++) {
@@ -744,8 +744,10 @@ static uint32_t *tet_pairs(const target *tg, const char *dir, tet_info *info)
 {
     surface s;
     memset(info, 0, sizeof *info);
-    if (!closed_surface(tg->mesh, tg->x0, &s))
+    if (!closed_surface(tg->mesh, tg->x0, &s)) {
+        free(s.p), free(s.t);
         return NULL;
+    }
     info->loops = s.loops, info->loop_vertices = s.loop_vertices;
     char path[4096], command[8192];
     uint8_t *skip = calloc(s.nt, 1);
