@@ -12,7 +12,6 @@
  * the sensitive regions; the paper's Table 3 gap change for eyes, nose and mouth-cheek.
  * Usage: bench_transfer [ICT_DIR [PARTS.txt]]  (or VEBS_ICT_DIR, VEBS_DATA_DIR/ict-facekit/parts.txt). */
 #include "bench_common.h"
-#include "ict_expressions.h"
 #include "vebs/vebs.h"
 
 #include <math.h>
@@ -21,7 +20,6 @@
 #include <string.h>
 #include <time.h>
 
-#define THIN_EDGES 0.4 /* the CLI's default spacing, in mean target edge lengths */
 #define UPPER_LIP 5533u
 #define LOWER_LIP 5517u
 #define SKIN_LAST 9408u
@@ -45,55 +43,6 @@ static long vm_hwm_kb(void)
     return kb;
 }
 
-typedef struct {
-    uint32_t n, m, count;
-    char **names;    /* file names without .obj */
-    double *shapes;  /* count poses, 3n each */
-    vebs_mesh *rest; /* the template neutral */
-    int32_t *parts;
-} template_set;
-
-static void load_template(const char *ict, const char *parts_path, template_set *t)
-{
-    char path[4096];
-    snprintf(path, sizeof path, "%s/FaceXModel", ict);
-    t->names = ict_expressions_list(path, &t->count);
-    if (t->names == NULL) {
-        fprintf(stderr, "bench_transfer: cannot open %s\n", path);
-        exit(1);
-    }
-    snprintf(path, sizeof path, "%s/FaceXModel/generic_neutral_mesh.obj", ict);
-    check(vebs_obj_read(g_ctx, path, &t->rest), path);
-    int64_t n = 0, m = 0;
-    vebs_mesh_get_i64(t->rest, VEBS_MESH_VERTEX_COUNT, &n);
-    vebs_mesh_get_i64(t->rest, VEBS_MESH_TRIANGLE_COUNT, &m);
-    t->n = (uint32_t)n, t->m = (uint32_t)m;
-    t->shapes = xmalloc(3 * (size_t)t->n * t->count * sizeof(double));
-    for (uint32_t s = 0; s < t->count; s++) {
-        snprintf(path, sizeof path, "%s/FaceXModel/%s.obj", ict, t->names[s]);
-        vebs_mesh *shape;
-        check(vebs_obj_read(g_ctx, path, &shape), path);
-        check(vebs_mesh_copy_positions(shape, t->shapes + 3 * (size_t)t->n * s, t->n, 24, VEBS_TYPE_FLOAT64), path);
-        vebs_mesh_destroy(shape);
-    }
-    t->parts = xmalloc(t->n * sizeof *t->parts);
-    uint32_t count = 0;
-    check(vebs_labels_read(g_ctx, parts_path, t->parts, t->n, &count), parts_path);
-    if (count != t->n) {
-        fprintf(stderr, "bench_transfer: %s has %u labels for %u vertices\n", parts_path, count, t->n);
-        exit(1);
-    }
-}
-
-static int shape_index(const template_set *t, const char *name)
-{
-    for (uint32_t s = 0; s < t->count; s++)
-        if (strcmp(t->names[s], name) == 0)
-            return (int)s;
-    fprintf(stderr, "bench_transfer: no shape %s\n", name);
-    exit(1);
-}
-
 static double median(double *v, int n)
 {
     for (int i = 1; i < n; i++)
@@ -102,29 +51,6 @@ static double median(double *v, int n)
             v[j] = v[j - 1], v[j - 1] = x;
         }
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-/* The product pipeline's virtual edges: automatic tau_d, detection, thinning at 0.4 h. The unthinned
- * set goes to `all_pairs` (for the regions of part B) when it is not NULL. */
-static vebs_vedges *default_vedges(const vebs_mesh *target, uint32_t **all_pairs, uint32_t *all_count,
-                                   double *tau_d, double *thin, int64_t *detected)
-{
-    vebs_vedges *ve;
-    double h;
-    check(vebs_vedges_estimate_tau_d_auto(target, tau_d), "tau_d");
-    check(vebs_mesh_get_f64(target, VEBS_MESH_MEAN_EDGE_LENGTH, &h), "mean edge");
-    *thin = THIN_EDGES * h;
-    check(vebs_vedges_create(g_ctx, target, &ve), "vedges");
-    check(vebs_vedges_set_f64(ve, VEBS_VE_TAU_D, *tau_d), "tau_d");
-    check(vebs_vedges_detect(ve), "detection");
-    check(vebs_vedges_get_i64(ve, VEBS_VE_EDGE_COUNT, detected), "edge count");
-    if (all_pairs) {
-        *all_count = (uint32_t)*detected;
-        *all_pairs = xmalloc(2 * (size_t)*all_count * sizeof **all_pairs);
-        check(vebs_vedges_copy_pairs(ve, *all_pairs, *all_count), "pairs");
-    }
-    check(vebs_vedges_thin(ve, *thin), "thinning");
-    return ve;
 }
 
 /* ---- Part A ---------------------------------------------------------------------------------- */
@@ -140,7 +66,7 @@ static void speed(const template_set *t, const char *target_name, const vebs_mes
     double w0 = now(), c0 = cpu_now();
     double tau_d, thin;
     int64_t detected, used, nonzeros;
-    vebs_vedges *ve = default_vedges(target, NULL, NULL, &tau_d, &thin, &detected);
+    vebs_vedges *ve = detect_vedges(g_ctx, target, -1, NULL, NULL, &tau_d, &thin, &detected);
     double w_detect = now() - w0;
     vebs_corr *corr;
     vebs_solver *solver;
@@ -209,44 +135,6 @@ static void speed(const template_set *t, const char *target_name, const vebs_mes
 
 /* ---- Part B ---------------------------------------------------------------------------------- */
 
-typedef struct {
-    const char *name;
-    uint32_t count;
-    uint32_t *pairs; /* region's virtual edges (unthinned set) */
-} region;
-
-static int in_nostrils(const double *q) { return fabs(q[0]) < 2 && q[1] > 0 && q[1] < 2.5 && q[2] > 9.5; }
-
-/* Regions of the paper's Table 3 from the unthinned virtual edges of the target rest: eyes (eyelid
- * skin against eyeball), nose (skin against skin inside the nostrils), mouth-cheek (cheek skin, |x| >
- * 2.5 cm, against the mouth socket). */
-static void make_regions(const template_set *t, const double *x0, const uint32_t *pairs, uint32_t count,
-                         region *regions)
-{
-    static const char *names[3] = {"eyes", "nose", "mouth-cheek"};
-    for (int r = 0; r < 3; r++) {
-        regions[r].name = names[r];
-        regions[r].count = 0;
-        regions[r].pairs = xmalloc(2 * (size_t)count * sizeof(uint32_t));
-    }
-    for (uint32_t e = 0; e < count; e++) {
-        uint32_t a = pairs[2 * e], b = pairs[2 * e + 1];
-        int32_t pa = t->parts[a], pb = t->parts[b];
-        int r = -1;
-        if ((pa == 0 && pb == 6) || (pa == 6 && pb == 0))
-            r = 0;
-        else if (pa == 0 && pb == 0 && in_nostrils(x0 + 3 * (size_t)a) && in_nostrils(x0 + 3 * (size_t)b))
-            r = 1;
-        else if ((pa == 0 && pb == 2 && fabs(x0[3 * (size_t)a]) > 2.5) || (pa == 2 && pb == 0 && fabs(x0[3 * (size_t)b]) > 2.5))
-            r = 2;
-        if (r >= 0) {
-            regions[r].pairs[2 * regions[r].count] = a;
-            regions[r].pairs[2 * regions[r].count + 1] = b;
-            regions[r].count++;
-        }
-    }
-}
-
 /* 10 x mean pose separation / mean rest separation over a region's pairs: the gap when the rest gap
  * is 10, as the paper's Table 3 reports it. */
 static double scaled_gap(const region *g, const double *rest, const double *pose, uint32_t n)
@@ -294,7 +182,7 @@ static void results(const template_set *t, const char *target_name, const vebs_m
     double tau_d, thin;
     int64_t detected;
     uint32_t *all_pairs, all_count;
-    vebs_vedges *ve = default_vedges(target, &all_pairs, &all_count, &tau_d, &thin, &detected);
+    vebs_vedges *ve = detect_vedges(g_ctx, target, -1, &all_pairs, &all_count, &tau_d, &thin, &detected);
     vebs_corr *corr;
     vebs_solver *solver;
     check(vebs_corr_identity(g_ctx, t->rest, target, &corr), "corr");
@@ -440,21 +328,15 @@ static void results(const template_set *t, const char *target_name, const vebs_m
 
 int main(int argc, char **argv)
 {
-    const char *ict = argc > 1 ? argv[1] : getenv("VEBS_ICT_DIR");
+    const char *ict;
     char parts[4096];
-    if (argc > 2)
-        snprintf(parts, sizeof parts, "%s", argv[2]);
-    else
-        snprintf(parts, sizeof parts, "%s/ict-facekit/parts.txt", getenv("VEBS_DATA_DIR") ? getenv("VEBS_DATA_DIR") : ".");
-    if (ict == NULL) {
-        fprintf(stderr, "usage: bench_transfer ICT_DIR [PARTS.txt]  (or set VEBS_ICT_DIR and VEBS_DATA_DIR)\n");
+    if (!ict_arguments(argc, argv, &ict, parts, sizeof parts))
         return 2;
-    }
     check(vebs_context_create(&g_ctx), "context");
     check(vebs_context_set_i32(g_ctx, VEBS_CONTEXT_THREADS, 0), "threads");
     template_set t;
     double l0 = now();
-    load_template(ict, parts, &t);
+    load_template(g_ctx, ict, parts, &t);
     printf("loaded the ICT template: %u vertices, %u triangles, %u shapes in %.2f s\n", t.n, t.m, t.count, now() - l0);
     const char *targets[2] = {"thin_cheek_a", "identity_b"};
     vebs_mesh *meshes[2];
@@ -478,9 +360,7 @@ int main(int argc, char **argv)
         free(out[v]);
     for (int i = 0; i < 2; i++)
         vebs_mesh_destroy(meshes[i]);
-    ict_expressions_free(t.names, t.count);
-    free(t.shapes), free(t.parts);
-    vebs_mesh_destroy(t.rest);
+    free_template(&t);
     vebs_context_destroy(g_ctx);
     return 0;
 }
