@@ -1,6 +1,6 @@
-/* The transfer solver's internals, shared by assembly.c (the normal equations: matrix once, right-hand
- * side per shape) and solver.c (the handle, its settings, and the solves). docs/energy.md states the
- * energy; the comments in assembly.c derive each term. */
+/* The transfer solver's internals, shared by assembly.c (the normal equations' matrix, once), rhs.c
+ * (their right-hand side, per shape) and solver.c (the handle, its settings, and the solves).
+ * docs/energy.md states the energy; the comments in assembly.c derive each term. */
 #ifndef VEBS_SOLVER_H
 #define VEBS_SOLVER_H
 
