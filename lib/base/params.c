@@ -23,8 +23,8 @@ const vebs__param *vebs__param_check(const vebs__param_table *table, int32_t key
         *status = vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "%s_set_%s: no %s parameter with key %d", table->call,
                              type_suffix(type), type_word(type), key);
     else if (p->type != type)
-        *status = vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "key %d is an %s parameter: use %s_set_%s", key,
-                             p->type == VEBS__PARAM_F64 ? "real" : "integer", table->call, type_suffix(p->type));
+        *status = vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "key %d is %s parameter: use %s_set_%s", key,
+                             p->type == VEBS__PARAM_F64 ? "a real" : "an integer", table->call, type_suffix(p->type));
     else if (!isfinite(value))
         *status = vebs__fail(VEBS_ERROR_NON_FINITE, "%s must be finite", p->name);
     else if (value >= p->min && value <= p->max)
