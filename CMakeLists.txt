@@ -103,6 +103,7 @@ configure_file(python/_location.py.in ${CMAKE_CURRENT_BINARY_DIR}/python/_locati
 install(DIRECTORY python/vebs DESTINATION ${VEBS_PYTHON_DIR} COMPONENT python
         FILES_MATCHING PATTERN "*.py" PATTERN "__pycache__" EXCLUDE)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/python/_location.py DESTINATION ${VEBS_PYTHON_DIR}/vebs COMPONENT python)
+add_subdirectory(blender)  # the Blender add-on, installed beside the package (docs/blender.md)
 include(cmake/packaging.cmake)
 
 if(VEBS_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
