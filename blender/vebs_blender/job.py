@@ -110,23 +110,39 @@ class Job:
                 self._next_step()
                 out, info = g.solve(self.shapes, batch=True)
                 report = dict(g.report, shapes=info["shapes"])
+                report["seconds"] = dict(g.report["seconds"], **info["seconds"])
                 if compare:
-                    self._next_step()
-                    plain_options = dict(options, ve=False)
-                    common.pop("markers", None)
-                    with vebs.Generator(source, target, corr=g.corr, **common, **plain_options) as p:
-                        self._next_step()
-                        plain, plain_info = p.solve(self.shapes, batch=True)
-                    report["plain_shapes"] = plain_info["shapes"]
+                    report["plain_shapes"] = self._plain(vebs, ctx, source, target, g.corr, options, report["seconds"])
         if self.cancel_event.is_set():
             raise Cancelled()
         back = None if self.to_frame is None else np.linalg.inv(self.to_frame)
         self.results = {name: (a if back is None else similarity.apply(back, a)).astype(np.float32)
                         for name, a in out.items()}
-        report["seconds"] = dict(report["seconds"], total=time.perf_counter() - t0)
+        report["seconds"]["total"] = time.perf_counter() - t0
         report["pairs"] = self._pair_summary(report)
         self.report = report
         self._step, self.fraction = self._steps, 0.0
+
+    def _plain(self, vebs, ctx, source, target, corr, options, seconds):
+        """Plain transfer (no virtual edges) of the same shapes for the report: per shape, the new skin /
+        mouth-socket pairs of its result against the target's rest pose (the source's were counted
+        with virtual edges already)."""
+        self._next_step()
+        t = time.perf_counter()
+        with vebs.Generator(source, target, corr=corr, ctx=ctx, **dict(options, ve=False)) as p:
+            seconds["plain_assemble"] = time.perf_counter() - t
+            self._next_step()
+            plain, info = p.solve(self.shapes, batch=True)
+            seconds["plain_solve"] = info["seconds"]["solve"]
+            t = time.perf_counter()
+            rows = {}
+            p_, q_ = vebs.pipeline.PART_PAIRS[SKIN_MOUTH]
+            with vebs.Intersector(target, self.labels, ctx) as isect:
+                for name, pose in plain.items():
+                    isect.update(pose)
+                    rows[name] = {"new_pairs": {SKIN_MOUTH: {"result": isect.count(p_, q_, only_new=True)}}}
+            seconds["plain_measure"] = time.perf_counter() - t
+        return rows
 
     @staticmethod
     def _pair_summary(report):

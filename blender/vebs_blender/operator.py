@@ -101,7 +101,7 @@ class VEBS_OT_generate_blendshapes(bpy.types.Operator):
         if obj is None:
             raise ValueError("there is no object named %r (the %s)" % (name, role))
         if obj.type != "MESH":
-            raise ValueError("the %s %r is a %s object, not a mesh" % (role, name, obj.type.lower()))
+            raise ValueError("the %s %r is not a mesh (its type is %s)" % (role, name, obj.type))
         return obj
 
     def _prepare(self):
@@ -167,13 +167,16 @@ class VEBS_OT_generate_blendshapes(bpy.types.Operator):
             p, q = dest["rest"], source["rest"]
         else:
             p, q = dest["rest"][markers[:, 1]], source["rest"][markers[:, 0]]
+        if similarity.is_similarity(mt) and similarity.is_similarity(mg):
+            return similarity.umeyama(p, q)  # = the world fit, mapped into the local spaces (similarity.py)
         s = similarity.umeyama(similarity.apply(mg, p), similarity.apply(mt, q))
         return np.linalg.inv(mt) @ s @ mg
 
     # -- finishing: results written on the main thread -----------------------------------------------------
     def _finish(self, context, job):
         LAST.clear()
-        LAST.update(cancelled=job.cancelled, error=job.error, report=job.report, progress_calls=job.progress_calls)
+        LAST.update(cancelled=job.cancelled, error=job.error, report=job.report, progress_calls=job.progress_calls,
+                    to_frame=job.to_frame)
         if job.cancelled:
             LAST["message"] = "libvebs: cancelled; %r is unchanged" % job.target_name
             self.report({"WARNING"}, LAST["message"])

@@ -6,7 +6,11 @@ a rotation and a translation: removing that similarity puts the target's mesh in
 frame unchanged), and any other difference is refused. With `align="VERTICES"` the similarity is
 estimated from the meshes themselves: the weighted least-squares fit of the target's world points onto
 the template's (Umeyama 1991), from every vertex when both share a topology, else from the marker
-pairs. These move to the library's own alignment call when it lands.
+pairs. When both world matrices are similarities that fit equals the fit of the local points (a
+similarity applied to both point sets only rescales the fit's error), so it is computed on the local
+points: the solve then sees the same numbers however the objects are turned, scaled or moved, which
+matters because virtual-edge detection is a threshold decision (a 1e-13 change of the input can add
+or drop an edge). These move to the library's own alignment call when it lands.
 """
 import numpy as np
 
@@ -64,6 +68,15 @@ def similarity_parts(matrix, tolerance=1e-5):
                              "(relative scales %s): apply the scale (Object > Apply > Scale) or use Align: vertices"
                              % ", ".join("%.6g" % v for v in sv / sv[0]))
     return float(sv.mean()), u @ vt, m[:3, 3].copy()
+
+
+def is_similarity(matrix, tolerance=1e-5):
+    """Whether the 4x4 `matrix` is a similarity with det > 0 (to `tolerance`)."""
+    try:
+        similarity_parts(matrix, tolerance)
+    except AlignmentError:
+        return False
+    return True
 
 
 def apply(matrix, points):
