@@ -2,6 +2,8 @@
 
     blender -b --factory-startup --python-exit-code 1 --python check_addon.py -- ZIP demo
     blender -b --factory-startup --python-exit-code 1 --python check_addon.py -- ZIP ict ICT_DIR PARTS
+    blender ... -- ZIP nolib            (VEBS_LIBRARY naming no file: the add-on says so)
+    blender ... -- - installed PREFIX   (the add-on folder cmake --install wrote, linked into the add-ons)
 
 installs the zip through Preferences (bpy.ops.preferences.addon_install, into BLENDER_USER_SCRIPTS),
 enables it, builds the template and target as Blender objects with shape keys, and runs
@@ -17,14 +19,35 @@ import numpy as np
 args = sys.argv[sys.argv.index("--") + 1:]
 zip_path, mode = args[0], args[1]
 
-bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
+if mode != "installed":  # "installed": the folder cmake --install wrote is linked into the add-on folder
+    bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
 bpy.ops.preferences.addon_enable(module="vebs_blender")
 import vebs_blender  # noqa: E402  (the module the add-on system just imported)
 from vebs_blender import blendio, operator  # noqa: E402
 
 vebs = vebs_blender._library.load()
+if mode == "nolib":
+    message = vebs_blender._library.error()
+    assert vebs is None and "libvebs could not be loaded" in message and "VEBS_LIBRARY" in message, message
+    print("ok: without libvebs the add-on says:", message)
+    obj = bpy.data.objects.new("a", bpy.data.meshes.new("a"))
+    try:
+        bpy.ops.vebs.generate_blendshapes(template="a", target="a")
+    except RuntimeError as e:
+        assert "libvebs could not be loaded" in str(e), e
+        print("ok: and the operator reports it")
+    else:
+        raise AssertionError("the operator ran without libvebs")
+    print("check_addon nolib: all checks passed")
+    raise SystemExit(0)
 assert vebs is not None, vebs_blender._library.error()
 print("add-on", vebs_blender.__file__, "uses", vebs.__file__, "and", vebs._native.lib._name)
+if mode == "installed":
+    prefix = args[2]
+    assert os.path.realpath(vebs.__file__).startswith(prefix), "not the installed vebs: %s" % vebs.__file__
+    assert os.path.realpath(vebs._native.lib._name).startswith(prefix), "not the installed libvebs"
+    print("check_addon installed: the linked add-on loads the installed vebs and libvebs")
+    raise SystemExit(0)
 if "PYTHONPATH" not in os.environ:
     assert vebs.__file__.startswith(os.path.dirname(vebs_blender.__file__)), "not the bundled vebs"
 
