@@ -273,6 +273,41 @@ def ict(ict_dir, parts_path):
     shift = max(float(np.abs(a[k].astype(np.float64) - ref[k]).max()) for k in chosen) / diag
     print("align VERTICES vs TRANSFORMS on thin_cheek_a (the heads are fitted, %.3g of the diagonal apart)" % shift)
 
+    # Another topology: remeshed_c (the face alone, 8,448 vertices) through its 68 markers, from the
+    # marker file and from vebs_marker_<name> vertex groups, the template cut to the face.
+    remeshed = vebs.Mesh.load_obj(os.path.join(ict_dir, "targets", "remeshed_c.obj"))
+    other = mesh_object("remeshed_c", remeshed.positions, *remeshed.polygons)
+    set_parts(other, vebs.read_labels(os.path.join(ict_dir, "targets", "remeshed_c.parts.txt")))
+    marker_file = os.path.join(ict_dir, "targets", "remeshed_c.markers.txt")
+    few = "jawOpen mouthPucker"
+    refused("another topology needs markers", template="ict_template", target="remeshed_c", include=few)
+    generate(template="ict_template", target="remeshed_c", include=few, markers_file=marker_file,
+             source_vertices="0-14061")
+    print("markers:", operator.LAST["message"])
+    few_names = ["jawOpen", "mouthPucker"]
+    rest, poly = float32_inputs(template)
+    orest, opoly = float32_inputs(other)
+    ref_m, _ = vebs.generate_blendshapes(vebs.Mesh.from_polygons(rest, poly["sizes"], poly["indices"]),
+                                         {k: blendio.shape_keys(template, k)[k] for k in few_names},
+                                         vebs.Mesh.from_polygons(orest, opoly["sizes"], opoly["indices"]),
+                                         markers=marker_file, source_ranges=[(0, 14061)], batch=True)
+    odiag = np.linalg.norm(orest.max(0) - orest.min(0))
+    dev = max_deviation(other, ref_m, odiag)
+    check(dev <= 1e-6, "markers from a file onto remeshed_c: the library's keys within %.3g of the bbox diagonal" % dev)
+    from_file = keys_of(other)
+    pairs = vebs.read_markers(marker_file)
+    for k, (a, b) in enumerate(pairs.tolist()):
+        template.vertex_groups.new(name="vebs_marker_%02d" % k).add([a], 1.0, "REPLACE")
+        other.vertex_groups.new(name="vebs_marker_%02d" % k).add([b], 1.0, "REPLACE")
+    for kb in list(other.data.shape_keys.key_blocks)[1:]:
+        other.shape_key_remove(kb)
+    generate(template="ict_template", target="remeshed_c", include=few, source_vertices="0-14061")
+    from_groups = keys_of(other)
+    check(all(np.array_equal(from_file[k], from_groups[k]) for k in few_names),
+          "markers as vebs_marker_<name> vertex groups: the same keys as from the file")
+    other.vertex_groups.remove(other.vertex_groups["vebs_marker_00"])
+    refused("on one object only", template="ict_template", target="remeshed_c", include=few)
+
 
 if mode == "demo":
     demo()

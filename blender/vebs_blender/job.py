@@ -98,7 +98,7 @@ class Job:
         if self.to_frame is not None:
             rest = similarity.apply(self.to_frame, rest)
         self.solve_rest = rest
-        options = {k: o[k] for k in ("ve", "ve_mode", "alpha", "eps", "tau_d", "thin") if k in o}
+        options = {k: o[k] for k in ("ve", "ve_mode", "alpha", "eps", "tau_d", "thin", "source_ranges") if k in o}
         with vebs.Context(threads=o.get("threads", 0), progress=self._progress) as ctx, \
                 self._mesh(vebs, ctx, self.template, self.template["rest"]) as source, \
                 self._mesh(vebs, ctx, self.target, rest) as target:
@@ -112,7 +112,9 @@ class Job:
                 report = dict(g.report, shapes=info["shapes"])
                 report["seconds"] = dict(g.report["seconds"], **info["seconds"])
                 if compare:
-                    report["plain_shapes"] = self._plain(vebs, ctx, source, target, g.corr, options, report["seconds"])
+                    # the marker fit again only when the template is cut (the plain run cuts its own copy)
+                    corr = dict(markers=self.markers) if options.get("source_ranges") else dict(corr=g.corr)
+                    report["plain_shapes"] = self._plain(vebs, ctx, source, target, corr, options, report["seconds"])
         if self.cancel_event.is_set():
             raise Cancelled()
         back = None if self.to_frame is None else np.linalg.inv(self.to_frame)
@@ -123,13 +125,13 @@ class Job:
         self.report = report
         self._step, self.fraction = self._steps, 0.0
 
-    def _plain(self, vebs, ctx, source, target, corr, options, seconds):
+    def _plain(self, vebs, ctx, source, target, corr, options, seconds):  # corr: {"corr": ...} or {"markers": ...}
         """Plain transfer (no virtual edges) of the same shapes for the report: per shape, the new skin /
         mouth-socket pairs of its result against the target's rest pose (the source's were counted
         with virtual edges already)."""
         self._next_step()
         t = time.perf_counter()
-        with vebs.Generator(source, target, corr=corr, ctx=ctx, **dict(options, ve=False)) as p:
+        with vebs.Generator(source, target, ctx=ctx, **corr, **dict(options, ve=False)) as p:
             seconds["plain_assemble"] = time.perf_counter() - t
             self._next_step()
             plain, info = p.solve(self.shapes, batch=True)

@@ -55,6 +55,10 @@ def option_properties():
                                          description="Marker pairs 'template_vertex target_vertex' a line, for a "
                                                      "target of another topology (else vebs_marker_<name> "
                                                      "vertex groups on both objects)"),
+        "source_vertices": P.StringProperty(name="Template vertices", default="",
+                                            description="Cut the template to inclusive vertex ranges, e.g. "
+                                                        "0-14061 for ICT-FaceKit's face (as vebs transfer "
+                                                        "--source-vertices; markers keep the uncut numbering)"),
         "show_edges": P.BoolProperty(name="Show virtual edges", default=False,
                                      description="Add an edges-only object with the virtual edges on the target"),
     }
@@ -146,7 +150,11 @@ class VEBS_OT_generate_blendshapes(bpy.types.Operator):
         source_labels = blendio.part_labels(template)
         if labels is None and source_labels is not None and same:
             labels = source_labels
-        options = {"ve": self.use_virtual_edges, "ve_mode": self.mode.lower(), "alpha": self.alpha,
+        ranges = _ranges(self.source_vertices, len(source["rest"]))
+        if ranges is not None and markers is None:
+            raise ValueError("template vertices %r cut the template: that needs markers (a target of another "
+                             "topology)" % self.source_vertices)
+        options = {"ve": self.use_virtual_edges, "source_ranges": ranges, "ve_mode": self.mode.lower(), "alpha": self.alpha,
                    "eps": self.eps, "tau_d": self.tau_d or None, "thin": None if self.thin < 0 else self.thin,
                    "threads": self.threads}
         job = jobs.Job(vebs, source, shapes, dest, to_frame=to_frame, markers=markers, labels=labels,
@@ -302,7 +310,7 @@ class VEBS_PT_panel(bpy.types.Panel):
         sub.active = settings.use_virtual_edges
         for name in ("mode", "alpha", "tau_d", "thin", "show_edges"):
             sub.prop(settings, name)
-        for name in ("eps", "include", "exclude", "existing", "align", "markers_file"):
+        for name in ("eps", "include", "exclude", "existing", "align", "markers_file", "source_vertices"):
             col.prop(settings, name)
         row = layout.row()
         row.enabled = settings.template is not None and settings.target is not None
@@ -314,6 +322,23 @@ class VEBS_PT_panel(bpy.types.Panel):
         if settings.last_report:
             for line in _wrap(settings.last_report, 40):
                 layout.label(text=line)
+
+
+def _ranges(text, count):
+    """Inclusive vertex ranges "a-b, c-d" (or single vertices) as [(a, b), ...]; None for empty text."""
+    if not text.strip():
+        return None
+    out = []
+    for part in text.replace(" ", "").split(","):
+        a, _, b = part.partition("-")
+        if not a.isdigit() or not (b or a).isdigit():
+            raise ValueError("template vertices: %r is not a range like 0-14061" % part)
+        first, last = int(a), int(b or a)
+        if first > last or last >= count:
+            raise ValueError("template vertices: %d-%d is not a range within the template's %d vertices"
+                             % (first, last, count))
+        out.append((first, last))
+    return out
 
 
 def _wrap(text, width):
