@@ -4,7 +4,8 @@
 # results, refusals and cancellation leaving the target as it was (blender/tests/check_addon.py demo);
 # with the ICT data, the 57 expressions onto thin_cheek_a, timed, and a scaled and turned target;
 # without libvebs, the message; and the folder cmake --install writes beside the Python package,
-# linked into Blender's add-on folder, loading the installed package and library without VEBS_LIBRARY.
+# linked into Blender's add-on folder, loading the installed package and library without VEBS_LIBRARY;
+# under Xvfb, the interactive path: the worker thread and modal handler, Esc, one undo step.
 # Skipped (77) without blender, except in CI (CI=true), where .ci/setup installs it.
 set -euo pipefail
 src=$1 build=$2
@@ -40,6 +41,21 @@ else
 fi
 python3 -c 'import ctypes.util, sys; sys.exit(ctypes.util.find_library("vebs") is not None)' &&
   VEBS_LIBRARY=$work/no/libvebs.so.1 run nolib "$zip" nolib
+# The interactive path (worker thread, modal handler, progress bar, Esc, undo) needs a window: Blender
+# under Xvfb, with simulated events (blender/tests/check_modal.py).
+if command -v xvfb-run > /dev/null; then
+  mkdir -p "$work/modal/scripts" "$work/modal/config"
+  if ! env -u PYTHONPATH BLENDER_USER_SCRIPTS="$work/modal/scripts" BLENDER_USER_CONFIG="$work/modal/config" \
+       timeout 600 xvfb-run -a -s "-screen 0 1280x800x24" blender --factory-startup --enable-event-simulate \
+       --python "$src/blender/tests/check_modal.py" -- "$zip" > "$work/modal.log" 2>&1; then
+    echo "check_blender: modal failed:"; grep -v '^Warning: \|^Info: ' "$work/modal.log" | tail -n 40; exit 1
+  fi
+  grep '^ok: \|^check_modal' "$work/modal.log"
+elif [ "${CI:-}" = true ]; then
+  echo "check_blender: xvfb-run is not installed (.ci/setup installs xvfb)"; exit 1
+else
+  echo "check_blender: xvfb-run not installed (apt-get install xvfb): the interactive part is skipped"
+fi
 # The installed add-on: the python and runtime components into a prefix, the folder linked into the add-ons.
 for c in runtime python; do cmake --install "$build" --component $c --prefix "$work/prefix" > /dev/null; done
 addon=$work/prefix/lib/python3/dist-packages/vebs_blender
