@@ -167,6 +167,13 @@ def demo():
     mirrored.scale = (-1, 1, 1)
     bpy.context.view_layer.update()
     refused("mirrored", template="template", target="mirrored")
+    linked = bpy.data.objects.new("linked", target.data)
+    bpy.context.scene.collection.objects.link(linked)
+    refused("share one mesh", template="linked", target="target")
+    bpy.context.view_layer.objects.active = mirrored
+    bpy.ops.object.mode_set(mode="EDIT")
+    refused("is in Edit Mode", template="template", target="mirrored")
+    bpy.ops.object.mode_set(mode="OBJECT")
     check(all(o.data.shape_keys is None for o in (target, small, mirrored)), "refused runs left the targets without keys")
 
     # Cancel at the first progress call: the target stays as it was.

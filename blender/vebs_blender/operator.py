@@ -116,6 +116,13 @@ class VEBS_OT_generate_blendshapes(bpy.types.Operator):
         template, target = self._object("template", self.template), self._object("target", self.target)
         if template == target:
             raise ValueError("the template and the target are the same object %r" % template.name)
+        if template.data == target.data:
+            raise ValueError("the template %r and the target %r share one mesh (a linked duplicate): give the "
+                             "target its own mesh (Object > Relations > Make Single User)" % (template.name, target.name))
+        for obj in (template, target):
+            if obj.mode == "EDIT":
+                raise ValueError("%r is in Edit Mode, whose changes Blender has not written to the mesh yet: "
+                                 "leave Edit Mode first" % obj.name)
         if template.data.shape_keys is None or len(template.data.shape_keys.key_blocks) < 2:
             raise ValueError("the template %r has no shape keys to transfer: give it a basis (its neutral) and "
                              "one shape key per expression" % template.name)
