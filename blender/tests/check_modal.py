@@ -8,6 +8,7 @@ demo head's keys equal the library's; one Ctrl+Z removes them all (one undo step
 while the solve runs cancels it and leaves the target as it was. Exits 0 when every check passed."""
 import os
 import sys
+import time
 import traceback
 
 import bpy
@@ -106,6 +107,11 @@ def undo():
 
 
 def run_and_escape():
+    # Slow every progress call down (here, not in the add-on) so that the solve is still running when
+    # the simulated Esc arrives, however fast the machine.
+    from vebs_blender import job
+    plain = job.Job._progress
+    job.Job._progress = lambda self, stage, fraction: (time.sleep(0.05), plain(self, stage, fraction))[1]
     start()
     win = bpy.context.window_manager.windows[0]
     win.event_simulate(type="ESC", value="PRESS")

@@ -93,7 +93,7 @@ class Job:
         t0 = time.perf_counter()
         o = self.options
         compare = o.get("ve", True) and self.labels is not None
-        self._steps = 4 if compare else 2
+        self._steps = 2
         rest = self.target["rest"]
         if self.to_frame is not None:
             rest = similarity.apply(self.to_frame, rest)
@@ -108,13 +108,21 @@ class Job:
             with vebs.Generator(source, target, **common, **options) as g:
                 self.vedge_pairs = g.vedges.pairs if g.vedges is not None else None
                 self._next_step()
-                out, info = g.solve(self.shapes, batch=True)
-                report = dict(g.report, shapes=info["shapes"])
-                report["seconds"] = dict(g.report["seconds"], **info["seconds"])
-                if compare:
+                plain = None
+                if compare:  # on a second thread, beside the solves and counts with virtual edges
                     # the marker fit again only when the template is cut (the plain run cuts its own copy)
                     corr = dict(markers=self.markers) if options.get("source_ranges") else dict(corr=g.corr)
-                    report["plain_shapes"] = self._plain(vebs, ctx, source, target, corr, options, report["seconds"])
+                    plain = _Thread(self._plain, vebs, source, target, corr, options)
+                try:
+                    out, info = g.solve(self.shapes, batch=True)
+                finally:
+                    if plain is not None:
+                        plain.join()
+                report = dict(g.report, shapes=info["shapes"])
+                report["seconds"] = dict(g.report["seconds"], **info["seconds"])
+                if plain is not None:
+                    report["plain_shapes"], plain_seconds = plain.result()
+                    report["seconds"].update(plain_seconds)
         if self.cancel_event.is_set():
             raise Cancelled()
         back = None if self.to_frame is None else np.linalg.inv(self.to_frame)
@@ -125,15 +133,23 @@ class Job:
         self.report = report
         self._step, self.fraction = self._steps, 0.0
 
-    def _plain(self, vebs, ctx, source, target, corr, options, seconds):  # corr: {"corr": ...} or {"markers": ...}
-        """Plain transfer (no virtual edges) of the same shapes for the report: per shape, the new skin /
-        mouth-socket pairs of its result against the target's rest pose (the source's were counted
-        with virtual edges already)."""
-        self._next_step()
+    def _cancel_only(self, stage, fraction):
+        """The progress hook of the plain run: it counts toward VEBS_BLENDER_CANCEL_AT and cancels with
+        the rest, but leaves the progress bar to the run with virtual edges."""
+        self.progress_calls += 1
+        if self.cancel_at and self.progress_calls >= self.cancel_at:
+            self.cancel_event.set()
+        return self.cancel_event.is_set()
+
+    def _plain(self, vebs, source, target, corr, options):  # corr: {"corr": ...} or {"markers": ...}
+        """Plain transfer (no virtual edges) of the same shapes for the report, in a context of its
+        own: per shape, the new skin / mouth-socket pairs of its result against the target's rest pose
+        (the template's were counted with virtual edges already). Returns (rows, seconds)."""
+        seconds = {}
         t = time.perf_counter()
-        with vebs.Generator(source, target, ctx=ctx, **corr, **dict(options, ve=False)) as p:
+        with vebs.Context(threads=self.options.get("threads", 0), progress=self._cancel_only) as ctx, \
+                vebs.Generator(source, target, ctx=ctx, **corr, **dict(options, ve=False)) as p:
             seconds["plain_assemble"] = time.perf_counter() - t
-            self._next_step()
             plain, info = p.solve(self.shapes, batch=True)
             seconds["plain_solve"] = info["seconds"]["solve"]
             t = time.perf_counter()
@@ -144,7 +160,7 @@ class Job:
                     isect.update(pose)
                     rows[name] = {"new_pairs": {SKIN_MOUTH: {"result": isect.count(p_, q_, only_new=True)}}}
             seconds["plain_measure"] = time.perf_counter() - t
-        return rows
+        return rows, seconds
 
     @staticmethod
     def _pair_summary(report):
@@ -170,3 +186,28 @@ class Job:
                 r["new_pairs"][SKIN_MOUTH]["result"] for k, r in plain.items()
                 if rows[k]["new_pairs"][SKIN_MOUTH].get("source", 1) == 0)
         return summary
+
+
+class _Thread:
+    """fn(*args) on a thread of its own; result() joins it and returns its value or raises its exception."""
+
+    def __init__(self, fn, *args):
+        self._value = self._error = None
+
+        def body():
+            try:
+                self._value = fn(*args)
+            except BaseException as e:  # handed to the caller of result()
+                self._error = e
+
+        self._thread = threading.Thread(target=body, name="vebs-plain", daemon=True)
+        self._thread.start()
+
+    def join(self):
+        self._thread.join()
+
+    def result(self):
+        self.join()
+        if self._error is not None:
+            raise self._error
+        return self._value
