@@ -12,6 +12,7 @@ inputs. A failed check raises (Blender then exits 1)."""
 import os
 import sys
 import time
+import types
 
 import bpy
 import numpy as np
@@ -143,6 +144,31 @@ def max_deviation(obj, ref, diag, matrix=None):
     return worst / diag
 
 
+class _Layout:
+    """Stands in for bpy.types.UILayout: records prop() and operator() calls."""
+
+    def __init__(self, calls=None):
+        self.calls = [] if calls is None else calls
+        self.active = self.enabled = self.alert = True
+
+    def prop(self, data, name, **kw):
+        getattr(data, name)  # an AttributeError for an option the settings lack
+        self.calls.append(("prop", name))
+
+    def operator(self, idname, **kw):
+        props = types.SimpleNamespace()
+        self.calls.append(("operator", props))
+        return props
+
+    def label(self, **kw):
+        self.calls.append(("label", kw.get("text")))
+
+    def box(self):
+        return _Layout(self.calls)
+
+    column = row = box
+
+
 def demo():
     t = vebs.demo.template()
     sizes = np.full(t.triangle_count, 3, dtype=np.uint32)
@@ -198,6 +224,18 @@ def demo():
     edges = bpy.data.objects[target.name + ".vebs_edges"]
     check(len(edges.data.edges) == operator.LAST["report"]["virtual_edges"] > 0 and len(edges.data.polygons) == 0,
           "the virtual edges shown as an edges-only object (%d edges)" % len(edges.data.edges))
+
+    # The sidebar panel's draw() against a recording layout (headless Blender draws no UI): every
+    # option it shows exists on the settings, and the button carries them all to the operator.
+    settings = bpy.context.scene.vebs_settings
+    settings.template, settings.target, settings.alpha = template, target, 2.5
+    layout = _Layout()
+    operator.VEBS_PT_panel.draw(types.SimpleNamespace(layout=layout), bpy.context)
+    shown = {name for kind, name in layout.calls if kind == "prop"}
+    button = next(v for kind, v in layout.calls if kind == "operator")
+    check(shown >= set(operator.OPTION_NAMES) - {"use_virtual_edges"} | {"template", "target"}
+          and button.template == "template" and button.target == "target" and button.alpha == 2.5,
+          "the panel shows every option and passes them to the operator")
 
     # Keep or replace existing keys; include / exclude patterns.
     kb = target.data.shape_keys.key_blocks[names[0]]

@@ -42,7 +42,7 @@ class Job:
         self.stage, self.fraction = "", 0.0
         self._step, self._steps = 0, 1
         self.results, self.report, self.error, self.cancelled = None, None, None, False
-        self.vedge_pairs, self.solve_rest = None, None
+        self.vedge_pairs = None
         self.done = threading.Event()
 
     # -- progress -------------------------------------------------------------------------------------
@@ -97,7 +97,6 @@ class Job:
         rest = self.target["rest"]
         if self.to_frame is not None:
             rest = similarity.apply(self.to_frame, rest)
-        self.solve_rest = rest
         options = {k: o[k] for k in ("ve", "ve_mode", "alpha", "eps", "tau_d", "thin", "source_ranges") if k in o}
         with vebs.Context(threads=o.get("threads", 0), progress=self._progress) as ctx, \
                 self._mesh(vebs, ctx, self.template, self.template["rest"]) as source, \

@@ -17,7 +17,10 @@ ALIGN = [("TRANSFORMS", "Transforms", "The objects' world matrices place the tar
          ("VERTICES", "Vertices", "Fit the target onto the template in world space by a similarity "
           "estimated from all vertices (same topology) or the markers (weighted Umeyama)")]
 
-#: The last run, for scripts and tests: {"message", "report", "keys", "kept", "cancelled", "error"}.
+#: The last run, for scripts and tests: "message" (what the info area said), "error", "cancelled",
+#: "keys" and "kept" (names written and left as they were), "report" (vebs.Generator's report with
+#: "pairs", the skin / mouth-socket summary), "progress_calls", "to_frame" (target local -> template
+#: local, None for the identity).
 LAST = {}
 
 
@@ -166,7 +169,7 @@ class VEBS_OT_generate_blendshapes(bpy.types.Operator):
                    "threads": self.threads}
         job = jobs.Job(vebs, source, shapes, dest, to_frame=to_frame, markers=markers, labels=labels,
                        source_labels=source_labels, options=options)
-        job.template_name, job.target_name = template.name, target.name
+        job.target_name = target.name
         job.target_vertices = len(dest["rest"])
         return job
 
