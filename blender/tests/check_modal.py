@@ -37,17 +37,6 @@ def view3d():
     return dict(window=win, area=area, region=region)
 
 
-def keys_of(obj):
-    out = {}
-    if obj.data.shape_keys is None:
-        return out
-    for kb in obj.data.shape_keys.key_blocks:
-        a = np.empty(len(obj.data.vertices) * 3, dtype=np.float32)
-        kb.data.foreach_get("co", a)
-        out[kb.name] = a.reshape(-1, 3)
-    return out
-
-
 def build():
     bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
     bpy.ops.preferences.addon_enable(module="vebs_blender")
@@ -94,7 +83,7 @@ def compare():
     src = vebs.Mesh.from_polygons(rest, poly["sizes"], poly["indices"])
     dst = vebs.Mesh.from_polygons(trest, poly["sizes"], poly["indices"])
     ref, _ = vebs.generate_blendshapes(src, blendio.shape_keys(template), dst, batch=True, thin=0)
-    got = keys_of(target)
+    got = blendio.shape_keys(target)
     diag = np.linalg.norm(trest.max(0) - trest.min(0))
     dev = max(float(np.abs(got[k].astype(np.float64) - r).max()) for k, r in ref.items()) / diag
     check(dev <= 1e-6, "modal run: keys equal the library's within %.3g of the bbox diagonal" % dev)
