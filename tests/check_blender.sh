@@ -31,7 +31,21 @@ run() { # run NAME ARGS...: one headless Blender session with its own user folde
 import sys, zipfile
 names = set(zipfile.ZipFile(sys.argv[1]).namelist())
 need = {"vebs_blender/__init__.py", "vebs_blender/blender_manifest.toml", "vebs_blender/vebs/_native.py"}
-sys.exit("the zip lacks %s" % ", ".join(sorted(need - names)) if need - names else 0)
+if need - names:
+    sys.exit("the zip lacks %s" % ", ".join(sorted(need - names)))
+# The 4.2+ manifest and the 3.x/4.x bl_info agree, and the manifest has the fields Blender requires.
+import ast, tomllib
+z = zipfile.ZipFile(sys.argv[1])
+manifest = tomllib.loads(z.read("vebs_blender/blender_manifest.toml").decode())
+missing = {"schema_version", "id", "version", "name", "tagline", "maintainer", "type", "blender_version_min",
+           "license"} - set(manifest)
+tree = ast.parse(z.read("vebs_blender/__init__.py").decode())
+bl_info = next(ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign)
+               and getattr(n.targets[0], "id", "") == "bl_info")
+if missing or manifest["id"] != "vebs_blender" or manifest["type"] != "add-on" \
+        or manifest["version"] != ".".join(map(str, bl_info["version"])) or manifest["name"] != bl_info["name"]:
+    sys.exit("blender_manifest.toml: missing %s, or it disagrees with bl_info %s" % (sorted(missing), bl_info))
+print("zip: the add-on, its vebs copy, a manifest that agrees with bl_info (version %s)" % manifest["version"])
 PY
 run demo "$zip" demo
 if [ -n "${VEBS_ICT_DIR:-}" ]; then

@@ -237,6 +237,14 @@ def demo():
           and button.template == "template" and button.target == "target" and button.alpha == 2.5,
           "the panel shows every option and passes them to the operator")
 
+    # Parts as vertex groups vebs_part_<name> / vebs_part_<number> instead of the attribute.
+    grouped = copy_object(untouched, "grouped")
+    labels = vebs.demo.labels()
+    for part in np.unique(labels).tolist():
+        name = "vebs_part_" + ("skin" if part == 0 else str(part))
+        grouped.vertex_groups.new(name=name).add(np.flatnonzero(labels == part).tolist(), 1.0, "REPLACE")
+    check(np.array_equal(blendio.part_labels(grouped), labels), "part labels from vebs_part_<name|number> groups")
+
     # Keep or replace existing keys; include / exclude patterns.
     kb = target.data.shape_keys.key_blocks[names[0]]
     marked = np.zeros(len(target.data.vertices) * 3, dtype=np.float32)
