@@ -73,7 +73,8 @@ fi
 # The installed add-on: the python and runtime components into a prefix, the folder linked into the add-ons.
 for c in runtime python; do cmake --install "$build" --component $c --prefix "$work/prefix" > /dev/null; done
 addon=$work/prefix/lib/python3/dist-packages/vebs_blender
-[ -f "$addon/__init__.py" ] && [ -f "$addon/blender_manifest.toml" ] || { echo "cmake --install did not install the add-on"; exit 1; }
+[ -f "$addon/__init__.py" ] && [ -f "$addon/blender_manifest.toml" ] ||
+  { echo "cmake --install did not install the add-on"; exit 1; }
 mkdir -p "$work/installed/scripts/addons"
 ln -s "$addon" "$work/installed/scripts/addons/vebs_blender"
 env -u VEBS_LIBRARY bash -c "$(declare -f run); work='$work' check='$check' run installed - installed '$work/prefix'"

@@ -200,7 +200,8 @@ def demo():
     bpy.ops.object.mode_set(mode="EDIT")
     refused("is in Edit Mode", template="template", target="mirrored")
     bpy.ops.object.mode_set(mode="OBJECT")
-    check(all(o.data.shape_keys is None for o in (target, small, mirrored)), "refused runs left the targets without keys")
+    check(all(o.data.shape_keys is None for o in (target, small, mirrored)),
+          "refused runs left the targets without keys")
 
     # Cancel at the first progress call: the target stays as it was.
     os.environ["VEBS_BLENDER_CANCEL_AT"] = "1"
@@ -257,6 +258,14 @@ def demo():
     check(max_deviation(target, {names[0]: ref[names[0]]}, diag) <= 1e-6, "REPLACE overwrites it")
     generate(template="template", target="untouched", exclude=",".join(names[1:]))
     check(set(keys_of(untouched)) == {"Basis", names[0]}, "exclude patterns")
+    basis = target.data.shape_keys.reference_key
+    before = keys_of(target)["Basis"].copy()
+    target.shape_key_remove(target.data.shape_keys.key_blocks[names[2]])
+    basis.name = names[2]
+    generate(template="template", target="target", include=names[2])
+    check(operator.LAST["kept"] == [names[2]] and np.array_equal(keys_of(target)[names[2]], before),
+          "a template key named like the target's basis leaves the basis as it is")
+    basis.name = "Basis"
 
     # Cancel with keys present: every key stays bit for bit.
     before = keys_of(target)

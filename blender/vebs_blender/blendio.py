@@ -127,15 +127,16 @@ def marker_groups(template, target):
 
 def write_shape_keys(obj, results, replace=True):
     """Writes one shape key per result (name -> (n, 3) float32, local space): adds a basis first when
-    the object has no keys; a key of the same name is overwritten when `replace`, else left as it is.
-    Returns (written names, kept names)."""
+    the object has no keys; a key of the same name is overwritten when `replace`, else left as it is
+    (the basis itself always is). Returns (written names, kept names)."""
     if obj.data.shape_keys is None:
         obj.shape_key_add(name="Basis", from_mix=False)
-    blocks = obj.data.shape_keys.key_blocks
+    keys = obj.data.shape_keys
+    blocks = keys.key_blocks
     written, kept = [], []
     for name, positions in results.items():
         kb = blocks.get(name)
-        if kb is not None and not replace:
+        if kb is not None and (not replace or kb == keys.reference_key):
             kept.append(name)
             continue
         if kb is None:

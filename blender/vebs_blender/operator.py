@@ -121,7 +121,8 @@ class VEBS_OT_generate_blendshapes(bpy.types.Operator):
             raise ValueError("the template and the target are the same object %r" % template.name)
         if template.data == target.data:
             raise ValueError("the template %r and the target %r share one mesh (a linked duplicate): give the "
-                             "target its own mesh (Object > Relations > Make Single User)" % (template.name, target.name))
+                             "target its own mesh (Object > Relations > Make Single User)"
+                             % (template.name, target.name))
         for obj in (template, target):
             if obj.mode == "EDIT":
                 raise ValueError("%r is in Edit Mode, whose changes Blender has not written to the mesh yet: "
@@ -164,9 +165,9 @@ class VEBS_OT_generate_blendshapes(bpy.types.Operator):
         if ranges is not None and markers is None:
             raise ValueError("template vertices %r cut the template: that needs markers (a target of another "
                              "topology)" % self.source_vertices)
-        options = {"ve": self.use_virtual_edges, "source_ranges": ranges, "ve_mode": self.mode.lower(), "alpha": self.alpha,
-                   "eps": self.eps, "tau_d": self.tau_d or None, "thin": None if self.thin < 0 else self.thin,
-                   "threads": self.threads}
+        options = {"ve": self.use_virtual_edges, "ve_mode": self.mode.lower(), "alpha": self.alpha, "eps": self.eps,
+                   "tau_d": self.tau_d or None, "thin": None if self.thin < 0 else self.thin,
+                   "source_ranges": ranges, "threads": self.threads}
         job = jobs.Job(vebs, source, shapes, dest, to_frame=to_frame, markers=markers, labels=labels,
                        source_labels=source_labels, options=options)
         job.target_name = target.name
