@@ -40,7 +40,7 @@ class Job:
         self.cancel_at = int(at) if at.strip().isdigit() else 0
         self.progress_calls = 0
         self.stage, self.fraction = "", 0.0
-        self._step, self._steps = 0, 1
+        self._step, self._steps = 0, 2  # detection and assembly, then the solves and counts
         self.results, self.report, self.error, self.cancelled = None, None, None, False
         self.vedge_pairs = None
         self.done = threading.Event()
@@ -55,11 +55,10 @@ class Job:
         return min(1.0, (self._step + self.fraction) / self._steps)
 
     def _progress(self, stage, fraction):
-        self.progress_calls += 1
+        """The library's progress hook of the run with virtual edges: records the stage for the
+        progress bar; a true return cancels the running call."""
         self.stage, self.fraction = stage, float(fraction)
-        if self.cancel_at and self.progress_calls >= self.cancel_at:
-            self.cancel_event.set()
-        return self.cancel_event.is_set()
+        return self._cancel_only(stage, fraction)
 
     def _next_step(self):
         if self.cancel_event.is_set():
@@ -93,7 +92,6 @@ class Job:
         t0 = time.perf_counter()
         o = self.options
         compare = o.get("ve", True) and self.labels is not None
-        self._steps = 2
         rest = self.target["rest"]
         if self.to_frame is not None:
             rest = similarity.apply(self.to_frame, rest)
@@ -133,8 +131,9 @@ class Job:
         self._step, self.fraction = self._steps, 0.0
 
     def _cancel_only(self, stage, fraction):
-        """The progress hook of the plain run: it counts toward VEBS_BLENDER_CANCEL_AT and cancels with
-        the rest, but leaves the progress bar to the run with virtual edges."""
+        """The progress hook of the plain run (and the end of _progress): counts toward
+        VEBS_BLENDER_CANCEL_AT and returns whether the run is cancelled; the plain run leaves the
+        progress bar to the run with virtual edges."""
         self.progress_calls += 1
         if self.cancel_at and self.progress_calls >= self.cancel_at:
             self.cancel_event.set()
