@@ -8,10 +8,12 @@ import numpy as np
 
 from . import _library, blendio, job as jobs, similarity
 
-MODES = [("CLOSING_RELATIVE", "Closing relative", "Virtual edges keep their rest length where the source "
-          "closes the gap less (the product default)"),
-         ("SOURCE_RELATIVE", "Source relative", "Virtual edges follow the source's own gap change"),
-         ("GRADIENT", "Gradient", "Virtual edges follow the deformation gradient (the paper's term)")]
+MODES = [("CLOSING_RELATIVE", "Closing relative", "Only the closing part of a gap's change is scaled to the "
+          "target's thinner gap; opening and sliding pass through, so lips open fully (the default)"),
+         ("SOURCE_RELATIVE", "Source relative", "A gap changes like the source's gap, scaled down where the "
+          "target is thinner (openings are scaled too)"),
+         ("GRADIENT", "Gradient", "The paper's term: edges follow the mean deformation gradient at their ends "
+          "(prevents penetration but holds lips together)")]
 ALIGN = [("TRANSFORMS", "Transforms", "The objects' world matrices place the target: a similarity between "
           "them (scale, rotation, translation) is removed, anything else is refused"),
          ("VERTICES", "Vertices", "Fit the target onto the template in world space by a similarity "
