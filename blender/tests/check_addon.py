@@ -20,6 +20,31 @@ import numpy as np
 args = sys.argv[sys.argv.index("--") + 1:]
 zip_path, mode = args[0], args[1]
 
+class _Layout:
+    """Stands in for bpy.types.UILayout: records prop() and operator() calls."""
+
+    def __init__(self, calls=None):
+        self.calls = [] if calls is None else calls
+        self.active = self.enabled = self.alert = True
+
+    def prop(self, data, name, **kw):
+        getattr(data, name)  # an AttributeError for an option the settings lack
+        self.calls.append(("prop", name))
+
+    def operator(self, idname, **kw):
+        props = types.SimpleNamespace()
+        self.calls.append(("operator", props))
+        return props
+
+    def label(self, **kw):
+        self.calls.append(("label", kw.get("text")))
+
+    def box(self):
+        return _Layout(self.calls)
+
+    column = row = box
+
+
 if mode != "installed":  # "installed": the folder cmake --install wrote is linked into the add-on folder
     bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
 bpy.ops.preferences.addon_enable(module="vebs_blender")
@@ -29,7 +54,8 @@ from vebs_blender import blendio, operator  # noqa: E402
 vebs = vebs_blender._library.load()
 if mode == "nolib":
     message = vebs_blender._library.error()
-    assert vebs is None and "libvebs could not be loaded" in message and "VEBS_LIBRARY" in message, message
+    assert vebs is None and message.startswith("libvebs could not be loaded: VEBS_LIBRARY=") \
+        and "names no file" in message, message
     print("ok: without libvebs the add-on says:", message)
     obj = bpy.data.objects.new("a", bpy.data.meshes.new("a"))
     try:
@@ -39,6 +65,11 @@ if mode == "nolib":
         print("ok: and the operator reports it")
     else:
         raise AssertionError("the operator ran without libvebs")
+    layout = _Layout()
+    operator.VEBS_PT_panel.draw(types.SimpleNamespace(layout=layout), bpy.context)
+    text = " ".join(v for kind, v in layout.calls if kind == "label")
+    assert text.startswith("libvebs could not be loaded"), text
+    print("ok: and the panel shows it:", text[:60], "...")
     print("check_addon nolib: all checks passed")
     raise SystemExit(0)
 assert vebs is not None, vebs_blender._library.error()
@@ -142,31 +173,6 @@ def max_deviation(obj, ref, diag, matrix=None):
             g, r = vebs_blender.similarity.apply(matrix, g), vebs_blender.similarity.apply(matrix, r)
         worst = max(worst, float(np.abs(g - r).max()))
     return worst / diag
-
-
-class _Layout:
-    """Stands in for bpy.types.UILayout: records prop() and operator() calls."""
-
-    def __init__(self, calls=None):
-        self.calls = [] if calls is None else calls
-        self.active = self.enabled = self.alert = True
-
-    def prop(self, data, name, **kw):
-        getattr(data, name)  # an AttributeError for an option the settings lack
-        self.calls.append(("prop", name))
-
-    def operator(self, idname, **kw):
-        props = types.SimpleNamespace()
-        self.calls.append(("operator", props))
-        return props
-
-    def label(self, **kw):
-        self.calls.append(("label", kw.get("text")))
-
-    def box(self):
-        return _Layout(self.calls)
-
-    column = row = box
 
 
 def demo():

@@ -46,6 +46,9 @@ def load():
         finally:
             if added and _state["module"] is None:
                 sys.path.remove(path)
+    named = os.environ.get("VEBS_LIBRARY")
+    if named and not os.path.exists(named):
+        errors.insert(0, "VEBS_LIBRARY=%s names no file" % named)
     _state["error"] = ("libvebs could not be loaded: %s. Install the libvebs1 package (or python3-vebs), "
                        "or start Blender with VEBS_LIBRARY=/path/to/libvebs.so.1"
                        % ("; ".join(dict.fromkeys(errors)) if errors else "no vebs Python package found"))
