@@ -96,15 +96,27 @@ def undo():
 
 
 def run_and_escape():
-    # Slow every progress call down (here, not in the add-on) so that the solve is still running when
-    # the simulated Esc arrives, however fast the machine.
+    # Slow every progress call down (here, not in the add-on: 0.2 s, about 4 s in all) so that the solve
+    # is still running when the simulated Esc arrives, however fast the machine.
     from vebs_blender import job
     plain = job.Job._progress
-    job.Job._progress = lambda self, stage, fraction: (time.sleep(0.05), plain(self, stage, fraction))[1]
+    job.Job._progress = lambda self, stage, fraction: (time.sleep(0.2), plain(self, stage, fraction))[1]
     start()
+    press_escape()
+
+
+def press_escape():
+    """Simulates Esc (again on every tick until the run ends: a loaded machine may drop one)."""
     win = bpy.context.window_manager.windows[0]
     win.event_simulate(type="ESC", value="PRESS")
     win.event_simulate(type="ESC", value="RELEASE")
+
+
+def escape_done():
+    if done():
+        return True
+    press_escape()
+    return False
 
 
 def escaped():
@@ -113,7 +125,7 @@ def escaped():
     check(bpy.data.objects["target"].data.shape_keys is None, "and left the target as it was")
 
 
-PLAN = [(build, None), (run_and_compare, done), (compare, None), (undo, None), (run_and_escape, done),
+PLAN = [(build, None), (run_and_compare, done), (compare, None), (undo, None), (run_and_escape, escape_done),
         (escaped, None)]
 
 
