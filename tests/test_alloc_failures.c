@@ -8,7 +8,7 @@
  * for bit: the handles were left usable. After destroying everything no block may be live.
  *
  * A second test checks that CHOLMOD's allocations go through the context (SuiteSparse_config's hooks,
- * lib/cholmod_factor.c): the program interposes malloc/calloc/realloc/free and the aligned
+ * lib/numeric/cholmod_factor.c): the program interposes malloc/calloc/realloc/free and the aligned
  * allocators, and counts every allocation made during assembly and solves that does not come from
  * the context's allocator, by the library that made it. */
 #define _GNU_SOURCE /* dladdr, M_PI */

@@ -1,4 +1,4 @@
-/* Bounded least squares (lib/bounded_lsq.c): the active-set answer against brute-force enumeration of
+/* Bounded least squares (lib/numeric/bounded_lsq.c): the active-set answer against brute-force enumeration of
  * every working set on small problems, against the KKT conditions on large ill-conditioned ones, from
  * any warm start, and its failure on singular systems. */
 #include "common.h"

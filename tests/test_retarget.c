@@ -1,4 +1,4 @@
-/* Expression retargeting (lib/retarget.c): the fitted weights against the closed form of disjoint
+/* Expression retargeting (lib/retarget/retarget.c): the fitted weights against the closed form of disjoint
  * shapes and the KKT conditions of the full energy computed from positions, masks, host layouts,
  * sequences split anywhere, threads, synthesis, every failure; on the ICT head a 300-frame synthetic
  * performance recovered within the issue's bounds; and the `vebs retarget` command end to end. */

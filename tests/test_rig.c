@@ -1,4 +1,4 @@
-/* Example-based rigging (lib/rig.c) on a synthetic sheet: the per-triangle fit in both of its forms
+/* Example-based rigging (lib/rig/rig.c) on a synthetic sheet: the per-triangle fit in both of its forms
  * against a direct solve of the n x n normal equations with frames, priors and stiffnesses computed
  * here; the rebuild against the solver fed with gradients computed here; the weight step against the
  * KKT conditions of its energy; the schedules (first and last round); zero rounds as the transfer;
@@ -358,7 +358,7 @@ static void test_fit_matches_direct_solve(void **state)
     sheet_free(&s);
 }
 
-/* The weight step's rows (lib/rig_weights.c), found here from the triangles: for the edge norm every
+/* The weight step's rows (lib/rig/rig_weights.c), found here from the triangles: for the edge norm every
  * undirected edge once (a, b), for the vertex norm every vertex (v, none). `rows` holds 2 per row. */
 static uint32_t weight_rows(const sheet *s, int32_t norm, uint32_t *rows)
 {

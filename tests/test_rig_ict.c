@@ -1,4 +1,4 @@
-/* Example-based rigging on the ICT head (lib/rig.c), against the known answer: a person's true
+/* Example-based rigging on the ICT head (lib/rig/rig.c), against the known answer: a person's true
  * blendshapes are B0 + (A_i - A0), and the 20 examples combine 3 to 6 true offsets (rig_examples.h).
  * - With the true weights known and held, the refined blendshapes of the shapes the examples use are
  *   within half of plain transfer's RMS error, and the others no worse than plain transfer.

@@ -296,7 +296,7 @@ static int write_results(run *r)
 }
 
 /* ---- glTF: the target neutral with one morph target per result, named by its file without .obj,
- * area-weighted normals, and the virtual edges used as a line primitive (lib/gltf.c, docs/gltf.md). */
+ * area-weighted normals, and the virtual edges used as a line primitive (lib/io/gltf.c, docs/gltf.md). */
 static int write_glb(run *r)
 {
     vebs_gltf *g = NULL;

@@ -1,5 +1,5 @@
 /* The reference side of the text-format fuzz targets (edges, markers): splitting text into lines and
- * a line into blank-separated tokens, as the formats' description says, written apart from lib/text.c
+ * a line into blank-separated tokens, as the formats' description says, written apart from lib/base/text.c
  * so that the reference parsers check the library rather than repeat it. */
 #ifndef VEBS_FUZZ_TEXT_H
 #define VEBS_FUZZ_TEXT_H
