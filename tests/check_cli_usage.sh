@@ -33,7 +33,9 @@ for command in $commands; do
     grep -q "^vebs $command: " "$work/err" || fail "vebs $command $option: the message names no command: $(cat "$work/err")"
     ! grep -qiE 'unknown (option|argument)|unexpected argument' "$work/err" ||
       fail "vebs $command --help names $option, which vebs $command does not take: $(cat "$work/err")"
-    grep -q -- "${option}" "$work/err" || fail "vebs $command $option: the message does not name the option: $(cat "$work/err")"
+    # A flag (its usage line gives it no value) is complete alone: the message is about what else is missing.
+    grep -q -- "${option}" "$work/err" || grep -qE -- "^  ${option}  " "$work/$command.usage" ||
+      fail "vebs $command $option: the message does not name the option: $(cat "$work/err")"
     checked=$((checked + 1))
   done
   status=0

@@ -45,18 +45,24 @@ if [ -n "${VEBS_DATA_DIR:-}" ] && "$cli" retarget --help > /dev/null 2>&1; then
   ln -s "$ict/mouthSmile_L.obj" "$r/frames/f2.obj"
   "$cli" retarget --source-rest "$ict/generic_neutral_mesh.obj" --source-dir "$r/source" --target-dir "$r/target" \
     --frames "$r/frames" --out "$r/out" --glb "$work/cli_retarget.glb" > "$r/log" 2>&1 || { cat "$r/log"; exit 1; }
-  expect cli_retarget 26719 0 3 "${shapes[@]}"
+  expect cli_retarget 28911 0 3 "${shapes[@]}" # the 28,911 vt of the neutral OBJ split its vertices
 fi
-# `vebs transfer --glb`: two ICT shapes onto the thin-cheeked target, with its virtual edges as lines.
+# `vebs transfer --glb --lines`: two ICT shapes onto the thin-cheeked target, with its virtual edges as a
+# node of lines; its 28,911 vt split the 26,719 vertices into 28,911 (TEXCOORD_0). And the same sparse
+# (--sparse 1e-7) and without normals (--no-normals).
 if [ -n "${VEBS_DATA_DIR:-}" ] && "$cli" transfer --help 2> /dev/null | grep -q -- --glb; then
   t=$work/transfer
   mkdir -p "$t/source"
   ln -s "$ict/jawOpen.obj" "$ict/mouthPucker.obj" "$t/source/"
   "$cli" transfer --source-rest "$ict/generic_neutral_mesh.obj" --source-dir "$t/source" \
-    --target "$VEBS_ICT_DIR/targets/thin_cheek_a.obj" --out "$t/out" --glb "$work/cli_transfer.glb" > "$t/log" 2>&1 ||
+    --target "$VEBS_ICT_DIR/targets/thin_cheek_a.obj" --out "$t/out" --glb "$work/cli_transfer.glb" --lines > "$t/log" 2>&1 ||
     { cat "$t/log"; exit 1; }
   used=$(sed -n 's/^virtual edges .* \([0-9]*\) used.*/\1/p' "$t/log")
-  expect cli_transfer 26719 "$used" 0 jawOpen mouthPucker
+  expect cli_transfer 28911 "$used" 0 jawOpen mouthPucker
+  "$cli" transfer --source-rest "$ict/generic_neutral_mesh.obj" --source-dir "$t/source" \
+    --target "$VEBS_ICT_DIR/targets/thin_cheek_a.obj" --out "$t/out" --glb "$work/cli_transfer_sparse.glb" \
+    --sparse 1e-7 --no-normals > "$t/log" 2>&1 || { cat "$t/log"; exit 1; }
+  expect cli_transfer_sparse 28911 0 0 jawOpen mouthPucker
 fi
 files=("$work"/*.glb)
 node --version

@@ -247,7 +247,7 @@ static const uint8_t *accessor_data(const glb *g, size_t index, const char *type
     assert_string_equal(jmust(a, "type")->string, type);
     assert_int_equal((int)jnum(a, "componentType"), component_type);
     *count = jindex(a, "count");
-    size_t components = strcmp(type, "VEC3") == 0 ? 3 : 1;
+    size_t components = strcmp(type, "VEC3") == 0 ? 3 : strcmp(type, "VEC2") == 0 ? 2 : 1;
     const jv *view = jat(jmust(&g->json, "bufferViews"), jindex(a, "bufferView"));
     size_t offset = jindex(view, "byteOffset"), length = jindex(view, "byteLength");
     size_t accessor_offset = jget(a, "byteOffset") ? jindex(a, "byteOffset") : 0;
@@ -261,13 +261,49 @@ static const uint8_t *accessor_data(const glb *g, size_t index, const char *type
     return g->bin + offset + accessor_offset;
 }
 
+/* The bytes of a bufferView, checked to lie in the buffer. */
+static const uint8_t *view_data(const glb *g, size_t index, size_t *length)
+{
+    const jv *view = jat(jmust(&g->json, "bufferViews"), index);
+    size_t offset = jindex(view, "byteOffset");
+    *length = jindex(view, "byteLength");
+    assert_int_equal(offset % 4, 0);
+    assert_true(offset + *length <= g->bin_length);
+    return g->bin + offset;
+}
+
+/* An accessor's floats as a client sees them: its bufferView's, or zeros without one, then the
+ * sparse substitution (glTF 2.0 "Sparse Accessors": strictly increasing uint indices below count). */
 static const float *float_data(const glb *g, size_t index, const char *type, size_t *count)
 {
-    const uint8_t *p = accessor_data(g, index, type, 5126, count);
-    size_t k = *count * (strcmp(type, "VEC3") == 0 ? 3 : 1);
-    float *f = malloc((k ? k : 1) * sizeof *f);
-    for (size_t i = 0; i < k; i++)
+    const jv *a = jat(jmust(&g->json, "accessors"), index);
+    size_t components = strcmp(type, "VEC3") == 0 ? 3 : strcmp(type, "VEC2") == 0 ? 2 : 1;
+    const uint8_t *p = NULL;
+    if (jget(a, "bufferView"))
+        p = accessor_data(g, index, type, 5126, count);
+    else
+        assert_string_equal(jmust(a, "type")->string, type), *count = jindex(a, "count");
+    size_t k = *count * components;
+    float *f = calloc(k ? k : 1, sizeof *f);
+    for (size_t i = 0; p && i < k; i++)
         f[i] = lef32(p + 4 * i);
+    const jv *sparse = jget(a, "sparse");
+    if (sparse) {
+        size_t stored = jindex(sparse, "count"), length;
+        const jv *ind = jmust(sparse, "indices"), *val = jmust(sparse, "values");
+        assert_int_equal((int)jnum(ind, "componentType"), 5125);
+        const uint8_t *ip = view_data(g, jindex(ind, "bufferView"), &length);
+        assert_true(stored >= 1 && 4 * stored <= length);
+        const uint8_t *vp = view_data(g, jindex(val, "bufferView"), &length);
+        assert_true(4 * components * stored <= length);
+        for (size_t e = 0; e < stored; e++) {
+            uint32_t at = le32(ip + 4 * e);
+            assert_true(at < *count);
+            assert_true(e == 0 || at > le32(ip + 4 * (e - 1)));
+            for (size_t c = 0; c < components; c++)
+                f[at * components + c] = lef32(vp + 4 * (e * components + c));
+        }
+    }
     return f;
 }
 
@@ -642,10 +678,16 @@ static void test_lines_and_animation(void **state)
     uint8_t *bytes;
     uint64_t size;
     glb *g = glb_read_memory(gltf, &bytes, &size);
-    const jv *mesh = jat(jmust(&g->json, "meshes"), 0);
-    const jv *primitives = jmust(mesh, "primitives");
-    assert_int_equal(primitives->count, 2);
-    const jv *tris = jat(primitives, 0), *lines = jat(primitives, 1);
+    /* The lines are a node and a mesh of their own (clients import them as an object of their own). */
+    const jv *meshes = jmust(&g->json, "meshes"), *nodes = jmust(&g->json, "nodes");
+    assert_int_equal(meshes->count, 2);
+    assert_int_equal(nodes->count, 2);
+    assert_int_equal(jindex(jat(nodes, 1), "mesh"), 1);
+    assert_int_equal(jmust(jat(jmust(&g->json, "scenes"), 0), "nodes")->count, 2);
+    assert_int_equal(jmust(jat(meshes, 0), "primitives")->count, 1);
+    assert_int_equal(jmust(jat(meshes, 1), "primitives")->count, 1);
+    assert_string_equal(jmust(jat(meshes, 1), "name")->string, "virtual edges");
+    const jv *tris = jat(jmust(jat(meshes, 0), "primitives"), 0), *lines = jat(jmust(jat(meshes, 1), "primitives"), 0);
     assert_int_equal(jindex(lines, "mode"), 1);
     assert_string_equal(jmust(jmust(lines, "extras"), "name")->string, "virtual edges");
     /* Same vertices and the same morph targets (the spec requires equal target counts). */
@@ -664,10 +706,14 @@ static void test_lines_and_animation(void **state)
     assert_string_equal(jmust(animation, "name")->string, "performance");
     const jv *sampler = jat(jmust(animation, "samplers"), 0);
     assert_string_equal(jmust(sampler, "interpolation")->string, "LINEAR");
-    const jv *channel = jat(jmust(animation, "channels"), 0);
-    assert_int_equal(jindex(channel, "sampler"), 0);
-    assert_int_equal(jindex(jmust(channel, "target"), "node"), 0);
-    assert_string_equal(jmust(jmust(channel, "target"), "path")->string, "weights");
+    /* One channel per node, face and lines, on the one sampler. */
+    assert_int_equal(jmust(animation, "channels")->count, 2);
+    for (size_t c = 0; c < 2; c++) {
+        const jv *channel = jat(jmust(animation, "channels"), c);
+        assert_int_equal(jindex(channel, "sampler"), 0);
+        assert_int_equal(jindex(jmust(channel, "target"), "node"), c);
+        assert_string_equal(jmust(jmust(channel, "target"), "path")->string, "weights");
+    }
     const float *t = float_data(g, jindex(sampler, "input"), "SCALAR", &k);
     assert_int_equal(k, 4);
     for (size_t i = 0; i < 4; i++)
@@ -945,7 +991,7 @@ static void test_ict(void **state)
         free((void *)dn);
     }
     free((void *)normal);
-    const jv *lines = jat(jmust(jat(jmust(&g->json, "meshes"), 0), "primitives"), 1);
+    const jv *lines = jat(jmust(jat(jmust(&g->json, "meshes"), 1), "primitives"), 0);
     uint32_t *line_indices = index_data(g, jindex(lines, "indices"), &k);
     assert_int_equal(k, 2 * (size_t)edge_count);
     assert_memory_equal(line_indices, pairs, 2 * (size_t)edge_count * sizeof *pairs);

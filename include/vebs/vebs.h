@@ -678,7 +678,19 @@ typedef struct vebs_gltf vebs_gltf;
 /** glTF parameters and queries (pinned). */
 #define VEBS_GLTF_NORMALS 1      /**< i32: 1 = write area-weighted vertex normals for the base and NORMAL
                                       deltas per morph target (default 0); set before the first morph */
+#define VEBS_GLTF_UNIT_SCALE 2   /**< f64: metres per unit of the base mesh's coordinates, in [1e-9, 1e9]
+                                      (default 1; 0.01 for centimetres): glTF is in metres, so positions and
+                                      deltas are written times this; set before the first morph */
+#define VEBS_GLTF_SPARSE 3       /**< i32: 1 = sparse morph accessors: a morph target stores only the
+                                      vertices that move (more than VEBS_GLTF_SPARSE_TOLERANCE), its normals
+                                      only where a vertex or a neighbour moves, when that is smaller than
+                                      dense (default 0) */
+#define VEBS_GLTF_SPARSE_TOLERANCE 4 /**< f64: metres, in [0, 1]: with VEBS_GLTF_SPARSE, a vertex whose
+                                          delta is at most this in every coordinate is written as still
+                                          (delta 0) (default 0: only exactly still vertices) */
 #define VEBS_GLTF_MORPH_COUNT 32 /**< i32 (query): morph targets added */
+#define VEBS_GLTF_VERTEX_COUNT 33 /**< i32 (query): vertices written: the base's, or more after
+                                       vebs_gltf_set_texcoords splits vertices at uv seams */
 
 /**
  * Creates a GLB builder on `base` (the target's neutral mesh): one node and one mesh named `name`
@@ -693,8 +705,37 @@ VEBS_API void vebs_gltf_destroy(vebs_gltf *gltf);
 /** Sets VEBS_GLTF_NORMALS (0 or 1); changing it after the first morph target gives
  * VEBS_ERROR_INVALID_ARGUMENT. */
 VEBS_API int32_t vebs_gltf_set_i32(vebs_gltf *gltf, int32_t key, int32_t value);
-/** Reads VEBS_GLTF_NORMALS or the query VEBS_GLTF_MORPH_COUNT into `*value`. */
+/** Reads VEBS_GLTF_NORMALS, VEBS_GLTF_SPARSE or the queries VEBS_GLTF_MORPH_COUNT and
+ * VEBS_GLTF_VERTEX_COUNT into `*value`. */
 VEBS_API int32_t vebs_gltf_get_i32(const vebs_gltf *gltf, int32_t key, int32_t *value);
+/** Sets VEBS_GLTF_UNIT_SCALE or VEBS_GLTF_SPARSE_TOLERANCE; a value outside the key's range gives
+ * VEBS_ERROR_INVALID_ARGUMENT, a new unit after the first morph target likewise. */
+VEBS_API int32_t vebs_gltf_set_f64(vebs_gltf *gltf, int32_t key, double value);
+/** Reads VEBS_GLTF_UNIT_SCALE or VEBS_GLTF_SPARSE_TOLERANCE into `*value`. */
+VEBS_API int32_t vebs_gltf_get_f64(const vebs_gltf *gltf, int32_t key, double *value);
+/**
+ * Writes TEXCOORD_0: `uvs` holds `uv_count` (u, v) pairs, packed doubles, as an OBJ's `vt` (v up; the
+ * file gets glTF's 1 - v); `corner_uvs` gives, per polygon corner of the base mesh in its order (the
+ * order of the polygons and their vertices given to vebs_mesh_create_polygons), the index of its uv.
+ * `corner_count` must be the base's number of polygon corners, each index < `uv_count`, each uv finite.
+ * A vertex whose corners use different uvs (a seam) is written once per uv, with the same position,
+ * normal and morph deltas (vebs_gltf_copy_vertex_map tells which vertex each written one is).
+ * `uv_count` and `corner_count` 0 remove the texture coordinates. Inputs are copied.
+ */
+VEBS_API int32_t vebs_gltf_set_texcoords(vebs_gltf *gltf, const double *uvs, uint32_t uv_count,
+                                         const uint32_t *corner_uvs, uint64_t corner_count);
+/**
+ * vebs_gltf_set_texcoords with the `vt` of the OBJ file at `obj_path`, the file the base mesh was read
+ * from (its faces must be the base's, corner by corner; every corner must name its `vt`).
+ * VEBS_ERROR_EMPTY when the file has no `vt`.
+ */
+VEBS_API int32_t vebs_gltf_set_texcoords_obj(vebs_gltf *gltf, const char *obj_path);
+/**
+ * Copies, for each written vertex, the index of the base mesh vertex it is a copy of into `out`
+ * (`capacity` elements, at least VEBS_GLTF_VERTEX_COUNT; VEBS_ERROR_BUFFER_TOO_SMALL otherwise):
+ * the identity without texture coordinates.
+ */
+VEBS_API int32_t vebs_gltf_copy_vertex_map(const vebs_gltf *gltf, uint32_t *out, uint32_t capacity);
 /**
  * Adds a morph target: its POSITION deltas are `positions` minus the base's, taken in double and
  * stored as float, with the per-coordinate min/max the spec requires; names go in
@@ -707,7 +748,8 @@ VEBS_API int32_t vebs_gltf_get_i32(const vebs_gltf *gltf, int32_t key, int32_t *
 VEBS_API int32_t vebs_gltf_add_morph(vebs_gltf *gltf, const char *name, const void *positions,
                                      uint32_t count, uint32_t stride, int32_t type);
 /**
- * Adds a second primitive in LINES mode on the base's vertices (and the same morph targets), for
+ * Adds a second node with a mesh of one primitive in LINES mode on the base's vertices (and the same
+ * morph targets, driven by the animation too), for
  * example the virtual edges of vebs_vedges_copy_pairs: `pair_count` pairs of two vertex indices,
  * packed, each pair two different vertices. `name` (non-empty UTF-8) goes in the primitive's
  * extras.name. A later call replaces the lines; `pair_count` 0 removes them.

@@ -126,6 +126,7 @@ VEBS_API int32_t vebs_gltf_create(vebs_context *ctx, const vebs_mesh *base, cons
     vebs__context_retain(ctx);
     g->base = base;
     vebs__object_retain(&base->base);
+    g->scale = 1.0;
     int32_t status = copy_name(ctx, name ? name : "vebs", "vebs_gltf_create: the name", &g->name);
     if (status != VEBS_OK) {
         vebs_gltf_destroy(g);
@@ -169,16 +170,30 @@ VEBS_API void vebs_gltf_destroy(vebs_gltf *g)
     vebs__free(ctx, g->name);
     free_lines(g);
     free_animation(g);
+    vebs__gltf_free_texcoords(g);
     vebs_mesh_destroy((vebs_mesh *)g->base);
     vebs__free(ctx, g);
     vebs__context_release(ctx);
 }
 
-/* The one parameter, VEBS_GLTF_NORMALS, is kept as whether the base normals exist (offset unused). */
+/* VEBS_GLTF_NORMALS is kept as whether the base normals exist (offset unused); the others are
+ * fields of the builder. */
 static const vebs__param PARAMS[] = {
     {VEBS_GLTF_NORMALS, VEBS__PARAM_I32, "VEBS_GLTF_NORMALS", 0, 1, 0, 0, "must be 0 or 1"},
+    {VEBS_GLTF_UNIT_SCALE, VEBS__PARAM_F64, "VEBS_GLTF_UNIT_SCALE", 1e-9, 1e9, offsetof(vebs_gltf, scale), 0,
+     "must be in [1e-9, 1e9] metres per unit"},
+    {VEBS_GLTF_SPARSE, VEBS__PARAM_I32, "VEBS_GLTF_SPARSE", 0, 1, offsetof(vebs_gltf, sparse), 0, "must be 0 or 1"},
+    {VEBS_GLTF_SPARSE_TOLERANCE, VEBS__PARAM_F64, "VEBS_GLTF_SPARSE_TOLERANCE", 0, 1,
+     offsetof(vebs_gltf, sparse_tolerance), 0, "must be in [0, 1] metres"},
 };
-static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_gltf", "g", PARAMS, VEBS__PARAM_I32);
+static const vebs__param_table TABLE =
+    VEBS__PARAM_TABLE("vebs_gltf", "g", PARAMS, VEBS__PARAM_I32 | VEBS__PARAM_F64);
+
+static int32_t before_morphs(const vebs_gltf *g, const char *key)
+{
+    return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s must be set before the first morph target (%u added)", key,
+                      g->morph_count);
+}
 
 VEBS_API int32_t vebs_gltf_set_i32(vebs_gltf *g, int32_t key, int32_t value)
 {
@@ -187,12 +202,12 @@ VEBS_API int32_t vebs_gltf_set_i32(vebs_gltf *g, int32_t key, int32_t value)
     int32_t status;
     if (vebs__param_check(&TABLE, key, VEBS__PARAM_I32, value, &status) == NULL)
         return status;
+    if (key == VEBS_GLTF_SPARSE)
+        return vebs__param_set_i32(&TABLE, g, key, value, NULL);
     if (value == (g->base_normals != NULL))
         return VEBS_OK;
     if (g->morph_count > 0)
-        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
-                          "VEBS_GLTF_NORMALS must be set before the first morph target (%u added)",
-                          g->morph_count);
+        return before_morphs(g, "VEBS_GLTF_NORMALS");
     if (value == 0) {
         vebs__free(g->ctx, g->base_normals);
         g->base_normals = NULL;
@@ -215,20 +230,45 @@ VEBS_API int32_t vebs_gltf_get_i32(const vebs_gltf *g, int32_t key, int32_t *val
         *value = g->base_normals != NULL;
     else if (key == VEBS_GLTF_MORPH_COUNT)
         *value = (int32_t)g->morph_count;
-    else
+    else if (key == VEBS_GLTF_VERTEX_COUNT)
+        *value = (int32_t)vebs__gltf_out_count(g);
+    else if (!vebs__param_get_i32(&TABLE, g, key, value))
         return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_gltf_get_i32: no glTF parameter or query has key %d", key);
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_gltf_set_f64(vebs_gltf *g, int32_t key, double value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(g);
+    int32_t status;
+    if (vebs__param_check(&TABLE, key, VEBS__PARAM_F64, value, &status) == NULL)
+        return status;
+    /* The deltas are stored in metres as they are added. */
+    if (key == VEBS_GLTF_UNIT_SCALE && value != g->scale && g->morph_count > 0)
+        return before_morphs(g, "VEBS_GLTF_UNIT_SCALE");
+    return vebs__param_set_f64(&TABLE, g, key, value, NULL);
+}
+
+VEBS_API int32_t vebs_gltf_get_f64(const vebs_gltf *g, int32_t key, double *value)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(g);
+    VEBS__CHECK_NULL(value);
+    if (!vebs__param_get_f64(&TABLE, g, key, value))
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_gltf_get_f64: no glTF f64 parameter has key %d", key);
     return VEBS_OK;
 }
 
 /* Float deltas of `shape` from `base` (3 * n values), each difference taken in double and rounded
  * once; min and max per coordinate over the rounded values (what a validator recomputes). */
-static int32_t float_deltas(const double *shape, const double *base, uint32_t n, float *out, float *min,
-                            float *max, const char *what)
+static int32_t float_deltas(const double *shape, const double *base, double scale, uint32_t n, float *out,
+                            float *min, float *max, const char *what)
 {
     for (int c = 0; c < 3; c++)
         min[c] = FLT_MAX, max[c] = -FLT_MAX;
     for (size_t i = 0; i < 3 * (size_t)n; i++) {
-        double d = shape[i] - base[i];
+        double d = (shape[i] - base[i]) * scale;
         if (!(fabs(d) <= FLT_MAX))
             return vebs__fail(VEBS_ERROR_NON_FINITE, "%s: vertex %zu moves by %g along %c, beyond the range of "
                               "float, which glTF stores", what, i / 3, d, "xyz"[i % 3]);
@@ -283,13 +323,13 @@ VEBS_API int32_t vebs_gltf_add_morph(vebs_gltf *g, const char *name, const void 
     if (status == VEBS_OK)
         status = vebs__import_positions(positions, n, stride, type, shape, "vebs_gltf_add_morph: positions");
     if (status == VEBS_OK)
-        status = float_deltas(shape, g->base->positions, n, m.delta_positions, m.min, m.max,
+        status = float_deltas(shape, g->base->positions, g->scale, n, m.delta_positions, m.min, m.max,
                               "vebs_gltf_add_morph");
     if (status == VEBS_OK && g->base_normals) {
         /* NORMAL deltas: the shape's own area-weighted normals minus the base's (unit both). */
         float unused_min[3], unused_max[3];
         vertex_normals(t, shape, g->base_normals, normals);
-        status = float_deltas(normals, g->base_normals, n, m.delta_normals, unused_min, unused_max,
+        status = float_deltas(normals, g->base_normals, 1.0, n, m.delta_normals, unused_min, unused_max,
                               "vebs_gltf_add_morph: normals");
     }
     if (status == VEBS_OK)
@@ -401,57 +441,154 @@ VEBS_API int32_t vebs_gltf_set_animation(vebs_gltf *g, const char *name, const d
 }
 
 /* ---------------------------------------------------------------------------------------------- */
-/* Layout: the accessors, each on its own bufferView, one after the other in the BIN chunk         */
+/* Layout: bufferViews one after the other in the BIN chunk, and the accessors on them             */
 /* ---------------------------------------------------------------------------------------------- */
 
 enum {
-    SECTION_POSITION,
-    SECTION_NORMAL,
-    SECTION_TRIANGLES,
-    SECTION_LINES,
-    SECTION_MORPH_POSITION,
-    SECTION_MORPH_NORMAL,
-    SECTION_TIMES,
-    SECTION_WEIGHTS
+    VIEW_POSITION,
+    VIEW_NORMAL,
+    VIEW_TEXCOORD,
+    VIEW_TRIANGLES,
+    VIEW_LINES,
+    VIEW_MORPH_POSITION,
+    VIEW_MORPH_NORMAL,
+    VIEW_SPARSE_INDICES,
+    VIEW_SPARSE_POSITION,
+    VIEW_SPARSE_NORMAL,
+    VIEW_TIMES,
+    VIEW_WEIGHTS
 };
+
+/* Per morph target and mesh vertex, when sparse: its position moves by more than the tolerance
+ * (MOVES), and its normal may change, that is it or a neighbour moves (TURNS). Elsewhere the stored
+ * delta is 0. */
+#define MOVES 1
+#define TURNS 2
 
 typedef struct {
     int kind;
-    uint32_t morph;       /* for the morph sections */
-    uint64_t count;       /* accessor elements (vertices, indices, frames, weights) */
+    uint32_t morph;          /* for the morph views */
+    int bit;                 /* VIEW_SPARSE_INDICES: MOVES or TURNS */
+    uint64_t count;          /* elements */
     uint64_t offset, length; /* bytes in the BIN chunk */
-} section;
+} view;
 
 typedef struct {
-    section *sections;
-    uint32_t section_count;
-    uint32_t position, normal, triangles, lines, times, weights; /* accessor index per kind */
-    uint32_t *morph_position, *morph_normal;                    /* per morph target */
+    int kind;                /* the VIEW_* of its data (of its values when sparse) */
+    uint64_t count;
+    int64_t view;            /* -1: none (sparse, or all zeros) */
+    uint32_t sparse_count;   /* 0: not sparse */
+    uint32_t sparse_indices, sparse_values;
+    int has_bounds;
+    float min[3], max[3];
+} accessor;
+
+typedef struct {
+    view *views;
+    uint32_t view_count;
+    accessor *accessors;
+    uint32_t accessor_count;
+    uint32_t position, normal, texcoord, triangles, lines, times, weights; /* accessor index per kind */
+    uint32_t *morph_position, *morph_normal;                              /* per morph target */
+    uint8_t *flags;     /* morph_count * vertex_count when sparse, else NULL */
     uint64_t bin_length;
     char *json;
     size_t json_length; /* padded to 4 bytes with spaces */
     uint64_t total;     /* the whole GLB */
 } glb_plan;
 
-static uint32_t add_section(glb_plan *p, int kind, uint32_t morph, uint64_t count, uint64_t element_bytes)
+static uint32_t add_view(glb_plan *p, int kind, uint32_t morph, int bit, uint64_t count, uint64_t element_bytes)
 {
-    section *s = &p->sections[p->section_count];
-    s->kind = kind;
-    s->morph = morph;
-    s->count = count;
-    s->offset = p->bin_length;
-    s->length = count * element_bytes;
-    p->bin_length += s->length; /* every element is 4 or 12 bytes, so offsets stay 4-byte aligned */
-    return p->section_count++;
+    view *v = &p->views[p->view_count];
+    v->kind = kind, v->morph = morph, v->bit = bit, v->count = count;
+    v->offset = p->bin_length;
+    v->length = count * element_bytes;
+    p->bin_length += v->length; /* every element is 4, 8 or 12 bytes, so offsets stay 4-byte aligned */
+    return p->view_count++;
+}
+
+/* An accessor on a view of its own. */
+static uint32_t add_accessor(glb_plan *p, int kind, uint32_t morph, uint64_t count, uint64_t element_bytes)
+{
+    accessor *a = &p->accessors[p->accessor_count];
+    memset(a, 0, sizeof *a);
+    a->kind = kind, a->count = count;
+    a->view = add_view(p, kind, morph, 0, count, element_bytes);
+    return p->accessor_count++;
 }
 
 static void plan_free(vebs_context *ctx, glb_plan *p)
 {
-    vebs__free(ctx, p->sections);
+    vebs__free(ctx, p->views);
+    vebs__free(ctx, p->accessors);
     vebs__free(ctx, p->morph_position);
     vebs__free(ctx, p->morph_normal);
+    vebs__free(ctx, p->flags);
     vebs__free(ctx, p->json);
 }
+
+/* The MOVES and TURNS flags of every morph target (see above). */
+static void plan_flags(const vebs_gltf *g, uint8_t *flags)
+{
+    const vebs__topology *t = g->base->topo;
+    uint32_t n = t->vertex_count;
+    float tolerance = (float)g->sparse_tolerance;
+    for (uint32_t m = 0; m < g->morph_count; m++) {
+        uint8_t *f = flags + (size_t)m * n;
+        const float *d = g->morphs[m].delta_positions;
+        for (uint32_t v = 0; v < n; v++) {
+            const float *x = d + 3 * (size_t)v;
+            f[v] = fabsf(x[0]) > tolerance || fabsf(x[1]) > tolerance || fabsf(x[2]) > tolerance ? MOVES : 0;
+        }
+        for (uint32_t v = 0; v < n; v++) {
+            int turns = f[v] & MOVES;
+            for (uint32_t k = t->adjacency_start[v]; k < t->adjacency_start[v + 1] && !turns; k++)
+                turns = f[t->adjacency[k]] & MOVES;
+            if (turns)
+                f[v] |= TURNS;
+        }
+    }
+}
+
+/* A morph target's POSITION or NORMAL accessor (`bit` MOVES or TURNS): sparse when that is smaller
+ * (4-byte index and 12-byte value per stored vertex against 12 bytes per vertex), with no data at
+ * all when nothing moves; min/max (positions) over the values as stored. */
+static uint32_t add_morph_accessor(glb_plan *p, const vebs_gltf *g, uint32_t m, int bit)
+{
+    uint32_t n = g->base->topo->vertex_count, out = vebs__gltf_out_count(g);
+    const uint8_t *f = p->flags ? p->flags + (size_t)m * n : NULL;
+    const float *d = bit == MOVES ? g->morphs[m].delta_positions : g->morphs[m].delta_normals;
+    int kind = bit == MOVES ? VIEW_MORPH_POSITION : VIEW_MORPH_NORMAL;
+    uint64_t stored = 0;
+    for (uint32_t i = 0; i < out; i++)
+        stored += !f || (f[vebs__gltf_source_vertex(g, i)] & bit);
+    accessor *a = &p->accessors[p->accessor_count];
+    memset(a, 0, sizeof *a);
+    a->kind = kind, a->count = out, a->view = -1;
+    if (bit == MOVES) {
+        a->has_bounds = 1;
+        for (int c = 0; c < 3; c++)
+            a->min[c] = stored < out ? 0.0f : FLT_MAX, a->max[c] = stored < out ? 0.0f : -FLT_MAX;
+        for (uint32_t v = 0; v < n; v++)
+            if (!f || (f[v] & MOVES))
+                for (int c = 0; c < 3; c++) {
+                    float x = d[3 * (size_t)v + c];
+                    a->min[c] = x < a->min[c] ? x : a->min[c];
+                    a->max[c] = x > a->max[c] ? x : a->max[c];
+                }
+    }
+    if (f && 16 * stored < 12 * (uint64_t)out) {
+        a->sparse_count = (uint32_t)stored;
+        if (stored > 0) {
+            a->sparse_indices = add_view(p, VIEW_SPARSE_INDICES, m, bit, stored, 4);
+            a->sparse_values = add_view(p, bit == MOVES ? VIEW_SPARSE_POSITION : VIEW_SPARSE_NORMAL, m, bit, stored, 12);
+        }
+    } else {
+        a->view = add_view(p, kind, m, bit, out, 12);
+    }
+    return p->accessor_count++;
+}
+
 
 /* ---------------------------------------------------------------------------------------------- */
 /* JSON text                                                                                       */
@@ -533,6 +670,8 @@ static void put_primitive(json_text *j, const vebs_gltf *g, const glb_plan *p, i
     put(j, "{\"attributes\":{\"POSITION\":%u", p->position);
     if (g->base_normals && !lines)
         put(j, ",\"NORMAL\":%u", p->normal);
+    if (g->out_uv && !lines)
+        put(j, ",\"TEXCOORD_0\":%u", p->texcoord);
     put(j, "},\"indices\":%u,\"mode\":%d", lines ? p->lines : p->triangles, lines ? GL_LINES : GL_TRIANGLES);
     if (!lines)
         put(j, ",\"material\":0");
@@ -554,53 +693,13 @@ static void put_primitive(json_text *j, const vebs_gltf *g, const glb_plan *p, i
     put(j, "}");
 }
 
-static void put_accessor(json_text *j, const vebs_gltf *g, const section *s, uint32_t index)
+/* A mesh of one primitive, its weights (all 0) and extras.targetNames. */
+static void put_mesh(json_text *j, const vebs_gltf *g, const glb_plan *p, const char *name, int lines)
 {
-    int vec3 = s->kind == SECTION_POSITION || s->kind == SECTION_NORMAL || s->kind == SECTION_MORPH_POSITION ||
-               s->kind == SECTION_MORPH_NORMAL;
-    int indices = s->kind == SECTION_TRIANGLES || s->kind == SECTION_LINES;
-    put(j, "%s{\"bufferView\":%u,\"componentType\":%d,\"count\":%llu,\"type\":\"%s\"", index ? "," : "", index,
-        indices ? GL_UNSIGNED_INT : GL_FLOAT, (unsigned long long)s->count, vec3 ? "VEC3" : "SCALAR");
-    if (s->kind == SECTION_POSITION) {
-        /* Bounds of the stored (float) base positions. */
-        float min[3] = {FLT_MAX, FLT_MAX, FLT_MAX}, max[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
-        const double *x = g->base->positions;
-        for (size_t i = 0; i < 3 * (size_t)s->count; i++) {
-            float f = (float)x[i];
-            if (f < min[i % 3])
-                min[i % 3] = f;
-            if (f > max[i % 3])
-                max[i % 3] = f;
-        }
-        put_vec3(j, "min", min);
-        put_vec3(j, "max", max);
-    } else if (s->kind == SECTION_MORPH_POSITION) {
-        put_vec3(j, "min", g->morphs[s->morph].min);
-        put_vec3(j, "max", g->morphs[s->morph].max);
-    } else if (s->kind == SECTION_TIMES) {
-        put(j, ",\"min\":[");
-        put_float(j, g->times[0]);
-        put(j, "],\"max\":[");
-        put_float(j, g->times[g->frame_count - 1]);
-        put(j, "]");
-    }
-    put(j, "}");
-}
-
-static void put_json(json_text *j, const vebs_gltf *g, const glb_plan *p)
-{
-    put(j, "{\"asset\":{\"version\":\"2.0\",\"generator\":\"libvebs %d.%d.%d\"},", VEBS_VERSION_MAJOR,
-        VEBS_VERSION_MINOR, VEBS_VERSION_PATCH);
-    put(j, "\"scene\":0,\"scenes\":[{\"nodes\":[0]}],\"nodes\":[{\"name\":");
-    put_string(j, g->name);
-    put(j, ",\"mesh\":0}],\"meshes\":[{\"name\":");
-    put_string(j, g->name);
+    put(j, "{\"name\":");
+    put_string(j, name);
     put(j, ",\"primitives\":[");
-    put_primitive(j, g, p, 0);
-    if (g->line_count) {
-        put(j, ",");
-        put_primitive(j, g, p, 1);
-    }
+    put_primitive(j, g, p, lines);
     put(j, "]");
     if (g->morph_count) {
         put(j, ",\"weights\":[");
@@ -613,7 +712,62 @@ static void put_json(json_text *j, const vebs_gltf *g, const glb_plan *p)
         put(j, "%s", m ? "," : "");
         put_string(j, g->morphs[m].name);
     }
-    put(j, "]}}],");
+    put(j, "]}}");
+}
+
+static int is_index_view(int kind)
+{
+    return kind == VIEW_TRIANGLES || kind == VIEW_LINES || kind == VIEW_SPARSE_INDICES;
+}
+
+static void put_accessor(json_text *j, const accessor *a, uint32_t index)
+{
+    int vec3 = a->kind == VIEW_POSITION || a->kind == VIEW_NORMAL || a->kind == VIEW_MORPH_POSITION ||
+               a->kind == VIEW_MORPH_NORMAL;
+    put(j, "%s{", index ? "," : "");
+    if (a->view >= 0)
+        put(j, "\"bufferView\":%lld,", (long long)a->view);
+    put(j, "\"componentType\":%d,\"count\":%llu,\"type\":\"%s\"", is_index_view(a->kind) ? GL_UNSIGNED_INT : GL_FLOAT,
+        (unsigned long long)a->count, vec3 ? "VEC3" : a->kind == VIEW_TEXCOORD ? "VEC2" : "SCALAR");
+    if (a->has_bounds) {
+        if (a->kind == VIEW_TIMES) {
+            put(j, ",\"min\":[");
+            put_float(j, a->min[0]);
+            put(j, "],\"max\":[");
+            put_float(j, a->max[0]);
+            put(j, "]");
+        } else {
+            put_vec3(j, "min", a->min);
+            put_vec3(j, "max", a->max);
+        }
+    }
+    if (a->sparse_count > 0)
+        put(j, ",\"sparse\":{\"count\":%u,\"indices\":{\"bufferView\":%u,\"componentType\":%d},\"values\":"
+               "{\"bufferView\":%u}}", a->sparse_count, a->sparse_indices, GL_UNSIGNED_INT, a->sparse_values);
+    put(j, "}");
+}
+
+static void put_json(json_text *j, const vebs_gltf *g, const glb_plan *p)
+{
+    put(j, "{\"asset\":{\"version\":\"2.0\",\"generator\":\"libvebs %d.%d.%d\"},", VEBS_VERSION_MAJOR,
+        VEBS_VERSION_MINOR, VEBS_VERSION_PATCH);
+    /* The lines, when set, are a node and a mesh of their own, so that a client imports them as an
+     * object of its own rather than merged into the face. */
+    put(j, "\"scene\":0,\"scenes\":[{\"nodes\":[0%s]}],\"nodes\":[{\"name\":", g->line_count ? ",1" : "");
+    put_string(j, g->name);
+    put(j, ",\"mesh\":0}");
+    if (g->line_count) {
+        put(j, ",{\"name\":");
+        put_string(j, g->line_name);
+        put(j, ",\"mesh\":1}");
+    }
+    put(j, "],\"meshes\":[");
+    put_mesh(j, g, p, g->name, 0);
+    if (g->line_count) {
+        put(j, ",");
+        put_mesh(j, g, p, g->line_name, 1);
+    }
+    put(j, "],");
     /* A double-sided, non-metallic skin tone: faces have open borders and an inner mouth. */
     put(j, "\"materials\":[{\"name\":\"skin\",\"pbrMetallicRoughness\":{\"baseColorFactor\":[0.8,0.62,0.52,1],"
            "\"metallicFactor\":0,\"roughnessFactor\":0.6},\"doubleSided\":true}],");
@@ -621,20 +775,23 @@ static void put_json(json_text *j, const vebs_gltf *g, const glb_plan *p)
         put(j, "\"animations\":[{\"name\":");
         put_string(j, g->animation_name);
         put(j, ",\"samplers\":[{\"input\":%u,\"output\":%u,\"interpolation\":\"LINEAR\"}],"
-               "\"channels\":[{\"sampler\":0,\"target\":{\"node\":0,\"path\":\"weights\"}}]}],",
+               "\"channels\":[{\"sampler\":0,\"target\":{\"node\":0,\"path\":\"weights\"}}",
             p->times, p->weights);
+        if (g->line_count)
+            put(j, ",{\"sampler\":0,\"target\":{\"node\":1,\"path\":\"weights\"}}");
+        put(j, "]}],");
     }
     put(j, "\"accessors\":[");
-    for (uint32_t i = 0; i < p->section_count; i++)
-        put_accessor(j, g, &p->sections[i], i);
+    for (uint32_t i = 0; i < p->accessor_count; i++)
+        put_accessor(j, &p->accessors[i], i);
     put(j, "],\"bufferViews\":[");
-    for (uint32_t i = 0; i < p->section_count; i++) {
-        const section *s = &p->sections[i];
+    for (uint32_t i = 0; i < p->view_count; i++) {
+        const view *v = &p->views[i];
         put(j, "%s{\"buffer\":0,\"byteOffset\":%llu,\"byteLength\":%llu", i ? "," : "",
-            (unsigned long long)s->offset, (unsigned long long)s->length);
-        if (s->kind == SECTION_TRIANGLES || s->kind == SECTION_LINES)
+            (unsigned long long)v->offset, (unsigned long long)v->length);
+        if (v->kind == VIEW_TRIANGLES || v->kind == VIEW_LINES)
             put(j, ",\"target\":%d", GL_ELEMENT_ARRAY_BUFFER);
-        else if (s->kind != SECTION_TIMES && s->kind != SECTION_WEIGHTS)
+        else if (v->kind <= VIEW_MORPH_NORMAL)
             put(j, ",\"target\":%d", GL_ARRAY_BUFFER);
         put(j, "}");
     }
@@ -649,29 +806,47 @@ static int32_t plan_build(const vebs_gltf *g, glb_plan *p)
 {
     vebs_context *ctx = g->ctx;
     const vebs__topology *t = g->base->topo;
-    uint32_t n = t->vertex_count, m = g->morph_count;
+    uint32_t n = t->vertex_count, out = vebs__gltf_out_count(g), m = g->morph_count;
     memset(p, 0, sizeof *p);
-    p->sections = vebs__malloc_array(ctx, 6 + 2 * (size_t)m, sizeof *p->sections);
+    p->views = vebs__malloc_array(ctx, 8 + 4 * (size_t)m, sizeof *p->views);
+    p->accessors = vebs__malloc_array(ctx, 8 + 2 * (size_t)m, sizeof *p->accessors);
     p->morph_position = vebs__malloc_array(ctx, m, sizeof *p->morph_position);
     p->morph_normal = vebs__malloc_array(ctx, m, sizeof *p->morph_normal);
-    if (!p->sections || !p->morph_position || !p->morph_normal) {
+    p->flags = g->sparse && m ? vebs__malloc_array(ctx, (size_t)m * n, 1) : NULL;
+    if (!p->views || !p->accessors || !p->morph_position || !p->morph_normal || (g->sparse && m && !p->flags)) {
         plan_free(ctx, p);
         return vebs__out_of_memory("the glTF layout");
     }
-    p->position = add_section(p, SECTION_POSITION, 0, n, 12);
+    if (p->flags)
+        plan_flags(g, p->flags);
+    p->position = add_accessor(p, VIEW_POSITION, 0, out, 12);
+    accessor *position = &p->accessors[p->position];
+    position->has_bounds = 1; /* bounds of the stored (float) base positions */
+    for (int c = 0; c < 3; c++)
+        position->min[c] = FLT_MAX, position->max[c] = -FLT_MAX;
+    for (size_t i = 0; i < 3 * (size_t)n; i++) {
+        float f = (float)(g->base->positions[i] * g->scale);
+        position->min[i % 3] = f < position->min[i % 3] ? f : position->min[i % 3];
+        position->max[i % 3] = f > position->max[i % 3] ? f : position->max[i % 3];
+    }
     if (g->base_normals)
-        p->normal = add_section(p, SECTION_NORMAL, 0, n, 12);
-    p->triangles = add_section(p, SECTION_TRIANGLES, 0, 3 * (uint64_t)t->triangle_count, 4);
+        p->normal = add_accessor(p, VIEW_NORMAL, 0, out, 12);
+    if (g->out_uv)
+        p->texcoord = add_accessor(p, VIEW_TEXCOORD, 0, out, 8);
+    p->triangles = add_accessor(p, VIEW_TRIANGLES, 0, 3 * (uint64_t)t->triangle_count, 4);
     if (g->line_count)
-        p->lines = add_section(p, SECTION_LINES, 0, 2 * (uint64_t)g->line_count, 4);
+        p->lines = add_accessor(p, VIEW_LINES, 0, 2 * (uint64_t)g->line_count, 4);
     for (uint32_t i = 0; i < m; i++) {
-        p->morph_position[i] = add_section(p, SECTION_MORPH_POSITION, i, n, 12);
+        p->morph_position[i] = add_morph_accessor(p, g, i, MOVES);
         if (g->base_normals)
-            p->morph_normal[i] = add_section(p, SECTION_MORPH_NORMAL, i, n, 12);
+            p->morph_normal[i] = add_morph_accessor(p, g, i, TURNS);
     }
     if (g->animation_name) {
-        p->times = add_section(p, SECTION_TIMES, 0, g->frame_count, 4);
-        p->weights = add_section(p, SECTION_WEIGHTS, 0, (uint64_t)g->frame_count * m, 4);
+        p->times = add_accessor(p, VIEW_TIMES, 0, g->frame_count, 4);
+        accessor *times = &p->accessors[p->times];
+        times->has_bounds = 1;
+        times->min[0] = g->times[0], times->max[0] = g->times[g->frame_count - 1];
+        p->weights = add_accessor(p, VIEW_WEIGHTS, 0, (uint64_t)g->frame_count * m, 4);
     }
     json_text j = {ctx, NULL, 0, 0, 0};
     put_json(&j, g, p);
@@ -687,10 +862,12 @@ static int32_t plan_build(const vebs_gltf *g, glb_plan *p)
         uint64_t total = p->total;
         plan_free(ctx, p);
         return vebs__fail(VEBS_ERROR_TOO_LARGE, "the GLB file would take %llu bytes, but GLB files are limited "
-                          "to 4 GiB (use fewer morph targets, or turn normals off)", (unsigned long long)total);
+                          "to 4 GiB (use fewer morph targets, sparse morph targets, or turn normals off)",
+                          (unsigned long long)total);
     }
     return VEBS_OK;
 }
+
 
 /* ---------------------------------------------------------------------------------------------- */
 /* Writing bytes (little-endian, as GLB requires, whatever the host's byte order)                  */
@@ -741,9 +918,85 @@ static void sink_f32(sink *s, float f)
     sink_u32(s, v);
 }
 
-static void emit(const vebs_gltf *g, const glb_plan *p, sink *s)
+static void sink_vec(sink *s, const float *x, int k)
+{
+    for (int c = 0; c < k; c++)
+        sink_f32(s, x[c]);
+}
+
+/* The data of one bufferView, written vertex by written vertex (seam copies repeat their vertex's
+ * values). */
+static void emit_view(const vebs_gltf *g, const glb_plan *p, const view *w, sink *s)
 {
     const vebs__topology *t = g->base->topo;
+    uint32_t n = t->vertex_count, out = vebs__gltf_out_count(g);
+    const uint8_t *f = p->flags && w->kind >= VIEW_MORPH_POSITION && w->kind <= VIEW_SPARSE_NORMAL
+                           ? p->flags + (size_t)w->morph * n : NULL;
+    int bit = w->kind == VIEW_MORPH_POSITION || w->kind == VIEW_SPARSE_POSITION ? MOVES : TURNS;
+    if (w->kind == VIEW_SPARSE_INDICES)
+        bit = w->bit;
+    const float *delta = w->kind >= VIEW_MORPH_POSITION && w->kind <= VIEW_SPARSE_NORMAL
+                             ? (bit == MOVES ? g->morphs[w->morph].delta_positions : g->morphs[w->morph].delta_normals)
+                             : NULL;
+    static const float zero[3] = {0, 0, 0};
+    switch (w->kind) {
+    case VIEW_POSITION:
+    case VIEW_NORMAL:
+        for (uint32_t i = 0; i < out; i++) {
+            const double *x = (w->kind == VIEW_POSITION ? g->base->positions : g->base_normals) +
+                              3 * (size_t)vebs__gltf_source_vertex(g, i);
+            double scale = w->kind == VIEW_POSITION ? g->scale : 1.0;
+            for (int c = 0; c < 3; c++)
+                sink_f32(s, (float)(x[c] * scale));
+        }
+        break;
+    case VIEW_TEXCOORD:
+        for (uint32_t i = 0; i < out; i++)
+            sink_vec(s, g->out_uv + 2 * (size_t)i, 2);
+        break;
+    case VIEW_TRIANGLES: {
+        const uint32_t *tri = g->out_triangles ? g->out_triangles : t->triangles;
+        for (size_t i = 0; i < 3 * (size_t)t->triangle_count; i++)
+            sink_u32(s, tri[i]);
+        break;
+    }
+    case VIEW_LINES:
+        for (size_t i = 0; i < 2 * (size_t)g->line_count; i++)
+            sink_u32(s, g->first_out ? g->first_out[g->lines[i]] : g->lines[i]);
+        break;
+    case VIEW_MORPH_POSITION:
+    case VIEW_MORPH_NORMAL:
+        for (uint32_t i = 0; i < out; i++) {
+            uint32_t v = vebs__gltf_source_vertex(g, i);
+            sink_vec(s, !f || (f[v] & bit) ? delta + 3 * (size_t)v : zero, 3);
+        }
+        break;
+    case VIEW_SPARSE_INDICES:
+    case VIEW_SPARSE_POSITION:
+    case VIEW_SPARSE_NORMAL:
+        for (uint32_t i = 0; i < out; i++) {
+            uint32_t v = vebs__gltf_source_vertex(g, i);
+            if (!(f[v] & bit))
+                continue;
+            if (w->kind == VIEW_SPARSE_INDICES)
+                sink_u32(s, i);
+            else
+                sink_vec(s, delta + 3 * (size_t)v, 3);
+        }
+        break;
+    case VIEW_TIMES:
+        for (uint32_t i = 0; i < g->frame_count; i++)
+            sink_f32(s, g->times[i]);
+        break;
+    default:
+        for (size_t i = 0; i < (size_t)g->frame_count * g->morph_count; i++)
+            sink_f32(s, g->weights[i]);
+        break;
+    }
+}
+
+static void emit(const vebs_gltf *g, const glb_plan *p, sink *s)
+{
     sink_u32(s, GLB_MAGIC);
     sink_u32(s, GLB_VERSION);
     sink_u32(s, (uint32_t)p->total);
@@ -752,33 +1005,11 @@ static void emit(const vebs_gltf *g, const glb_plan *p, sink *s)
     sink_bytes(s, p->json, p->json_length);
     sink_u32(s, (uint32_t)p->bin_length);
     sink_u32(s, GLB_CHUNK_BIN);
-    for (uint32_t i = 0; i < p->section_count; i++) {
-        const section *sec = &p->sections[i];
-        size_t k = (size_t)sec->count;
-        const float *f = NULL;
-        const double *d = NULL;
-        const uint32_t *u = NULL;
-        switch (sec->kind) {
-        case SECTION_POSITION: d = g->base->positions, k *= 3; break;
-        case SECTION_NORMAL: d = g->base_normals, k *= 3; break;
-        case SECTION_TRIANGLES: u = t->triangles; break;
-        case SECTION_LINES: u = g->lines; break;
-        case SECTION_MORPH_POSITION: f = g->morphs[sec->morph].delta_positions, k *= 3; break;
-        case SECTION_MORPH_NORMAL: f = g->morphs[sec->morph].delta_normals, k *= 3; break;
-        case SECTION_TIMES: f = g->times; break;
-        default: f = g->weights; break;
-        }
-        for (size_t e = 0; e < k; e++) {
-            if (d)
-                sink_f32(s, (float)d[e]);
-            else if (f)
-                sink_f32(s, f[e]);
-            else
-                sink_u32(s, u[e]);
-        }
-    }
+    for (uint32_t i = 0; i < p->view_count; i++)
+        emit_view(g, p, &p->views[i], s);
     sink_flush(s);
 }
+
 
 VEBS_API int32_t vebs_gltf_write_memory(const vebs_gltf *g, void *out, uint64_t capacity, uint64_t *size)
 {

@@ -1,7 +1,8 @@
 /* Wavefront OBJ: reading positions and polygons, writing meshes, and re-emitting a host's file with
  * only its vertex positions replaced. */
+#include "io/obj.h"
+
 #include "base/text.h"
-#include "geometry/mesh.h"
 
 #include <string.h>
 
@@ -40,6 +41,8 @@ typedef struct {
     growable indices;    /* int64: resolved 0-based vertex index, checked at the end */
     growable index_line; /* uint32 line of each face index, for messages */
     int64_t uv_count, normal_count;
+    growable *uvs, *corner_uvs; /* when not NULL (vebs__obj_parse_texcoords): double[2] per vt, and the
+                                   int64 0-based vt of each face corner (-1: none) */
 } obj_reader;
 
 /* Reads a face corner "v", "v/vt", "v//vn" or "v/vt/vn" and resolves negative (relative) indices. */
@@ -73,6 +76,9 @@ static int32_t read_corner(obj_reader *r, vebs__span *s, uint32_t line, int64_t 
     if (s->p < s->end && *s->p != ' ' && *s->p != '\t')
         return vebs__fail(VEBS_ERROR_PARSE, "line %u: expected blank or end of line after a face corner", line);
     *vertex = refs[0] - 1;
+    int64_t uv = refs[1] - 1;
+    if (r->corner_uvs && grow_push(r->corner_uvs, &uv))
+        return vebs__out_of_memory("OBJ texture coordinates");
     return VEBS_OK;
 }
 
@@ -142,8 +148,15 @@ static int32_t parse_obj(obj_reader *r, const char *text, size_t size)
             if (!known)
                 return vebs__fail(VEBS_ERROR_PARSE, "line %u: unknown statement '%.*s' (expected v, f, vt, vn, "
                                   "o, g, s, usemtl, mtllib or a comment)", line, (int)(n < 32 ? n : 32), s.p);
-            if (keyword_is(&s, n, "vt"))
+            if (keyword_is(&s, n, "vt")) {
                 r->uv_count++;
+                s.p += n;
+                double uv[2];
+                if (r->uvs && (vebs__parse_f64(&s, &uv[0]) != 0 || vebs__parse_f64(&s, &uv[1]) != 0))
+                    return vebs__fail(VEBS_ERROR_PARSE, "line %u: expected 'vt u v' numbers", line);
+                if (r->uvs && grow_push(r->uvs, uv))
+                    return vebs__out_of_memory("OBJ texture coordinates");
+            }
             else if (keyword_is(&s, n, "vn"))
                 r->normal_count++;
         }
@@ -161,12 +174,13 @@ static int32_t parse_obj(obj_reader *r, const char *text, size_t size)
     return VEBS_OK;
 }
 
-static int32_t read_obj_text(vebs_context *ctx, const char *text, size_t size, vebs_mesh **out)
+static int32_t read_obj_text(vebs_context *ctx, const char *text, size_t size, vebs_mesh **out,
+                             growable *uvs, growable *corner_uvs)
 {
     obj_reader r = {{ctx, NULL, 0, 0, 3 * sizeof(double)}, {ctx, NULL, 0, 0, sizeof(uint32_t)},
-                    {ctx, NULL, 0, 0, sizeof(int64_t)}, {ctx, NULL, 0, 0, sizeof(uint32_t)}, 0, 0};
+                    {ctx, NULL, 0, 0, sizeof(int64_t)}, {ctx, NULL, 0, 0, sizeof(uint32_t)}, 0, 0, uvs, corner_uvs};
     int32_t status = parse_obj(&r, text, size);
-    if (status == VEBS_OK) {
+    if (status == VEBS_OK && out) {
         /* Narrow the checked indices to uint32 in place (int64 slots hold them). */
         uint32_t *narrow = r.indices.data;
         const int64_t *wide = r.indices.data;
@@ -192,7 +206,7 @@ VEBS_API int32_t vebs_obj_read_memory(vebs_context *ctx, const void *data, uint6
                           (unsigned long long)size);
     if (size > SIZE_MAX)
         return vebs__fail(VEBS_ERROR_TOO_LARGE, "vebs_obj_read_memory: %llu bytes", (unsigned long long)size);
-    return read_obj_text(vebs__context_or_default(ctx), data ? data : "", (size_t)size, out);
+    return read_obj_text(vebs__context_or_default(ctx), data ? data : "", (size_t)size, out, NULL, NULL);
 }
 
 VEBS_API int32_t vebs_obj_read(vebs_context *ctx, const char *path, vebs_mesh **out)
@@ -205,12 +219,30 @@ VEBS_API int32_t vebs_obj_read(vebs_context *ctx, const char *path, vebs_mesh **
     int32_t status = vebs__text_file_read(ctx, path, &file);
     if (status != VEBS_OK)
         return status;
-    status = read_obj_text(file.ctx, file.text, file.size, out);
+    status = read_obj_text(file.ctx, file.text, file.size, out, NULL, NULL);
     vebs__text_file_free(&file);
     if (status == VEBS_ERROR_PARSE) {
         status = vebs__fail_within(status, "%s", path);
     }
     return status;
+}
+
+int32_t vebs__obj_parse_texcoords(vebs_context *ctx, const char *text, size_t size, vebs__obj_texcoords *out)
+{
+    growable uvs = {ctx, NULL, 0, 0, 2 * sizeof(double)}, corners = {ctx, NULL, 0, 0, sizeof(int64_t)};
+    int32_t status = read_obj_text(ctx, text, size, NULL, &uvs, &corners);
+    out->uvs = uvs.data, out->uv_count = uvs.count;
+    out->corner_uvs = corners.data, out->corner_count = corners.count;
+    if (status != VEBS_OK)
+        vebs__obj_texcoords_free(ctx, out);
+    return status;
+}
+
+void vebs__obj_texcoords_free(vebs_context *ctx, vebs__obj_texcoords *t)
+{
+    vebs__free(ctx, t->uvs);
+    vebs__free(ctx, t->corner_uvs);
+    t->uvs = NULL, t->corner_uvs = NULL, t->uv_count = t->corner_count = 0;
 }
 
 static int check_digits(int32_t digits)

@@ -112,6 +112,10 @@ static int take_value(const char *command, const cli_option *o, int argc, char *
         *i += 2;
         return 0;
     }
+    if (o->kind == CLI_FLAG) {
+        *(int *)at = 1;
+        return 0;
+    }
     if (*i + 1 >= argc)
         return cli_usage_error(command, "option %s needs a value", argv[*i]);
     const char *v = argv[++*i];
@@ -142,6 +146,7 @@ static int take_value(const char *command, const cli_option *o, int argc, char *
     case CLI_HEADING: /* never found: headings and operands have no name */
     case CLI_OPERAND:
     case CLI_I32_PAIR:
+    case CLI_FLAG:
         break;
     }
     return 0;

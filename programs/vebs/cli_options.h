@@ -19,7 +19,8 @@ typedef enum {
     CLI_I32,      /* --name N: an int32_t in [min, max] */
     CLI_I32_PAIR, /* --name A B: two int32_t in [min, max], an array of two */
     CLI_CHOICE,   /* --name WORD: the number of one of the words of `choices` (int32_t) */
-    CLI_CUSTOM    /* --name VALUE: `take` checks and stores it */
+    CLI_CUSTOM,   /* --name VALUE: `take` checks and stores it */
+    CLI_FLAG      /* --name: sets an int to 1 (no value) */
 } cli_kind;
 
 /* Row flags, for the synopsis: a required option is shown without brackets, an alternative to the row

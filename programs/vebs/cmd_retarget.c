@@ -13,6 +13,7 @@
  * reported.
  */
 #include "cli_files.h"
+#include "cli_gltf.h"
 #include "cli_json.h"
 #include "cli_messages.h"
 #include "cli_options.h"
@@ -38,6 +39,7 @@ typedef struct {
     double lambda, mu, fps;
     int has_lambda, has_mu;
     int32_t threads, part_p, part_q;
+    cli_gltf_options gltf; /* --unit, --no-normals, --sparse */
 } options;
 
 typedef struct {
@@ -133,6 +135,7 @@ static const cli_option OPTIONS[] = {
     {.kind = CLI_F64, .name = "--fps", .value = "F", .help = "the animation's frames per second (default 30)",
      .offset = offsetof(options, fps), .min = DBL_TRUE_MIN, .max = INFINITY, /* positive */
      .invalid = "--fps needs a number, not '%s'", .outside = "--fps must be positive, not '%s'"},
+    CLI_GLTF_OPTIONS(options, gltf),
     NUMBER_OPTION("--lambda", "L", lambda, CLI_GIVEN(options, has_lambda), NULL),
     NUMBER_OPTION("--mu", "M", mu, CLI_GIVEN(options, has_mu),
                   "ridge and temporal weights of the fit (defaults 1e-7, 1e-6; see docs/retargeting.md)"),
@@ -154,6 +157,7 @@ static const cli_option OPTIONS[] = {
 static int parse_options(int argc, char **argv, options *o)
 {
     memset(o, 0, sizeof *o);
+    cli_gltf_defaults(&o->gltf);
     o->fps = 30;
     o->threads = 1;
     o->part_p = 0, o->part_q = 2;
@@ -547,7 +551,8 @@ static int write_glb(const state *s, const options *o)
     vebs_gltf *g = NULL;
     double *positions = malloc(3 * (size_t)s->nv_target * sizeof *positions);
     double *times = malloc(s->frame_count * sizeof *times);
-    int32_t status = positions && times ? vebs_gltf_create(s->ctx, s->b0, "vebs retarget", &g) : VEBS_ERROR_OUT_OF_MEMORY;
+    int32_t status = positions && times ? cli_gltf_create(s->ctx, s->b0, s->target_rest_path, "vebs retarget", &o->gltf, &g)
+                                        : VEBS_ERROR_OUT_OF_MEMORY;
     for (uint32_t i = 0; i < s->n && status >= 0; i++) {
         status = vebs_mesh_copy_positions(s->b[i], positions, s->nv_target, 24, VEBS_TYPE_FLOAT64);
         if (status >= 0)

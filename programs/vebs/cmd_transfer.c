@@ -9,6 +9,7 @@
  */
 #include "cli_corr.h"     /* other topology: --markers, --source-vertices */
 #include "cli_files.h"
+#include "cli_gltf.h"
 #include "cli_json.h"
 #include "cli_messages.h"
 #include "cli_options.h"
@@ -34,6 +35,7 @@ typedef struct {
     int have_opening;
     uint32_t opening[2];
     const char *glb; /* --glb: the results as glTF morph targets (write_glb) */
+    cli_gltf_options gltf; /* --unit, --no-normals, --lines, --sparse */
     cli_corr_options corr; /* other topology */
 } options;
 
@@ -71,9 +73,11 @@ static const cli_option OPTIONS[] = {
      .offset = offsetof(options, opening), .given = CLI_GIVEN(options, have_opening), .min = 0,
      .max = INT32_MAX, .invalid = "--opening needs two vertex indices A B (0-based)"},
     {.kind = CLI_TEXT, .name = "--glb", .value = "OUT.glb",
-     .help = "also write the target with one morph target per result, vertex normals and the virtual edges "
-             "as lines (docs/gltf.md)",
+     .help = "also write the target with one morph target per result, its uv and vertex normals "
+             "(docs/gltf.md)",
      .offset = offsetof(options, glb)},
+    CLI_GLTF_OPTIONS(options, gltf),
+    CLI_GLTF_LINES_OPTION(options, gltf),
     {.kind = CLI_HEADING, .value = "other-topology options",
      .help = "a target of another topology (docs/correspondence.md):"},
     CLI_CORR_INPUT_OPTIONS(options, corr, 0),
@@ -85,6 +89,7 @@ static int parse(int argc, char **argv, options *o)
     memset(o, 0, sizeof *o);
     cli_transfer_defaults(&o->t);
     cli_corr_defaults(&o->corr);
+    cli_gltf_defaults(&o->gltf);
     int code = cli_parse(&cmd_transfer, argc, argv, o);
     if (code != 0)
         return code;
@@ -296,13 +301,12 @@ static int write_results(run *r)
 }
 
 /* ---- glTF: the target neutral with one morph target per result, named by its file without .obj,
- * area-weighted normals, and the virtual edges used as a line primitive (lib/gltf.c, docs/gltf.md). */
+ * its uv, area-weighted normals, and with --lines the virtual edges used as a node of lines
+ * (lib/io/gltf.c, programs/vebs/cli_gltf.c, docs/gltf.md). */
 static int write_glb(run *r)
 {
     vebs_gltf *g = NULL;
-    int32_t status = vebs_gltf_create(r->ctx, r->target, "vebs transfer", &g);
-    if (status >= 0)
-        status = vebs_gltf_set_i32(g, VEBS_GLTF_NORMALS, 1);
+    int32_t status = cli_gltf_create(r->ctx, r->target, r->o.target, "vebs transfer", &r->o.gltf, &g);
     for (uint32_t s = 0; s < r->shape_count && status >= 0; s++) {
         char *name = cli_stem(r->results[s].name);
         status = name ? vebs_gltf_add_morph(g, name, r->out + 3 * (size_t)r->nt * s, r->nt, 24, VEBS_TYPE_FLOAT64)
@@ -310,7 +314,7 @@ static int write_glb(run *r)
         free(name);
     }
     int64_t edges = 0;
-    if (status >= 0 && r->ve)
+    if (status >= 0 && r->ve && r->o.gltf.lines)
         status = vebs_vedges_get_i64(r->ve, VEBS_VE_EDGE_COUNT, &edges);
     uint32_t *pairs = edges > 0 ? malloc(2 * (size_t)edges * sizeof *pairs) : NULL;
     if (status >= 0 && edges > 0)
