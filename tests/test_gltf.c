@@ -740,6 +740,146 @@ static void test_lines_and_animation(void **state)
     free(b), free(shape);
 }
 
+/* A strip of two quads whose middle column (vertices 1 and 4) is on a uv seam: the left quad maps it
+ * to u = 0.5, the right quad to u = 0.25 (vt 5 and 6). Vertex 6 is isolated (no face). */
+static const char SEAM_OBJ[] = "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nv 1 1 0\nv 2 1 0\nv 5 5 5\n"
+                               "vt 0 0\nvt 0.5 0\nvt 0 1\nvt 0.5 1\nvt 0.25 0\nvt 0.25 1\nvt 0.75 0\nvt 0.75 1\n"
+                               "f 1/1 2/2 5/4 4/3\nf 2/5 3/7 6/8 5/6\n";
+/* The same, as the reference: per face corner its vertex and vt (0-based). */
+static const uint32_t SEAM_CORNER_VERTEX[8] = {0, 1, 4, 3, 1, 2, 5, 4};
+static const uint32_t SEAM_CORNER_UV[8] = {0, 1, 3, 2, 4, 6, 7, 5};
+static const double SEAM_UV[8][2] = {{0, 0}, {0.5, 0}, {0, 1}, {0.5, 1}, {0.25, 0}, {0.25, 1}, {0.75, 0}, {0.75, 1}};
+
+/* TEXCOORD_0 from an OBJ's vt with seam vertices split, the vertex map, the unit (centimetres written
+ * in metres) and sparse morph targets, all read back with the test's own GLB parser. */
+static void test_texcoords_unit_sparse(void **state)
+{
+    (void)state;
+    char *path = test_tmp_path("gltf_seam.obj");
+    write_file("gltf_seam.obj", SEAM_OBJ, sizeof SEAM_OBJ - 1);
+    vebs_mesh *base = test_load_obj(path);
+    uint32_t n;
+    double *b = test_positions(base, &n);
+    assert_int_equal(n, 7);
+    vebs_gltf *gltf = NULL;
+    CHECK_OK(vebs_gltf_create(NULL, base, "seam", &gltf));
+    CHECK_OK(vebs_gltf_set_f64(gltf, VEBS_GLTF_UNIT_SCALE, 0.01));
+    CHECK_OK(vebs_gltf_set_i32(gltf, VEBS_GLTF_SPARSE, 1));
+    CHECK_OK(vebs_gltf_set_f64(gltf, VEBS_GLTF_SPARSE_TOLERANCE, 1e-4)); /* metres: 0.01 cm */
+    CHECK_OK(vebs_gltf_set_texcoords_obj(gltf, path));
+    /* The reference split: the distinct (vertex, vt) of the corners sorted, plus the isolated vertex. */
+    uint32_t ref_vertex[16], ref_uv[16], ref_count = 0;
+    for (uint32_t v = 0; v < n; v++) {
+        uint32_t first = ref_count;
+        for (uint32_t uv = 0; uv < 8; uv++)
+            for (uint32_t k = 0; k < 8; k++)
+                if (SEAM_CORNER_VERTEX[k] == v && SEAM_CORNER_UV[k] == uv) {
+                    ref_vertex[ref_count] = v, ref_uv[ref_count++] = uv;
+                    break;
+                }
+        if (ref_count == first)
+            ref_vertex[ref_count] = v, ref_uv[ref_count++] = UINT32_MAX;
+    }
+    assert_int_equal(ref_count, 9); /* 7 vertices, 2 of them on the seam */
+    int32_t count = 0;
+    CHECK_OK(vebs_gltf_get_i32(gltf, VEBS_GLTF_VERTEX_COUNT, &count));
+    assert_int_equal(count, ref_count);
+    uint32_t map[16];
+    assert_int_equal(vebs_gltf_copy_vertex_map(gltf, map, 8), VEBS_ERROR_BUFFER_TOO_SMALL);
+    CHECK_OK(vebs_gltf_copy_vertex_map(gltf, map, 16));
+    assert_memory_equal(map, ref_vertex, ref_count * sizeof *map);
+
+    /* "corner": only vertex 0 moves (by 1 cm along z); "still": nothing moves beyond the tolerance;
+     * "all": every vertex moves. */
+    double *shape = malloc(3 * (size_t)n * sizeof *shape);
+    memcpy(shape, b, 3 * (size_t)n * sizeof *shape);
+    shape[2] += 1.0;
+    shape[3 * 5 + 0] += 0.005; /* 0.05 mm: within the tolerance */
+    CHECK_OK(vebs_gltf_add_morph(gltf, "corner", shape, n, 24, VEBS_TYPE_FLOAT64));
+    assert_int_equal(vebs_gltf_set_f64(gltf, VEBS_GLTF_UNIT_SCALE, 1.0), VEBS_ERROR_INVALID_ARGUMENT);
+    memcpy(shape, b, 3 * (size_t)n * sizeof *shape);
+    CHECK_OK(vebs_gltf_add_morph(gltf, "still", shape, n, 24, VEBS_TYPE_FLOAT64));
+    for (uint32_t v = 0; v < n; v++)
+        shape[3 * v + 1] = b[3 * v + 1] + 0.5 * v;
+    CHECK_OK(vebs_gltf_add_morph(gltf, "all", shape, n, 24, VEBS_TYPE_FLOAT64));
+
+    uint8_t *bytes;
+    uint64_t size;
+    glb *g = glb_read_memory(gltf, &bytes, &size);
+    write_file("gltf_seam.glb", bytes, size);
+    const jv *prim = jat(jmust(jat(jmust(&g->json, "meshes"), 0), "primitives"), 0);
+    const jv *attributes = jmust(prim, "attributes");
+    size_t k;
+    const float *pos = float_data(g, attribute(attributes, "POSITION"), "VEC3", &k);
+    assert_int_equal(k, ref_count);
+    const float *uv = float_data(g, attribute(attributes, "TEXCOORD_0"), "VEC2", &k);
+    assert_int_equal(k, ref_count);
+    for (uint32_t i = 0; i < ref_count; i++) {
+        for (int c = 0; c < 3; c++) /* metres: the OBJ's centimetres times 0.01 */
+            assert_true(pos[3 * i + c] == (float)(b[3 * ref_vertex[i] + c] * 0.01));
+        double u = ref_uv[i] == UINT32_MAX ? 0 : SEAM_UV[ref_uv[i]][0];
+        double v = ref_uv[i] == UINT32_MAX ? 0 : 1 - SEAM_UV[ref_uv[i]][1]; /* glTF's v runs down */
+        assert_true(uv[2 * i] == (float)u && uv[2 * i + 1] == (float)v);
+    }
+    /* Every triangle corner is the copy of its vertex with the corner's vt (the fan of each quad). */
+    uint32_t *tri = index_data(g, jindex(prim, "indices"), &k);
+    assert_int_equal(k, 12);
+    static const uint32_t fan[12] = {0, 1, 2, 0, 2, 3, 4, 5, 6, 4, 6, 7}; /* face corners of each triangle */
+    for (size_t c = 0; c < 12; c++) {
+        assert_int_equal(ref_vertex[tri[c]], SEAM_CORNER_VERTEX[fan[c]]);
+        assert_int_equal(ref_uv[tri[c]], SEAM_CORNER_UV[fan[c]]);
+    }
+    free(tri);
+    const jv *targets = jmust(prim, "targets");
+    const jv *corner = jat(jmust(&g->json, "accessors"), attribute(jat(targets, 0), "POSITION"));
+    assert_int_equal(jindex(jmust(corner, "sparse"), "count"), 1); /* vertex 0, which has one copy */
+    assert_null(jget(corner, "bufferView"));
+    const jv *still = jat(jmust(&g->json, "accessors"), attribute(jat(targets, 1), "POSITION"));
+    assert_null(jget(still, "bufferView")); /* all zeros: no data at all */
+    assert_null(jget(still, "sparse"));
+    const jv *all = jat(jmust(&g->json, "accessors"), attribute(jat(targets, 2), "POSITION"));
+    assert_non_null(jget(all, "bufferView"));
+    assert_null(jget(all, "sparse"));
+    for (size_t t = 0; t < 3; t++) {
+        const float *d = float_data(g, attribute(jat(targets, t), "POSITION"), "VEC3", &k);
+        assert_int_equal(k, ref_count);
+        for (uint32_t i = 0; i < ref_count; i++) {
+            uint32_t v = ref_vertex[i];
+            double expect[3] = {0, 0, 0};
+            if (t == 0 && v == 0)
+                expect[2] = 0.01;
+            if (t == 2)
+                expect[1] = 0.005 * v;
+            for (int c = 0; c < 3; c++)
+                assert_true(d[3 * i + c] == (float)expect[c]);
+        }
+        free((void *)d);
+    }
+    free((void *)pos), free((void *)uv);
+    glb_free(g, bytes);
+
+    /* Checked inputs: corners that are not the base's, a uv index out of range, an OBJ without vt. */
+    double uvs[2] = {0, 0};
+    uint32_t corner_uvs[8] = {0};
+    assert_int_equal(vebs_gltf_set_texcoords(gltf, uvs, 1, corner_uvs, 7), VEBS_ERROR_MISMATCH);
+    corner_uvs[3] = 1;
+    assert_int_equal(vebs_gltf_set_texcoords(gltf, uvs, 1, corner_uvs, 8), VEBS_ERROR_OUT_OF_RANGE);
+    assert_non_null(strstr(vebs_last_error_message(), "corner 3 references uv 1"));
+    CHECK_OK(vebs_gltf_get_i32(gltf, VEBS_GLTF_VERTEX_COUNT, &count));
+    assert_int_equal(count, ref_count); /* unchanged by the failed calls */
+    static const char NO_VT[] = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    write_file("gltf_no_vt.obj", NO_VT, sizeof NO_VT - 1);
+    char *no_vt = test_tmp_path("gltf_no_vt.obj");
+    assert_int_equal(vebs_gltf_set_texcoords_obj(gltf, no_vt), VEBS_ERROR_EMPTY);
+    free(no_vt);
+    CHECK_OK(vebs_gltf_set_texcoords(gltf, NULL, 0, NULL, 0)); /* removes them */
+    CHECK_OK(vebs_gltf_get_i32(gltf, VEBS_GLTF_VERTEX_COUNT, &count));
+    assert_int_equal(count, n);
+    vebs_gltf_destroy(gltf);
+    vebs_mesh_destroy(base);
+    free(b), free(shape), free(path);
+}
+
 /* Every precondition is checked and reported; a failed call changes nothing. */
 static void test_errors(void **state)
 {
@@ -1013,6 +1153,7 @@ int main(void)
         cmocka_unit_test(test_morph_targets),
         cmocka_unit_test(test_normals),
         cmocka_unit_test(test_lines_and_animation),
+        cmocka_unit_test(test_texcoords_unit_sparse),
         cmocka_unit_test(test_errors),
         cmocka_unit_test(test_allocation_failures),
         cmocka_unit_test(test_ict),
