@@ -688,6 +688,12 @@ typedef struct vebs_gltf vebs_gltf;
 #define VEBS_GLTF_SPARSE_TOLERANCE 4 /**< f64: metres, in [0, 1]: with VEBS_GLTF_SPARSE, a vertex whose
                                           delta is at most this in every coordinate is written as still
                                           (delta 0) (default 0: only exactly still vertices) */
+#define VEBS_GLTF_QUANTIZE 5     /**< i32: 1 = KHR_mesh_quantization (an extension the file then requires):
+                                      morph POSITION deltas as normalized int16 and NORMAL deltas as
+                                      normalized int8, in units of the node's scale S (the largest
+                                      |coordinate| of the base and the deltas, in metres), the base's POSITION
+                                      as float divided by S; a delta rounds to the nearest S / 32767
+                                      (default 0) */
 #define VEBS_GLTF_MORPH_COUNT 32 /**< i32 (query): morph targets added */
 #define VEBS_GLTF_VERTEX_COUNT 33 /**< i32 (query): vertices written: the base's, or more after
                                        vebs_gltf_set_texcoords splits vertices at uv seams */

@@ -26,6 +26,8 @@
 #define GLB_VERSION 2u
 #define GLB_CHUNK_JSON 0x4E4F534Au /* "JSON" */
 #define GLB_CHUNK_BIN 0x004E4942u  /* "BIN\0" */
+#define GL_BYTE 5120
+#define GL_SHORT 5122
 #define GL_UNSIGNED_INT 5125
 #define GL_FLOAT 5126
 #define GL_ARRAY_BUFFER 34962
@@ -183,6 +185,8 @@ static const vebs__param PARAMS[] = {
     {VEBS_GLTF_UNIT_SCALE, VEBS__PARAM_F64, "VEBS_GLTF_UNIT_SCALE", 1e-9, 1e9, offsetof(vebs_gltf, scale), 0,
      "must be in [1e-9, 1e9] metres per unit"},
     {VEBS_GLTF_SPARSE, VEBS__PARAM_I32, "VEBS_GLTF_SPARSE", 0, 1, offsetof(vebs_gltf, sparse), 0, "must be 0 or 1"},
+    {VEBS_GLTF_QUANTIZE, VEBS__PARAM_I32, "VEBS_GLTF_QUANTIZE", 0, 1, offsetof(vebs_gltf, quantize), 0,
+     "must be 0 or 1"},
     {VEBS_GLTF_SPARSE_TOLERANCE, VEBS__PARAM_F64, "VEBS_GLTF_SPARSE_TOLERANCE", 0, 1,
      offsetof(vebs_gltf, sparse_tolerance), 0, "must be in [0, 1] metres"},
 };
@@ -202,7 +206,7 @@ VEBS_API int32_t vebs_gltf_set_i32(vebs_gltf *g, int32_t key, int32_t value)
     int32_t status;
     if (vebs__param_check(&TABLE, key, VEBS__PARAM_I32, value, &status) == NULL)
         return status;
-    if (key == VEBS_GLTF_SPARSE)
+    if (key == VEBS_GLTF_SPARSE || key == VEBS_GLTF_QUANTIZE)
         return vebs__param_set_i32(&TABLE, g, key, value, NULL);
     if (value == (g->base_normals != NULL))
         return VEBS_OK;
@@ -469,6 +473,8 @@ typedef struct {
     int kind;
     uint32_t morph;          /* for the morph views */
     int bit;                 /* VIEW_SPARSE_INDICES: MOVES or TURNS */
+    int component;           /* of the morph views' values: GL_FLOAT, GL_SHORT or GL_BYTE (quantized) */
+    uint32_t stride;         /* of a quantized dense morph view (elements padded to 4 bytes), else 0 */
     uint64_t count;          /* elements */
     uint64_t offset, length; /* bytes in the BIN chunk */
 } view;
@@ -479,6 +485,7 @@ typedef struct {
     int64_t view;            /* -1: none (sparse, or all zeros) */
     uint32_t sparse_count;   /* 0: not sparse */
     uint32_t sparse_indices, sparse_values;
+    int component;           /* GL_FLOAT, or GL_SHORT / GL_BYTE normalized (quantized morph targets) */
     int has_bounds;
     float min[3], max[3];
 } accessor;
@@ -491,6 +498,7 @@ typedef struct {
     uint32_t position, normal, texcoord, triangles, lines, times, weights; /* accessor index per kind */
     uint32_t *morph_position, *morph_normal;                              /* per morph target */
     uint8_t *flags;     /* morph_count * vertex_count when sparse, else NULL */
+    double node_scale;  /* S, when quantized (KHR_mesh_quantization), else 1 */
     uint64_t bin_length;
     char *json;
     size_t json_length; /* padded to 4 bytes with spaces */
@@ -501,9 +509,10 @@ static uint32_t add_view(glb_plan *p, int kind, uint32_t morph, int bit, uint64_
 {
     view *v = &p->views[p->view_count];
     v->kind = kind, v->morph = morph, v->bit = bit, v->count = count;
+    v->component = GL_FLOAT, v->stride = 0;
     v->offset = p->bin_length;
     v->length = count * element_bytes;
-    p->bin_length += v->length; /* every element is 4, 8 or 12 bytes, so offsets stay 4-byte aligned */
+    p->bin_length += (v->length + 3) / 4 * 4; /* views start 4-byte aligned (quantized values are 3 or 6 bytes) */
     return p->view_count++;
 }
 
@@ -527,8 +536,28 @@ static void plan_free(vebs_context *ctx, glb_plan *p)
     vebs__free(ctx, p->json);
 }
 
-/* The MOVES and TURNS flags of every morph target (see above). */
-static void plan_flags(const vebs_gltf *g, uint8_t *flags)
+/* KHR_mesh_quantization: a morph POSITION delta d (metres) is stored as round(d / S * 32767), read back
+ * as q / 32767 in units of the node's scale S; a NORMAL delta as round(dn * 127) (clients read q / 127),
+ * when every component of the morph target's normal deltas lies in [-1, 1] (else as float). */
+static int quantize(float x, double unit, int levels)
+{
+    double q = x / unit * levels;
+    q = q > levels ? levels : q < -levels ? -levels : q;
+    return (int)lround(q);
+}
+
+static int normals_fit_bytes(const vebs_gltf *g, uint32_t m)
+{
+    const float *d = g->morphs[m].delta_normals;
+    for (size_t i = 0; i < 3 * (size_t)g->base->topo->vertex_count; i++)
+        if (fabsf(d[i]) > 1.0f)
+            return 0;
+    return 1;
+}
+
+/* The MOVES and TURNS flags of every morph target (see above); a vertex whose quantized delta is 0
+ * does not move. */
+static void plan_flags(const vebs_gltf *g, const glb_plan *p, uint8_t *flags)
 {
     const vebs__topology *t = g->base->topo;
     uint32_t n = t->vertex_count;
@@ -538,7 +567,12 @@ static void plan_flags(const vebs_gltf *g, uint8_t *flags)
         const float *d = g->morphs[m].delta_positions;
         for (uint32_t v = 0; v < n; v++) {
             const float *x = d + 3 * (size_t)v;
-            f[v] = fabsf(x[0]) > tolerance || fabsf(x[1]) > tolerance || fabsf(x[2]) > tolerance ? MOVES : 0;
+            int moves = 0, nonzero = !g->quantize;
+            for (int c = 0; c < 3; c++) {
+                moves |= fabsf(x[c]) > tolerance;
+                nonzero |= g->quantize && quantize(x[c], p->node_scale, 32767) != 0;
+            }
+            f[v] = moves && nonzero ? MOVES : 0;
         }
         for (uint32_t v = 0; v < n; v++) {
             int turns = f[v] & MOVES;
@@ -551,20 +585,24 @@ static void plan_flags(const vebs_gltf *g, uint8_t *flags)
 }
 
 /* A morph target's POSITION or NORMAL accessor (`bit` MOVES or TURNS): sparse when that is smaller
- * (4-byte index and 12-byte value per stored vertex against 12 bytes per vertex), with no data at
- * all when nothing moves; min/max (positions) over the values as stored. */
+ * (a 4-byte index and a value per stored vertex against a value, padded to 4 bytes, per vertex), with
+ * no data at all when nothing moves; min/max (positions) over the values as stored (the integers, when
+ * quantized). */
 static uint32_t add_morph_accessor(glb_plan *p, const vebs_gltf *g, uint32_t m, int bit)
 {
     uint32_t n = g->base->topo->vertex_count, out = vebs__gltf_out_count(g);
     const uint8_t *f = p->flags ? p->flags + (size_t)m * n : NULL;
     const float *d = bit == MOVES ? g->morphs[m].delta_positions : g->morphs[m].delta_normals;
     int kind = bit == MOVES ? VIEW_MORPH_POSITION : VIEW_MORPH_NORMAL;
+    int component = !g->quantize ? GL_FLOAT : bit == MOVES ? GL_SHORT : normals_fit_bytes(g, m) ? GL_BYTE : GL_FLOAT;
+    uint32_t value_bytes = component == GL_FLOAT ? 12 : component == GL_SHORT ? 6 : 3;
+    uint32_t padded = (value_bytes + 3) / 4 * 4;
     uint64_t stored = 0;
     for (uint32_t i = 0; i < out; i++)
         stored += !f || (f[vebs__gltf_source_vertex(g, i)] & bit);
     accessor *a = &p->accessors[p->accessor_count];
     memset(a, 0, sizeof *a);
-    a->kind = kind, a->count = out, a->view = -1;
+    a->kind = kind, a->count = out, a->view = -1, a->component = component;
     if (bit == MOVES) {
         a->has_bounds = 1;
         for (int c = 0; c < 3; c++)
@@ -573,22 +611,28 @@ static uint32_t add_morph_accessor(glb_plan *p, const vebs_gltf *g, uint32_t m, 
             if (!f || (f[v] & MOVES))
                 for (int c = 0; c < 3; c++) {
                     float x = d[3 * (size_t)v + c];
+                    if (g->quantize)
+                        x = (float)quantize(x, p->node_scale, 32767);
                     a->min[c] = x < a->min[c] ? x : a->min[c];
                     a->max[c] = x > a->max[c] ? x : a->max[c];
                 }
     }
-    if (f && 16 * stored < 12 * (uint64_t)out) {
+    uint32_t at;
+    if (f && stored * (4 + value_bytes) < (uint64_t)out * padded) {
         a->sparse_count = (uint32_t)stored;
         if (stored > 0) {
             a->sparse_indices = add_view(p, VIEW_SPARSE_INDICES, m, bit, stored, 4);
-            a->sparse_values = add_view(p, bit == MOVES ? VIEW_SPARSE_POSITION : VIEW_SPARSE_NORMAL, m, bit, stored, 12);
+            a->sparse_values = at = add_view(p, bit == MOVES ? VIEW_SPARSE_POSITION : VIEW_SPARSE_NORMAL, m, bit,
+                                             stored, value_bytes);
+            p->views[at].component = component;
         }
     } else {
-        a->view = add_view(p, kind, m, bit, out, 12);
+        a->view = at = add_view(p, kind, m, bit, out, padded);
+        p->views[at].component = component;
+        p->views[at].stride = component == GL_FLOAT ? 0 : padded;
     }
     return p->accessor_count++;
 }
-
 
 /* ---------------------------------------------------------------------------------------------- */
 /* JSON text                                                                                       */
@@ -727,8 +771,11 @@ static void put_accessor(json_text *j, const accessor *a, uint32_t index)
     put(j, "%s{", index ? "," : "");
     if (a->view >= 0)
         put(j, "\"bufferView\":%lld,", (long long)a->view);
-    put(j, "\"componentType\":%d,\"count\":%llu,\"type\":\"%s\"", is_index_view(a->kind) ? GL_UNSIGNED_INT : GL_FLOAT,
-        (unsigned long long)a->count, vec3 ? "VEC3" : a->kind == VIEW_TEXCOORD ? "VEC2" : "SCALAR");
+    int component = is_index_view(a->kind) ? GL_UNSIGNED_INT : a->component ? a->component : GL_FLOAT;
+    put(j, "\"componentType\":%d,\"count\":%llu,\"type\":\"%s\"", component, (unsigned long long)a->count,
+        vec3 ? "VEC3" : a->kind == VIEW_TEXCOORD ? "VEC2" : "SCALAR");
+    if (component == GL_SHORT || component == GL_BYTE)
+        put(j, ",\"normalized\":true");
     if (a->has_bounds) {
         if (a->kind == VIEW_TIMES) {
             put(j, ",\"min\":[");
@@ -753,13 +800,21 @@ static void put_json(json_text *j, const vebs_gltf *g, const glb_plan *p)
         VEBS_VERSION_MINOR, VEBS_VERSION_PATCH);
     /* The lines, when set, are a node and a mesh of their own, so that a client imports them as an
      * object of its own rather than merged into the face. */
+    if (g->quantize)
+        put(j, "\"extensionsUsed\":[\"KHR_mesh_quantization\"],\"extensionsRequired\":[\"KHR_mesh_quantization\"],");
+    char scale[128] = "";
+    if (g->quantize) { /* the node scale S the quantized deltas (and the base, divided by S) are in */
+        char text[32];
+        vebs__format_f64(p->node_scale, 0, text);
+        snprintf(scale, sizeof scale, ",\"scale\":[%s,%s,%s]", text, text, text);
+    }
     put(j, "\"scene\":0,\"scenes\":[{\"nodes\":[0%s]}],\"nodes\":[{\"name\":", g->line_count ? ",1" : "");
     put_string(j, g->name);
-    put(j, ",\"mesh\":0}");
+    put(j, ",\"mesh\":0%s}", scale);
     if (g->line_count) {
         put(j, ",{\"name\":");
         put_string(j, g->line_name);
-        put(j, ",\"mesh\":1}");
+        put(j, ",\"mesh\":1%s}", scale);
     }
     put(j, "],\"meshes\":[");
     put_mesh(j, g, p, g->name, 0);
@@ -793,6 +848,8 @@ static void put_json(json_text *j, const vebs_gltf *g, const glb_plan *p)
             put(j, ",\"target\":%d", GL_ELEMENT_ARRAY_BUFFER);
         else if (v->kind <= VIEW_MORPH_NORMAL)
             put(j, ",\"target\":%d", GL_ARRAY_BUFFER);
+        if (v->stride)
+            put(j, ",\"byteStride\":%u", v->stride);
         put(j, "}");
     }
     put(j, "],\"buffers\":[{\"byteLength\":%llu}]}", (unsigned long long)p->bin_length);
@@ -817,15 +874,26 @@ static int32_t plan_build(const vebs_gltf *g, glb_plan *p)
         plan_free(ctx, p);
         return vebs__out_of_memory("the glTF layout");
     }
+    /* Quantized: S, the largest |coordinate| of the base and the deltas, in metres. */
+    p->node_scale = 1.0;
+    if (g->quantize) {
+        double largest = 0;
+        for (size_t i = 0; i < 3 * (size_t)n; i++)
+            largest = fmax(largest, fabs(g->base->positions[i] * g->scale));
+        for (uint32_t i = 0; i < m; i++)
+            for (size_t k = 0; k < 3 * (size_t)n; k++)
+                largest = fmax(largest, fabs((double)g->morphs[i].delta_positions[k]));
+        p->node_scale = largest > 0 ? (double)(float)largest : 1.0;
+    }
     if (p->flags)
-        plan_flags(g, p->flags);
+        plan_flags(g, p, p->flags);
     p->position = add_accessor(p, VIEW_POSITION, 0, out, 12);
     accessor *position = &p->accessors[p->position];
     position->has_bounds = 1; /* bounds of the stored (float) base positions */
     for (int c = 0; c < 3; c++)
         position->min[c] = FLT_MAX, position->max[c] = -FLT_MAX;
     for (size_t i = 0; i < 3 * (size_t)n; i++) {
-        float f = (float)(g->base->positions[i] * g->scale);
+        float f = (float)(g->base->positions[i] * g->scale / p->node_scale);
         position->min[i % 3] = f < position->min[i % 3] ? f : position->min[i % 3];
         position->max[i % 3] = f > position->max[i % 3] ? f : position->max[i % 3];
     }
@@ -924,6 +992,28 @@ static void sink_vec(sink *s, const float *x, int k)
         sink_f32(s, x[c]);
 }
 
+/* A morph delta as the view stores it: float, or quantized (KHR_mesh_quantization) and, in a dense
+ * view (`pad`), padded to 4 bytes. */
+static void sink_value(sink *s, const glb_plan *p, const view *w, const float *x, int pad)
+{
+    if (w->component == GL_FLOAT) {
+        sink_vec(s, x, 3);
+        return;
+    }
+    uint8_t b[8] = {0};
+    if (w->component == GL_SHORT) {
+        for (int c = 0; c < 3; c++) {
+            uint16_t q = (uint16_t)(int16_t)quantize(x[c], p->node_scale, 32767);
+            b[2 * c] = (uint8_t)q, b[2 * c + 1] = (uint8_t)(q >> 8);
+        }
+        sink_bytes(s, b, pad ? 8 : 6);
+    } else {
+        for (int c = 0; c < 3; c++)
+            b[c] = (uint8_t)(int8_t)quantize(x[c], 1.0, 127);
+        sink_bytes(s, b, pad ? 4 : 3);
+    }
+}
+
 /* The data of one bufferView, written vertex by written vertex (seam copies repeat their vertex's
  * values). */
 static void emit_view(const vebs_gltf *g, const glb_plan *p, const view *w, sink *s)
@@ -945,7 +1035,7 @@ static void emit_view(const vebs_gltf *g, const glb_plan *p, const view *w, sink
         for (uint32_t i = 0; i < out; i++) {
             const double *x = (w->kind == VIEW_POSITION ? g->base->positions : g->base_normals) +
                               3 * (size_t)vebs__gltf_source_vertex(g, i);
-            double scale = w->kind == VIEW_POSITION ? g->scale : 1.0;
+            double scale = w->kind == VIEW_POSITION ? g->scale / p->node_scale : 1.0;
             for (int c = 0; c < 3; c++)
                 sink_f32(s, (float)(x[c] * scale));
         }
@@ -968,7 +1058,7 @@ static void emit_view(const vebs_gltf *g, const glb_plan *p, const view *w, sink
     case VIEW_MORPH_NORMAL:
         for (uint32_t i = 0; i < out; i++) {
             uint32_t v = vebs__gltf_source_vertex(g, i);
-            sink_vec(s, !f || (f[v] & bit) ? delta + 3 * (size_t)v : zero, 3);
+            sink_value(s, p, w, !f || (f[v] & bit) ? delta + 3 * (size_t)v : zero, 1);
         }
         break;
     case VIEW_SPARSE_INDICES:
@@ -981,7 +1071,7 @@ static void emit_view(const vebs_gltf *g, const glb_plan *p, const view *w, sink
             if (w->kind == VIEW_SPARSE_INDICES)
                 sink_u32(s, i);
             else
-                sink_vec(s, delta + 3 * (size_t)v, 3);
+                sink_value(s, p, w, delta + 3 * (size_t)v, 0);
         }
         break;
     case VIEW_TIMES:
@@ -1005,8 +1095,11 @@ static void emit(const vebs_gltf *g, const glb_plan *p, sink *s)
     sink_bytes(s, p->json, p->json_length);
     sink_u32(s, (uint32_t)p->bin_length);
     sink_u32(s, GLB_CHUNK_BIN);
-    for (uint32_t i = 0; i < p->view_count; i++)
+    static const uint8_t zeros[4] = {0, 0, 0, 0};
+    for (uint32_t i = 0; i < p->view_count; i++) {
         emit_view(g, p, &p->views[i], s);
+        sink_bytes(s, zeros, (size_t)((4 - p->views[i].length % 4) % 4)); /* to the next view's alignment */
+    }
     sink_flush(s);
 }
 

@@ -30,6 +30,7 @@ struct vebs_gltf {
     double scale;   /* VEBS_GLTF_UNIT_SCALE: metres per unit of the base's coordinates */
     int32_t sparse; /* VEBS_GLTF_SPARSE */
     double sparse_tolerance; /* VEBS_GLTF_SPARSE_TOLERANCE, metres */
+    int32_t quantize;        /* VEBS_GLTF_QUANTIZE */
     /* TEXCOORD_0 (gltf_texcoords.c): the written vertices are the distinct (vertex, uv) pairs of the
      * polygon corners, sorted by vertex then uv, plus each vertex no corner uses (uv 0, 0). With no
      * texture coordinates set the written vertices are the mesh's and all of these are NULL. */

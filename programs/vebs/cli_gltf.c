@@ -8,6 +8,7 @@ void cli_gltf_defaults(cli_gltf_options *o)
     o->no_normals = 0;
     o->lines = 0;
     o->sparse = -1;
+    o->quantize = 0;
 }
 
 int32_t cli_gltf_create(vebs_context *ctx, const vebs_mesh *base, const char *obj_path, const char *name,
@@ -21,6 +22,8 @@ int32_t cli_gltf_create(vebs_context *ctx, const vebs_mesh *base, const char *ob
         status = vebs_gltf_set_i32(g, VEBS_GLTF_NORMALS, !o->no_normals);
     if (status >= 0 && o->sparse >= 0)
         status = vebs_gltf_set_i32(g, VEBS_GLTF_SPARSE, 1);
+    if (status >= 0)
+        status = vebs_gltf_set_i32(g, VEBS_GLTF_QUANTIZE, o->quantize);
     if (status >= 0 && o->sparse >= 0)
         status = vebs_gltf_set_f64(g, VEBS_GLTF_SPARSE_TOLERANCE, o->sparse);
     if (status >= 0) {

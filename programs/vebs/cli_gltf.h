@@ -15,11 +15,12 @@ typedef struct {
     int no_normals;  /* --no-normals */
     int lines;       /* --lines: the virtual edges as a node of lines */
     double sparse;   /* --sparse TOL: metres; < 0 dense */
+    int quantize;    /* --quantize: KHR_mesh_quantization */
 } cli_gltf_options;
 
 void cli_gltf_defaults(cli_gltf_options *o);
 
-/* --unit cm|mm|m, --no-normals, --sparse TOL into the cli_gltf_options `field` of `type`. */
+/* --unit cm|mm|m, --no-normals, --sparse TOL, --quantize into the cli_gltf_options `field` of `type`. */
 #define CLI_GLTF_OPTIONS(type, field)                                                                    \
     {.kind = CLI_CHOICE, .name = "--unit", .value = "cm|mm|m",                                           \
      .help = "the unit of the OBJ inputs (default cm); the GLB is written in metres, as glTF requires",  \
@@ -32,7 +33,11 @@ void cli_gltf_defaults(cli_gltf_options *o);
      .help = "sparse morph targets: store only the vertices that move by more than TOL metres (e.g. "    \
              "1e-7; 0: those that move at all)",                                                          \
      .offset = offsetof(type, field.sparse), .min = 0, .max = 1,                                         \
-     .invalid = "--sparse needs a tolerance in metres in [0, 1], not '%s'"}
+     .invalid = "--sparse needs a tolerance in metres in [0, 1], not '%s'"},                             \
+    {.kind = CLI_FLAG, .name = "--quantize",                                                             \
+     .help = "KHR_mesh_quantization: morph deltas as 16-bit and normal deltas as 8-bit integers (a "     \
+             "fraction of the file; clients must support the extension)",                                \
+     .offset = offsetof(type, field.quantize)}
 
 /* --lines (for a command that has virtual edges). */
 #define CLI_GLTF_LINES_OPTION(type, field)                                                               \
