@@ -5,10 +5,12 @@
 # the file has them) as an object of their own, and the basis and every key within 1e-6 m of the
 # target's and the results' OBJ positions times UNIT (metres per OBJ unit). The written vertices are
 # found by the documented rule (docs/gltf.md): the distinct (vertex, vt) pairs of the OBJ's face
-# corners sorted by vertex then vt, and each vertex no face uses.
+# corners sorted by vertex then vt, and each vertex no face uses (obj_reference.py).
 import numpy
 numpy.bool = bool  # Debian 12's Blender 3.4 importer calls numpy.bool, which NumPy 1.24 removed
 import bpy, os, sys
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from obj_reference import read_obj, written_vertices, largest_difference
 
 args = sys.argv[sys.argv.index('--') + 1:]
 glb, target_obj, results, unit, names = args[0], args[1], args[2], float(args[3]), args[4:]
@@ -17,27 +19,8 @@ def check(ok, what):
     if not ok:
         failures.append(what)
 
-def read_obj(path, with_faces):
-    v, vt, corners = [], [], []
-    for line in open(path):
-        w = line.split()
-        if not w:
-            continue
-        if w[0] == 'v':
-            v.append(tuple(float(x) for x in w[1:4]))
-        elif w[0] == 'vt' and with_faces:
-            vt.append((float(w[1]), float(w[2])))
-        elif w[0] == 'f' and with_faces:
-            for c in w[1:]:
-                p = c.split('/')
-                corners.append((int(p[0]) - 1, int(p[1]) - 1 if len(p) > 1 and p[1] else None))
-    return v, vt, corners
-
-base, vt, corners = read_obj(target_obj, True)
-keys = set(corners)
-used = {c[0] for c in corners}
-split = sorted(keys | {(i, None) for i in range(len(base)) if i not in used},
-               key=lambda k: (k[0], -1 if k[1] is None else k[1]))
+base, vt, corners = read_obj(target_obj)
+split = written_vertices(len(base), corners)
 
 bpy.ops.wm.read_factory_settings(use_empty=True)
 bpy.ops.import_scene.gltf(filepath=glb)
@@ -57,12 +40,7 @@ def blender_of(p):
     return (p[0] * unit, -p[2] * unit, p[1] * unit)
 
 def worst(coords, reference):
-    w = 0.0
-    for i, (vertex, _) in enumerate(split):
-        r = blender_of(reference[vertex])
-        c = coords[i]
-        w = max(w, abs(c[0] - r[0]), abs(c[1] - r[1]), abs(c[2] - r[2]))
-    return w
+    return largest_difference(coords, split, reference, blender_of)
 
 world = o.matrix_world
 def key_coords(block):
