@@ -49,7 +49,7 @@ if [ -n "${VEBS_DATA_DIR:-}" ] && "$cli" retarget --help > /dev/null 2>&1; then
 fi
 # `vebs transfer --glb --lines`: two ICT shapes onto the thin-cheeked target, with its virtual edges as a
 # node of lines; its 28,911 vt split the 26,719 vertices into 28,911 (TEXCOORD_0). And the same sparse
-# (--sparse 1e-7) and without normals (--no-normals).
+# (--sparse 1e-7) and without normals (--no-normals), and sparse and quantized (--sparse 1e-5 --quantize).
 if [ -n "${VEBS_DATA_DIR:-}" ] && "$cli" transfer --help 2> /dev/null | grep -q -- --glb; then
   t=$work/transfer
   mkdir -p "$t/source"
@@ -63,6 +63,10 @@ if [ -n "${VEBS_DATA_DIR:-}" ] && "$cli" transfer --help 2> /dev/null | grep -q 
     --target "$VEBS_ICT_DIR/targets/thin_cheek_a.obj" --out "$t/out" --glb "$work/cli_transfer_sparse.glb" \
     --sparse 1e-7 --no-normals > "$t/log" 2>&1 || { cat "$t/log"; exit 1; }
   expect cli_transfer_sparse 28911 0 0 jawOpen mouthPucker
+  "$cli" transfer --source-rest "$ict/generic_neutral_mesh.obj" --source-dir "$t/source" \
+    --target "$VEBS_ICT_DIR/targets/thin_cheek_a.obj" --out "$t/out" --glb "$work/cli_transfer_quantized.glb" \
+    --sparse 1e-5 --quantize > "$t/log" 2>&1 || { cat "$t/log"; exit 1; }
+  expect cli_transfer_quantized 28911 0 0 jawOpen mouthPucker
 fi
 files=("$work"/*.glb)
 node --version

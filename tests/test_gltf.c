@@ -241,24 +241,59 @@ static void glb_parse(const uint8_t *data, size_t size, glb *g)
 /* An accessor's data after checking its bufferView against the buffer: returns a pointer to the first
  * element and its count; components per element and component type are checked against `type` and
  * `component_type`. */
-static const uint8_t *accessor_data(const glb *g, size_t index, const char *type, int component_type, size_t *count)
+static size_t component_bytes(int component_type)
+{
+    return component_type == 5126 || component_type == 5125 ? 4 : component_type == 5122 ? 2 : 1;
+}
+
+static size_t type_components(const char *type)
+{
+    return strcmp(type, "VEC3") == 0 ? 3 : strcmp(type, "VEC2") == 0 ? 2 : 1;
+}
+
+/* An accessor's data after checking its bufferView against the buffer: returns a pointer to the first
+ * element, its count and the element stride (the view's byteStride, or the packed size); components per
+ * element and component type are checked against `type` and `component_type`. */
+static const uint8_t *accessor_data_strided(const glb *g, size_t index, const char *type, int component_type,
+                                            size_t *count, size_t *stride)
 {
     const jv *a = jat(jmust(&g->json, "accessors"), index);
     assert_string_equal(jmust(a, "type")->string, type);
     assert_int_equal((int)jnum(a, "componentType"), component_type);
     *count = jindex(a, "count");
-    size_t components = strcmp(type, "VEC3") == 0 ? 3 : strcmp(type, "VEC2") == 0 ? 2 : 1;
+    size_t element = type_components(type) * component_bytes(component_type);
     const jv *view = jat(jmust(&g->json, "bufferViews"), jindex(a, "bufferView"));
     size_t offset = jindex(view, "byteOffset"), length = jindex(view, "byteLength");
+    *stride = jget(view, "byteStride") ? jindex(view, "byteStride") : element;
+    assert_int_equal(*stride % 4 == 0 || !jget(view, "byteStride"), 1); /* vertex attributes: 4-byte aligned */
     size_t accessor_offset = jget(a, "byteOffset") ? jindex(a, "byteOffset") : 0;
     assert_int_equal(jindex(view, "buffer"), 0);
     assert_int_equal(offset % 4, 0);
     assert_int_equal(accessor_offset % 4, 0);
-    assert_true(accessor_offset + *count * components * 4 <= length);
+    assert_true(*count == 0 || accessor_offset + (*count - 1) * *stride + element <= length);
     size_t buffer_length = jindex(jat(jmust(&g->json, "buffers"), 0), "byteLength");
     assert_true(offset + length <= buffer_length);
     assert_true(buffer_length <= g->bin_length && g->bin_length - buffer_length < 4);
     return g->bin + offset + accessor_offset;
+}
+
+static const uint8_t *accessor_data(const glb *g, size_t index, const char *type, int component_type, size_t *count)
+{
+    size_t stride;
+    const uint8_t *p = accessor_data_strided(g, index, type, component_type, count, &stride);
+    assert_int_equal(stride, type_components(type) * component_bytes(component_type));
+    return p;
+}
+
+/* Component c of a float or normalized integer element as a client reads it (glTF 2.0 "Animations",
+ * the normalization: max(q / 32767, -1) for shorts, max(q / 127, -1) for bytes). */
+static float read_component(const uint8_t *p, int component_type)
+{
+    if (component_type == 5126)
+        return lef32(p);
+    double q = component_type == 5122 ? (double)(int16_t)(p[0] | p[1] << 8) : (double)(int8_t)p[0];
+    double levels = component_type == 5122 ? 32767 : 127;
+    return (float)fmax(q / levels, -1.0);
 }
 
 /* The bytes of a bufferView, checked to lie in the buffer. */
@@ -277,16 +312,21 @@ static const uint8_t *view_data(const glb *g, size_t index, size_t *length)
 static const float *float_data(const glb *g, size_t index, const char *type, size_t *count)
 {
     const jv *a = jat(jmust(&g->json, "accessors"), index);
-    size_t components = strcmp(type, "VEC3") == 0 ? 3 : strcmp(type, "VEC2") == 0 ? 2 : 1;
+    size_t components = type_components(type);
+    int component_type = (int)jnum(a, "componentType");
+    assert_true(component_type == 5126 || ((component_type == 5122 || component_type == 5120) &&
+                                           jmust(a, "normalized")->type == J_BOOL && jmust(a, "normalized")->number == 1));
+    size_t bytes = component_bytes(component_type), stride = 0;
     const uint8_t *p = NULL;
     if (jget(a, "bufferView"))
-        p = accessor_data(g, index, type, 5126, count);
+        p = accessor_data_strided(g, index, type, component_type, count, &stride);
     else
         assert_string_equal(jmust(a, "type")->string, type), *count = jindex(a, "count");
     size_t k = *count * components;
     float *f = calloc(k ? k : 1, sizeof *f);
-    for (size_t i = 0; p && i < k; i++)
-        f[i] = lef32(p + 4 * i);
+    for (size_t e = 0; p && e < *count; e++)
+        for (size_t c = 0; c < components; c++)
+            f[e * components + c] = read_component(p + e * stride + c * bytes, component_type);
     const jv *sparse = jget(a, "sparse");
     if (sparse) {
         size_t stored = jindex(sparse, "count"), length;
@@ -295,13 +335,13 @@ static const float *float_data(const glb *g, size_t index, const char *type, siz
         const uint8_t *ip = view_data(g, jindex(ind, "bufferView"), &length);
         assert_true(stored >= 1 && 4 * stored <= length);
         const uint8_t *vp = view_data(g, jindex(val, "bufferView"), &length);
-        assert_true(4 * components * stored <= length);
+        assert_true(bytes * components * stored <= length); /* sparse values are packed */
         for (size_t e = 0; e < stored; e++) {
             uint32_t at = le32(ip + 4 * e);
             assert_true(at < *count);
             assert_true(e == 0 || at > le32(ip + 4 * (e - 1)));
             for (size_t c = 0; c < components; c++)
-                f[at * components + c] = lef32(vp + 4 * (e * components + c));
+                f[at * components + c] = read_component(vp + bytes * (e * components + c), component_type);
         }
     }
     return f;
@@ -326,8 +366,10 @@ static void check_accessors(const glb *g)
         const jv *a = jat(accessors, i);
         const jv *min = jget(a, "min"), *max = jget(a, "max");
         assert_true((min == NULL) == (max == NULL));
-        if (min == NULL || (int)jnum(a, "componentType") != 5126)
+        int component_type = (int)jnum(a, "componentType");
+        if (min == NULL || component_type == 5125)
             continue;
+        double levels = component_type == 5122 ? 32767 : component_type == 5120 ? 127 : 0; /* quantized: integers */
         const char *type = jmust(a, "type")->string;
         size_t count, k = strcmp(type, "VEC3") == 0 ? 3 : 1;
         const float *f = float_data(g, i, type, &count);
@@ -336,8 +378,8 @@ static void check_accessors(const glb *g)
             float lo = FLT_MAX, hi = -FLT_MAX;
             for (size_t e = 0; e < count; e++)
                 lo = f[e * k + c] < lo ? f[e * k + c] : lo, hi = f[e * k + c] > hi ? f[e * k + c] : hi;
-            assert_true(jat(min, c)->number == (double)lo);
-            assert_true(jat(max, c)->number == (double)hi);
+            assert_true(jat(min, c)->number == (levels ? round(lo * levels) : (double)lo));
+            assert_true(jat(max, c)->number == (levels ? round(hi * levels) : (double)hi));
         }
         free((void *)f);
     }
@@ -807,6 +849,8 @@ static void test_texcoords_unit_sparse(void **state)
     uint64_t size;
     glb *g = glb_read_memory(gltf, &bytes, &size);
     write_file("gltf_seam.glb", bytes, size);
+    static const char *const seam_names[3] = {"corner", "still", "all"};
+    write_expect("gltf_seam", ref_count, seam_names, 3, 0, 0);
     const jv *prim = jat(jmust(jat(jmust(&g->json, "meshes"), 0), "primitives"), 0);
     const jv *attributes = jmust(prim, "attributes");
     size_t k;
@@ -878,6 +922,72 @@ static void test_texcoords_unit_sparse(void **state)
     vebs_gltf_destroy(gltf);
     vebs_mesh_destroy(base);
     free(b), free(shape), free(path);
+}
+
+/* KHR_mesh_quantization: the node scale S is the largest |coordinate| of the base and the deltas (in
+ * metres), the base is stored as float divided by S, and a client's reading of each quantized delta
+ * (q / 32767 times S) lies within half a step (S / 65534) of the delta; sparse leaves out the vertices
+ * whose delta rounds to 0. Read back with the test's own parser and dequantization. */
+static void test_quantization(void **state)
+{
+    (void)state;
+    vebs_mesh *base = test_quad_grid(6, 4, 0);
+    uint32_t n;
+    double *b = test_positions(base, &n);
+    vebs_gltf *gltf = NULL;
+    CHECK_OK(vebs_gltf_create(NULL, base, "quantized", &gltf));
+    CHECK_OK(vebs_gltf_set_f64(gltf, VEBS_GLTF_UNIT_SCALE, 0.01));
+    CHECK_OK(vebs_gltf_set_i32(gltf, VEBS_GLTF_NORMALS, 1));
+    CHECK_OK(vebs_gltf_set_i32(gltf, VEBS_GLTF_QUANTIZE, 1));
+    CHECK_OK(vebs_gltf_set_i32(gltf, VEBS_GLTF_SPARSE, 1));
+    double *shape = malloc(3 * (size_t)n * sizeof *shape);
+    for (uint32_t v = 0; v < n; v++) { /* a bump over x < 2 (cm); elsewhere a move far below a step */
+        memcpy(shape + 3 * v, b + 3 * v, 3 * sizeof *shape);
+        shape[3 * v + 2] += b[3 * v] < 2 ? 0.3 * (2 - b[3 * v]) * (1 + 0.1 * b[3 * v + 1]) : 1e-9;
+    }
+    CHECK_OK(vebs_gltf_add_morph(gltf, "bump", shape, n, 24, VEBS_TYPE_FLOAT64));
+    double largest = 0; /* the reference S */
+    for (uint32_t i = 0; i < 3 * n; i++)
+        largest = fmax(largest, fmax(fabs(b[i] * 0.01), fabs((double)(float)((shape[i] - b[i]) * 0.01))));
+    double S = (double)(float)largest;
+
+    uint8_t *bytes;
+    uint64_t size;
+    glb *g = glb_read_memory(gltf, &bytes, &size);
+    write_file("gltf_quantized.glb", bytes, size);
+    static const char *const quantized_names[1] = {"bump"};
+    write_expect("gltf_quantized", n, quantized_names, 1, 0, 0);
+    const jv *required = jmust(&g->json, "extensionsRequired");
+    assert_int_equal(required->count, 1);
+    assert_string_equal(jat(required, 0)->string, "KHR_mesh_quantization");
+    const jv *scale = jmust(jat(jmust(&g->json, "nodes"), 0), "scale");
+    for (size_t c = 0; c < 3; c++)
+        assert_true(jat(scale, c)->number == S);
+    const jv *prim = jat(jmust(jat(jmust(&g->json, "meshes"), 0), "primitives"), 0);
+    size_t k;
+    const float *pos = float_data(g, attribute(jmust(prim, "attributes"), "POSITION"), "VEC3", &k);
+    assert_int_equal(k, n);
+    for (uint32_t i = 0; i < 3 * n; i++)
+        assert_true(fabs(pos[i] * S - b[i] * 0.01) <= 1e-7 * S);
+    const jv *target = jat(jmust(prim, "targets"), 0);
+    const jv *accessor = jat(jmust(&g->json, "accessors"), attribute(target, "POSITION"));
+    assert_int_equal((int)jnum(accessor, "componentType"), 5122);
+    uint32_t moving = 0;
+    for (uint32_t v = 0; v < n; v++)
+        moving += b[3 * v] < 2;
+    assert_int_equal(jindex(jmust(accessor, "sparse"), "count"), moving);
+    const float *d = float_data(g, attribute(target, "POSITION"), "VEC3", &k);
+    for (uint32_t i = 0; i < 3 * n; i++) {
+        double delta = (shape[i] - b[i]) * 0.01;
+        assert_true(fabs(d[i] * S - delta) <= S / 65534 * (1 + 1e-6));
+    }
+    const jv *normal = jat(jmust(&g->json, "accessors"), attribute(target, "NORMAL"));
+    assert_int_equal((int)jnum(normal, "componentType"), 5120); /* the bump turns normals by less than 90 degrees */
+    free((void *)pos), free((void *)d);
+    glb_free(g, bytes);
+    vebs_gltf_destroy(gltf);
+    vebs_mesh_destroy(base);
+    free(b), free(shape);
 }
 
 /* Every precondition is checked and reported; a failed call changes nothing. */
@@ -1154,6 +1264,7 @@ int main(void)
         cmocka_unit_test(test_normals),
         cmocka_unit_test(test_lines_and_animation),
         cmocka_unit_test(test_texcoords_unit_sparse),
+        cmocka_unit_test(test_quantization),
         cmocka_unit_test(test_errors),
         cmocka_unit_test(test_allocation_failures),
         cmocka_unit_test(test_ict),
