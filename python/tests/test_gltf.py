@@ -42,8 +42,9 @@ def test_glb_morph_targets(demo, tmp_path):
         expected = (shapes[name] - base.positions).astype(np.float32)
         np.testing.assert_array_equal(delta, expected)
         assert a["min"] == expected.min(axis=0).tolist() and a["max"] == expected.max(axis=0).tolist()
-    lines = mesh["primitives"][1]
+    lines = doc["meshes"][1]["primitives"][0]  # the lines are a mesh (and a node) of their own
     assert lines["mode"] == 1 and doc["accessors"][lines["indices"]]["count"] == 2 * len(ve)
+    assert doc["nodes"][1]["mesh"] == 1
     with vebs.Gltf(base) as g:
         g.add_morph("jawOpen", shapes["jawOpen"])
         g.set_animation("talk", [0.0, 0.5, 1.0], [[0.0], [1.0], [0.25]])
@@ -54,3 +55,35 @@ def test_glb_morph_targets(demo, tmp_path):
             raise AssertionError("a morph target after the animation must fail")
         except vebs.Error as e:
             assert e.status == "VEBS_ERROR_MISMATCH" and e.message
+
+
+SEAM_OBJ = ("v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nv 1 1 0\nv 2 1 0\n"
+            "vt 0 0\nvt 0.5 0\nvt 0 1\nvt 0.5 1\nvt 0.25 0\nvt 0.25 1\nvt 0.75 0\nvt 0.75 1\n"
+            "f 1/1 2/2 5/4 4/3\nf 2/5 3/7 6/8 5/6\n")
+
+
+def test_glb_texcoords_unit_quantized(tmp_path):
+    # Two quads whose middle column (vertices 1 and 4) is on a uv seam: written as 8 vertices.
+    path = tmp_path / "seam.obj"
+    path.write_text(SEAM_OBJ)
+    base = vebs.Mesh.load_obj(path)
+    shape = base.positions.copy()
+    shape[0, 2] += 1.0
+    with vebs.Gltf(base, unit_scale=0.01, sparse=0.0) as g:
+        g.set_texcoords_obj(path)
+        assert g.vertex_count == 8
+        assert g.vertex_map.tolist() == [0, 1, 1, 2, 3, 4, 4, 5]
+        g.add_morph("corner", shape)
+        doc, binary = parse_glb(g.to_bytes())
+    prim = doc["meshes"][0]["primitives"][0]
+    _, pos = accessor(doc, binary, prim["attributes"]["POSITION"])
+    np.testing.assert_array_equal(pos, (base.positions[[0, 1, 1, 2, 3, 4, 4, 5]] * 0.01).astype(np.float32))
+    sparse = doc["accessors"][prim["targets"][0]["POSITION"]]["sparse"]
+    assert sparse["count"] == 1  # only vertex 0 moves
+    with vebs.Gltf(base, quantize=True) as g:
+        g.set_texcoords([[0, 0]] * 8, list(range(8)))  # every corner its own uv: one vertex per corner
+        assert g.vertex_count == 8
+        g.add_morph("corner", shape)
+        doc, _ = parse_glb(g.to_bytes())
+    assert doc["extensionsRequired"] == ["KHR_mesh_quantization"]
+    assert doc["accessors"][doc["meshes"][0]["primitives"][0]["targets"][0]["POSITION"]]["componentType"] == 5122

@@ -1,6 +1,6 @@
 """glTF 2.0 export: the target with one morph target per blendshape, as a GLB (see docs/gltf.md)."""
 import ctypes
-from ctypes import POINTER as P, c_char_p, c_int32, c_uint32, c_uint64, c_void_p
+from ctypes import POINTER as P, c_char_p, c_double, c_int32, c_uint32, c_uint64, c_void_p
 
 import numpy as np
 
@@ -13,6 +13,11 @@ _PROTOTYPES = {
     "vebs_gltf_destroy": (None, [c_void_p]),
     "vebs_gltf_set_i32": (c_int32, [c_void_p, c_int32, c_int32]),
     "vebs_gltf_get_i32": (c_int32, [c_void_p, c_int32, P(c_int32)]),
+    "vebs_gltf_set_f64": (c_int32, [c_void_p, c_int32, c_double]),
+    "vebs_gltf_get_f64": (c_int32, [c_void_p, c_int32, P(c_double)]),
+    "vebs_gltf_set_texcoords": (c_int32, [c_void_p, c_void_p, c_uint32, c_void_p, c_uint64]),
+    "vebs_gltf_set_texcoords_obj": (c_int32, [c_void_p, c_char_p]),
+    "vebs_gltf_copy_vertex_map": (c_int32, [c_void_p, c_void_p, c_uint32]),
     "vebs_gltf_add_morph": (c_int32, [c_void_p, c_char_p, c_void_p, c_uint32, c_uint32, c_int32]),
     "vebs_gltf_set_lines": (c_int32, [c_void_p, c_char_p, c_void_p, c_uint32]),
     "vebs_gltf_set_animation": (c_int32, [c_void_p, c_char_p, c_void_p, c_uint32, c_void_p, c_uint32]),
@@ -21,7 +26,8 @@ _PROTOTYPES = {
 }
 n.declare(_PROTOTYPES)
 
-NORMALS, MORPH_COUNT = 1, 32
+NORMALS, UNIT_SCALE, SPARSE, SPARSE_TOLERANCE, QUANTIZE = 1, 2, 3, 4, 5
+MORPH_COUNT, VERTEX_COUNT = 32, 33
 
 
 def _utf8(text):
@@ -39,11 +45,42 @@ class Gltf(Handle):
 
     _destroy = "vebs_gltf_destroy"
 
-    def __init__(self, base, name=None, normals=False, ctx=None):
+    def __init__(self, base, name=None, normals=False, ctx=None, unit_scale=1.0, sparse=None, quantize=False):
+        """`unit_scale`: metres per unit of `base` (0.01 for centimetres); `sparse`: None (dense) or the
+        tolerance in metres below which a vertex counts as still; `quantize`: KHR_mesh_quantization."""
         super().__init__(n.new_handle("vebs_gltf_create", context_arg(ctx), base,
                                       None if name is None else _utf8(name)))
         if normals:
             n.call("vebs_gltf_set_i32", self, NORMALS, 1)
+        n.call("vebs_gltf_set_f64", self, UNIT_SCALE, float(unit_scale))
+        if sparse is not None:
+            n.call("vebs_gltf_set_i32", self, SPARSE, 1)
+            n.call("vebs_gltf_set_f64", self, SPARSE_TOLERANCE, float(sparse))
+        if quantize:
+            n.call("vebs_gltf_set_i32", self, QUANTIZE, 1)
+
+    @property
+    def vertex_count(self):
+        """Vertices written: the base's, or more once texture coordinates split seams."""
+        return self._query("vebs_gltf_get_i32", VERTEX_COUNT, c_int32)
+
+    def set_texcoords(self, uvs, corner_uvs):
+        """TEXCOORD_0: `uvs` (k, 2) as OBJ vt, `corner_uvs` one uv index per polygon corner of the base."""
+        u = double_array(uvs).reshape(-1, 2)
+        c = index_array(corner_uvs).ravel()
+        n.call("vebs_gltf_set_texcoords", self, u.ctypes.data if u.size else None, u.shape[0],
+               c.ctypes.data if c.size else None, c.size)
+
+    def set_texcoords_obj(self, path):
+        """TEXCOORD_0 from the vt of the OBJ file the base was read from."""
+        n.call("vebs_gltf_set_texcoords_obj", self, _path(path))
+
+    @property
+    def vertex_map(self):
+        """For each written vertex, the base vertex it copies (uint32 array)."""
+        out = np.empty(self.vertex_count, dtype=np.uint32)
+        n.call("vebs_gltf_copy_vertex_map", self, out.ctypes.data, out.size)
+        return out
 
     @property
     def morph_count(self):
