@@ -30,5 +30,6 @@ for replay in "$build"/fuzz/replay_*; do
   name=${replay##*/replay_}
   dirs=("$src/tests/fuzz/corpus/$name")
   [ -d "$cuts/$name" ] && [ -n "$(ls -A "$cuts/$name")" ] && dirs+=("$cuts/$name")
-  echo "== $name: $("$replay" "${dirs[@]}")"
+  out=$("$replay" "${dirs[@]}") # a failing replay fails the check (inside echo's $(...) it would not)
+  echo "== $name: $out"
 done

@@ -151,9 +151,10 @@ static int32_t parse_obj(obj_reader *r, const char *text, size_t size)
             if (keyword_is(&s, n, "vt")) {
                 r->uv_count++;
                 s.p += n;
-                double uv[2];
-                if (r->uvs && (vebs__parse_f64(&s, &uv[0]) != 0 || vebs__parse_f64(&s, &uv[1]) != 0))
-                    return vebs__fail(VEBS_ERROR_PARSE, "line %u: expected 'vt u v' numbers", line);
+                double uv[2] = {0, 0}, w; /* vt u [v [w]]: v defaults to 0, w is ignored */
+                if (r->uvs && (vebs__parse_f64(&s, &uv[0]) != 0 || (!vebs__at_end(&s) && vebs__parse_f64(&s, &uv[1]) != 0) ||
+                               (!vebs__at_end(&s) && (vebs__parse_f64(&s, &w) != 0 || !vebs__at_end(&s)))))
+                    return vebs__fail(VEBS_ERROR_PARSE, "line %u: expected 'vt u [v [w]]' numbers", line);
                 if (r->uvs && grow_push(r->uvs, uv))
                     return vebs__out_of_memory("OBJ texture coordinates");
             }
