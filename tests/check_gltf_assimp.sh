@@ -7,20 +7,12 @@
 # Skipped (77) without libassimp-dev or the ICT data, except in CI (CI=true), where a missing assimp fails.
 set -euo pipefail
 src=$1 build=$2
-if [ ! -f /usr/include/assimp/cimport.h ] || ! command -v assimp > /dev/null; then
-  [ -n "${CI:-}" ] && { echo "libassimp-dev and assimp-utils are required in CI (.ci/setup installs them)"; exit 1; }
-  echo "SKIPPED: assimp is not installed (apt-get install libassimp-dev assimp-utils)"; exit 77
-fi
-[ -n "${VEBS_ICT_DIR:-}" ] || { echo "SKIPPED: no ICT data (configure with VEBS_DATA_DIR)"; exit 77; }
-cli=${VEBS_CLI:-$build/vebs}
-ict=$VEBS_ICT_DIR/FaceXModel
+. "$src/tests/gltf/client_fixture.sh"
+client_required "libassimp-dev and assimp-utils" "apt-get install libassimp-dev assimp-utils" \
+  bash -c 'test -f /usr/include/assimp/cimport.h && command -v assimp'
 work=$build/check_gltf_assimp
-rm -rf "$work"; mkdir -p "$work/source"
+transfer_glb "$work"
 cc -O1 -o "$work/assimp_dump" "$src/tests/gltf/assimp_dump.c" -lassimp
-ln -s "$ict/jawOpen.obj" "$ict/mouthPucker.obj" "$work/source/"
-target=$VEBS_ICT_DIR/targets/thin_cheek_a.obj
-"$cli" transfer --source-rest "$ict/generic_neutral_mesh.obj" --source-dir "$work/source" --target "$target" \
-  --out "$work/out" --glb "$work/transfer.glb" --lines > "$work/transfer.log" 2>&1 || { cat "$work/transfer.log"; exit 1; }
 assimp info "$work/transfer.glb" > "$work/info.log" 2>&1 || { cat "$work/info.log"; exit 1; }
 grep -q '^Meshes: *2$' "$work/info.log" || { echo "assimp info: not 2 meshes"; cat "$work/info.log"; exit 1; }
 "$work/assimp_dump" "$work/transfer.glb" > "$work/dump.txt"

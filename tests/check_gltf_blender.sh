@@ -7,19 +7,10 @@
 # where a missing Blender fails.
 set -euo pipefail
 src=$1 build=$2
-if ! command -v blender > /dev/null; then
-  [ -n "${CI:-}" ] && { echo "blender is required in CI (.ci/setup installs it)"; exit 1; }
-  echo "SKIPPED: blender is not installed (apt-get install blender)"; exit 77
-fi
-[ -n "${VEBS_ICT_DIR:-}" ] || { echo "SKIPPED: no ICT data (configure with VEBS_DATA_DIR)"; exit 77; }
-cli=${VEBS_CLI:-$build/vebs}
-ict=$VEBS_ICT_DIR/FaceXModel
+. "$src/tests/gltf/client_fixture.sh"
+client_required blender "apt-get install blender" command -v blender
 work=$build/check_gltf_blender
-rm -rf "$work"; mkdir -p "$work/source"
-ln -s "$ict/jawOpen.obj" "$ict/mouthPucker.obj" "$work/source/"
-target=$VEBS_ICT_DIR/targets/thin_cheek_a.obj
-"$cli" transfer --source-rest "$ict/generic_neutral_mesh.obj" --source-dir "$work/source" --target "$target" \
-  --out "$work/out" --glb "$work/transfer.glb" --lines > "$work/transfer.log" 2>&1 || { cat "$work/transfer.log"; exit 1; }
+transfer_glb "$work"
 # The OBJ results carry 9 significant digits (float round trip); the GLB is float: both within 1e-6 m.
 blender -b --factory-startup --python-exit-code 1 --python "$src/tests/gltf/blender_check.py" -- \
   "$work/transfer.glb" "$target" "$work/out" 0.01 jawOpen mouthPucker > "$work/blender.log" 2>&1 ||
