@@ -264,6 +264,19 @@ static void test_zero_and_negative_counts(void **state)
     EXPECT(vebs_gltf_add_morph(gl, "", pose, GN, 24, VEBS_TYPE_FLOAT64), VEBS_ERROR_INVALID_ARGUMENT, NULL);
     CHECK_OK(vebs_gltf_set_lines(gl, "none", NULL, 0));
     CHECK_OK(vebs_gltf_set_animation(gl, "none", NULL, 0, NULL, 0));
+    /* The glTF export's other inputs: parameters out of range, texture coordinates that are not the
+     * base's, an OBJ that cannot give them. */
+    EXPECT(vebs_gltf_set_f64(gl, VEBS_GLTF_UNIT_SCALE, 0), VEBS_ERROR_INVALID_ARGUMENT, "VEBS_GLTF_UNIT_SCALE");
+    EXPECT(vebs_gltf_set_f64(gl, VEBS_GLTF_SPARSE_TOLERANCE, -1), VEBS_ERROR_INVALID_ARGUMENT, "TOLERANCE");
+    EXPECT(vebs_gltf_set_i32(gl, VEBS_GLTF_QUANTIZE, 2), VEBS_ERROR_INVALID_ARGUMENT, "VEBS_GLTF_QUANTIZE");
+    EXPECT(vebs_gltf_set_f64(gl, VEBS_GLTF_NORMALS, 1), VEBS_ERROR_UNKNOWN_KEY, NULL);
+    const double uv[2] = {0.5, NAN};
+    const uint32_t corners[1] = {0};
+    EXPECT(vebs_gltf_set_texcoords(gl, uv, 1, corners, 1), VEBS_ERROR_MISMATCH, "corners");
+    EXPECT(vebs_gltf_set_texcoords(gl, uv, 1, NULL, 1), VEBS_ERROR_INVALID_ARGUMENT, "corner_uvs");
+    EXPECT(vebs_gltf_set_texcoords_obj(gl, "/nonexistent/face.obj"), VEBS_ERROR_IO, "face.obj");
+    uint32_t map[1];
+    EXPECT(vebs_gltf_copy_vertex_map(gl, map, 1), VEBS_ERROR_BUFFER_TOO_SMALL, "vertex indices");
     uint64_t size = 0;
     CHECK_OK(vebs_gltf_write_memory(gl, NULL, 0, &size));
     assert_true(size > 0);
