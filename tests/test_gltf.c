@@ -1125,6 +1125,14 @@ static void test_allocation_failures(void **state)
     const double times[2] = {0, 1}, weights[4] = {0, 1, 1, 0};
     char *path = test_tmp_path("gltf_allocation.glb");
     uint8_t *buffer = NULL;
+    /* Variant 1 also splits seams (a uv per corner parity), and writes sparse and quantized. */
+    int64_t corner_count = 0;
+    CHECK_OK(vebs_mesh_get_i64(base, VEBS_MESH_POLYGON_INDEX_COUNT, &corner_count));
+    uint32_t *corner_uvs = malloc((size_t)corner_count * sizeof *corner_uvs);
+    for (int64_t c = 0; c < corner_count; c++)
+        corner_uvs[c] = (uint32_t)(c % 2);
+    const double uvs[4] = {0, 0, 1, 1};
+    for (int variant = 0; variant < 2; variant++) {
     int completed = 0;
     for (long k = 0; !completed; k++) {
         failing f = {0, k, 0};
@@ -1136,6 +1144,12 @@ static void test_allocation_failures(void **state)
         int32_t status = vebs_gltf_create(ctx, base, "grid", &gltf);
         if (status == VEBS_OK)
             status = vebs_gltf_set_i32(gltf, VEBS_GLTF_NORMALS, 1);
+        if (status == VEBS_OK && variant)
+            status = vebs_gltf_set_texcoords(gltf, uvs, 2, corner_uvs, (uint64_t)corner_count);
+        if (status == VEBS_OK && variant)
+            status = vebs_gltf_set_i32(gltf, VEBS_GLTF_SPARSE, 1);
+        if (status == VEBS_OK && variant)
+            status = vebs_gltf_set_i32(gltf, VEBS_GLTF_QUANTIZE, 1);
         for (int m = 0; m < 2 && status == VEBS_OK; m++)
             status = vebs_gltf_add_morph(gltf, m ? "b" : "a", b, n, 24, VEBS_TYPE_FLOAT64);
         if (status == VEBS_OK)
@@ -1159,6 +1173,8 @@ static void test_allocation_failures(void **state)
         vebs_context_destroy(ctx);
         assert_int_equal(f.outstanding, 0);
     }
+    }
+    free(corner_uvs);
     remove(path); /* the scratch folder holds only the files meant for the client checks */
     free(buffer), free(path), free(b);
     vebs_mesh_destroy(base);
