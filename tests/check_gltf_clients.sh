@@ -49,8 +49,9 @@ if [ -n "${VEBS_DATA_DIR:-}" ] && "$cli" retarget --help > /dev/null 2>&1; then
 fi
 # `vebs transfer --glb --lines`: two ICT shapes onto the thin-cheeked target, with its virtual edges as a
 # node of lines; its 28,911 vt split the 26,719 vertices into 28,911 (TEXCOORD_0). And the same sparse
-# (--sparse 1e-7) and without normals (--no-normals), and sparse and quantized (--sparse 1e-5 --quantize).
-if [ -n "${VEBS_DATA_DIR:-}" ] && "$cli" transfer --help 2> /dev/null | grep -q -- --glb; then
+# (--sparse 1e-7) and without normals (--no-normals), and sparse and quantized (--sparse 0 --quantize), which three.js reads within the quantization step of
+# the float file.
+if [ -n "${VEBS_DATA_DIR:-}" ] && "$cli" transfer --help 2> /dev/null | grep -- --glb > /dev/null; then # grep -q would end the pipe early (pipefail: SIGPIPE)
   t=$work/transfer
   mkdir -p "$t/source"
   ln -s "$ict/jawOpen.obj" "$ict/mouthPucker.obj" "$t/source/"
@@ -65,8 +66,13 @@ if [ -n "${VEBS_DATA_DIR:-}" ] && "$cli" transfer --help 2> /dev/null | grep -q 
   expect cli_transfer_sparse 28911 0 0 jawOpen mouthPucker
   "$cli" transfer --source-rest "$ict/generic_neutral_mesh.obj" --source-dir "$t/source" \
     --target "$VEBS_ICT_DIR/targets/thin_cheek_a.obj" --out "$t/out" --glb "$work/cli_transfer_quantized.glb" \
-    --sparse 1e-5 --quantize > "$t/log" 2>&1 || { cat "$t/log"; exit 1; }
+    --sparse 0 --quantize > "$t/log" 2>&1 || { cat "$t/log"; exit 1; }
   expect cli_transfer_quantized 28911 0 0 jawOpen mouthPucker
+  # three.js reads it within the quantization step of the float file: half of S / 32767 for the deltas
+  # (S = the node scale), plus float rounding of the base divided by S and multiplied back.
+  step=$(python3 -c "import json,struct,sys; d=open(sys.argv[1],'rb').read(); n=struct.unpack('<I',d[12:16])[0]; \
+print(json.loads(d[20:20+n])['nodes'][0]['scale'][0] / 32767 / 2 * 1.001 + 1e-7)" "$work/cli_transfer_quantized.glb")
+  sed -i "s|}\$|, \"sameAs\": \"cli_transfer.glb\", \"within\": $step}|" "$work/cli_transfer_quantized.expect.json"
 fi
 files=("$work"/*.glb)
 node --version

@@ -2,11 +2,14 @@
 // ArrayBuffer, in node: a GLB without textures needs no DOM) and checks it against <stem>.expect.json
 // written next to it by test_gltf: vertex count, every morph target name in order (through
 // morphTargetDictionary and userData.targetNames), one morph attribute per target with the vertex
-// count, the line primitive, and the animation clip. Exits 1 on any mismatch.
+// count, the line primitive, and the animation clip; and, when the expectation names a float file
+// ("sameAs") and a tolerance in metres ("within"), that every base position and morph delta three.js
+// reads from this (quantized) file, in world units (the node's scale applied), lies within it of the
+// float file's. Exits 1 on any mismatch.
 import { readFileSync } from 'node:fs';
-import { basename } from 'node:path';
+import { basename, dirname, join } from 'node:path';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
-import { REVISION } from 'three';
+import { REVISION, Vector3 } from 'three';
 
 let failed = false;
 const check = (ok, file, what) => {
@@ -16,16 +19,30 @@ const check = (ok, file, what) => {
   }
 };
 
-for (const file of process.argv.slice(2)) {
-  const expect = JSON.parse(readFileSync(file.replace(/\.glb$/, '.expect.json'), 'utf8'));
+async function load(file) {
   const bytes = readFileSync(file);
   const buffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
   const gltf = await new Promise((resolve, reject) => new GLTFLoader().parse(buffer, '', resolve, reject));
   const meshes = [], lines = [];
+  gltf.scene.updateMatrixWorld(true);
   gltf.scene.traverse((o) => {
     if (o.isLineSegments) lines.push(o);
     else if (o.isMesh) meshes.push(o);
   });
+  return { gltf, meshes, lines };
+}
+
+// The base positions and every morph delta of `mesh` in world units, as one flat array each.
+function worldValues(mesh) {
+  const scale = new Vector3().setFromMatrixScale(mesh.matrixWorld);
+  const read = (a) => Float64Array.from({ length: 3 * a.count }, (_, k) => a.getComponent(Math.floor(k / 3), k % 3) *
+                                                                          scale.getComponent(k % 3));
+  return [read(mesh.geometry.attributes.position), ...(mesh.geometry.morphAttributes.position ?? []).map(read)];
+}
+
+for (const file of process.argv.slice(2)) {
+  const expect = JSON.parse(readFileSync(file.replace(/\.glb$/, '.expect.json'), 'utf8'));
+  const { gltf, meshes, lines } = await load(file);
   const name = basename(file);
   check(meshes.length === 1, name, `${meshes.length} triangle meshes, expected 1`);
   const mesh = meshes[0];
@@ -54,6 +71,17 @@ for (const file of process.argv.slice(2)) {
     }
   } else {
     check(lines.length === 0, name, 'unexpected line objects');
+  }
+  if (expect.sameAs) {
+    const other = await load(join(dirname(file), expect.sameAs));
+    const a = worldValues(mesh), b = worldValues(other.meshes[0]);
+    let worst = 0;
+    check(a.length === b.length, name, `${a.length - 1} morph targets, ${expect.sameAs} has ${b.length - 1}`);
+    for (let t = 0; t < Math.min(a.length, b.length); t++)
+      for (let k = 0; k < Math.min(a[t].length, b[t].length); k++)
+        worst = Math.max(worst, Math.abs(a[t][k] - b[t][k]));
+    console.log(`  largest difference from ${expect.sameAs}: ${worst.toPrecision(3)} m (within ${expect.within} m)`);
+    check(worst <= expect.within, name, `${worst} m from ${expect.sameAs}, more than ${expect.within} m`);
   }
   if (expect.frameCount > 0) {
     // One clip; three.js splits a multi-primitive node into one object per primitive, each with a track.
