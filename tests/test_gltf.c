@@ -916,6 +916,13 @@ static void test_texcoords_unit_sparse(void **state)
     char *no_vt = test_tmp_path("gltf_no_vt.obj");
     assert_int_equal(vebs_gltf_set_texcoords_obj(gltf, no_vt), VEBS_ERROR_EMPTY);
     free(no_vt);
+    static const char OTHER[] = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\n";
+    write_file("gltf_other.obj", OTHER, sizeof OTHER - 1);
+    char *other = test_tmp_path("gltf_other.obj");
+    assert_int_equal(vebs_gltf_set_texcoords_obj(gltf, other), VEBS_ERROR_MISMATCH);
+    assert_non_null(strstr(vebs_last_error_message(), "has 3 face corners, but the base mesh has 8"));
+    remove(other);
+    free(other);
     CHECK_OK(vebs_gltf_set_texcoords(gltf, NULL, 0, NULL, 0)); /* removes them */
     CHECK_OK(vebs_gltf_get_i32(gltf, VEBS_GLTF_VERTEX_COUNT, &count));
     assert_int_equal(count, n);

@@ -708,8 +708,9 @@ VEBS_API int32_t vebs_gltf_create(vebs_context *ctx, const vebs_mesh *base, cons
                                   vebs_gltf **out);
 /** Releases the builder and its reference to the base mesh. NULL does nothing. */
 VEBS_API void vebs_gltf_destroy(vebs_gltf *gltf);
-/** Sets VEBS_GLTF_NORMALS (0 or 1); changing it after the first morph target gives
- * VEBS_ERROR_INVALID_ARGUMENT. */
+/** Sets VEBS_GLTF_NORMALS, VEBS_GLTF_SPARSE or VEBS_GLTF_QUANTIZE (each 0 or 1); changing the
+ * normals after the first morph target gives VEBS_ERROR_INVALID_ARGUMENT (sparseness and quantization
+ * apply when the file is written). */
 VEBS_API int32_t vebs_gltf_set_i32(vebs_gltf *gltf, int32_t key, int32_t value);
 /** Reads VEBS_GLTF_NORMALS, VEBS_GLTF_SPARSE or the queries VEBS_GLTF_MORPH_COUNT and
  * VEBS_GLTF_VERTEX_COUNT into `*value`. */

@@ -148,10 +148,17 @@ VEBS_API int32_t vebs_gltf_set_texcoords_obj(vebs_gltf *g, const char *obj_path)
         vebs__obj_texcoords_free(g->ctx, &tc);
         return vebs__fail(VEBS_ERROR_EMPTY, "%s has no 'vt' lines: no texture coordinates to write", obj_path);
     }
-    if (tc.corner_count != t->polygon_index_count || tc.uv_count > VEBS_MAX_ELEMENTS) {
+    if (tc.uv_count > VEBS_MAX_ELEMENTS) {
+        size_t count = tc.uv_count;
+        vebs__obj_texcoords_free(g->ctx, &tc);
+        return vebs__fail(VEBS_ERROR_TOO_LARGE, "%s has %zu 'vt' lines, over the limit of %u", obj_path, count,
+                          VEBS_MAX_ELEMENTS);
+    }
+    if (tc.corner_count != t->polygon_index_count) {
+        size_t count = tc.corner_count;
         vebs__obj_texcoords_free(g->ctx, &tc);
         return vebs__fail(VEBS_ERROR_MISMATCH, "%s has %zu face corners, but the base mesh has %llu: it is not the "
-                          "base mesh's file", obj_path, tc.corner_count, (unsigned long long)t->polygon_index_count);
+                          "base mesh's file", obj_path, count, (unsigned long long)t->polygon_index_count);
     }
     /* Each corner (taken to be the base's corner of the same number) has its vt. */
     uint32_t *corner_uvs = vebs__malloc_array(g->ctx, tc.corner_count, sizeof *corner_uvs);
