@@ -653,7 +653,8 @@ static void put(json_text *j, const char *format, ...)
     for (;;) {
         va_list args;
         va_start(args, format);
-        int n = vsnprintf(j->data + j->length, j->capacity - j->length, format, args);
+        /* Before the first growth data is NULL (capacity 0): vsnprintf(NULL, 0) only measures. */
+        int n = vsnprintf(j->data ? j->data + j->length : NULL, j->capacity - j->length, format, args);
         va_end(args);
         if (n < 0) {
             j->failed = 1;
