@@ -241,33 +241,109 @@ static void glb_parse(const uint8_t *data, size_t size, glb *g)
 /* An accessor's data after checking its bufferView against the buffer: returns a pointer to the first
  * element and its count; components per element and component type are checked against `type` and
  * `component_type`. */
-static const uint8_t *accessor_data(const glb *g, size_t index, const char *type, int component_type, size_t *count)
+static size_t component_bytes(int component_type)
+{
+    return component_type == 5126 || component_type == 5125 ? 4 : component_type == 5122 ? 2 : 1;
+}
+
+static size_t type_components(const char *type)
+{
+    return strcmp(type, "VEC3") == 0 ? 3 : strcmp(type, "VEC2") == 0 ? 2 : 1;
+}
+
+/* An accessor's data after checking its bufferView against the buffer: returns a pointer to the first
+ * element, its count and the element stride (the view's byteStride, or the packed size); components per
+ * element and component type are checked against `type` and `component_type`. */
+static const uint8_t *accessor_data_strided(const glb *g, size_t index, const char *type, int component_type,
+                                            size_t *count, size_t *stride)
 {
     const jv *a = jat(jmust(&g->json, "accessors"), index);
     assert_string_equal(jmust(a, "type")->string, type);
     assert_int_equal((int)jnum(a, "componentType"), component_type);
     *count = jindex(a, "count");
-    size_t components = strcmp(type, "VEC3") == 0 ? 3 : 1;
+    size_t element = type_components(type) * component_bytes(component_type);
     const jv *view = jat(jmust(&g->json, "bufferViews"), jindex(a, "bufferView"));
     size_t offset = jindex(view, "byteOffset"), length = jindex(view, "byteLength");
+    *stride = jget(view, "byteStride") ? jindex(view, "byteStride") : element;
+    assert_int_equal(*stride % 4 == 0 || !jget(view, "byteStride"), 1); /* vertex attributes: 4-byte aligned */
     size_t accessor_offset = jget(a, "byteOffset") ? jindex(a, "byteOffset") : 0;
     assert_int_equal(jindex(view, "buffer"), 0);
     assert_int_equal(offset % 4, 0);
     assert_int_equal(accessor_offset % 4, 0);
-    assert_true(accessor_offset + *count * components * 4 <= length);
+    assert_true(*count == 0 || accessor_offset + (*count - 1) * *stride + element <= length);
     size_t buffer_length = jindex(jat(jmust(&g->json, "buffers"), 0), "byteLength");
     assert_true(offset + length <= buffer_length);
     assert_true(buffer_length <= g->bin_length && g->bin_length - buffer_length < 4);
     return g->bin + offset + accessor_offset;
 }
 
+static const uint8_t *accessor_data(const glb *g, size_t index, const char *type, int component_type, size_t *count)
+{
+    size_t stride;
+    const uint8_t *p = accessor_data_strided(g, index, type, component_type, count, &stride);
+    assert_int_equal(stride, type_components(type) * component_bytes(component_type));
+    return p;
+}
+
+/* Component c of a float or normalized integer element as a client reads it (glTF 2.0 "Animations",
+ * the normalization: max(q / 32767, -1) for shorts, max(q / 127, -1) for bytes). */
+static float read_component(const uint8_t *p, int component_type)
+{
+    if (component_type == 5126)
+        return lef32(p);
+    double q = component_type == 5122 ? (double)(int16_t)(p[0] | p[1] << 8) : (double)(int8_t)p[0];
+    double levels = component_type == 5122 ? 32767 : 127;
+    return (float)fmax(q / levels, -1.0);
+}
+
+/* The bytes of a bufferView, checked to lie in the buffer. */
+static const uint8_t *view_data(const glb *g, size_t index, size_t *length)
+{
+    const jv *view = jat(jmust(&g->json, "bufferViews"), index);
+    size_t offset = jindex(view, "byteOffset");
+    *length = jindex(view, "byteLength");
+    assert_int_equal(offset % 4, 0);
+    assert_true(offset + *length <= g->bin_length);
+    return g->bin + offset;
+}
+
+/* An accessor's floats as a client sees them: its bufferView's, or zeros without one, then the
+ * sparse substitution (glTF 2.0 "Sparse Accessors": strictly increasing uint indices below count). */
 static const float *float_data(const glb *g, size_t index, const char *type, size_t *count)
 {
-    const uint8_t *p = accessor_data(g, index, type, 5126, count);
-    size_t k = *count * (strcmp(type, "VEC3") == 0 ? 3 : 1);
-    float *f = malloc((k ? k : 1) * sizeof *f);
-    for (size_t i = 0; i < k; i++)
-        f[i] = lef32(p + 4 * i);
+    const jv *a = jat(jmust(&g->json, "accessors"), index);
+    size_t components = type_components(type);
+    int component_type = (int)jnum(a, "componentType");
+    assert_true(component_type == 5126 || ((component_type == 5122 || component_type == 5120) &&
+                                           jmust(a, "normalized")->type == J_BOOL && jmust(a, "normalized")->number == 1));
+    size_t bytes = component_bytes(component_type), stride = 0;
+    const uint8_t *p = NULL;
+    if (jget(a, "bufferView"))
+        p = accessor_data_strided(g, index, type, component_type, count, &stride);
+    else
+        assert_string_equal(jmust(a, "type")->string, type), *count = jindex(a, "count");
+    size_t k = *count * components;
+    float *f = calloc(k ? k : 1, sizeof *f);
+    for (size_t e = 0; p && e < *count; e++)
+        for (size_t c = 0; c < components; c++)
+            f[e * components + c] = read_component(p + e * stride + c * bytes, component_type);
+    const jv *sparse = jget(a, "sparse");
+    if (sparse) {
+        size_t stored = jindex(sparse, "count"), length;
+        const jv *ind = jmust(sparse, "indices"), *val = jmust(sparse, "values");
+        assert_int_equal((int)jnum(ind, "componentType"), 5125);
+        const uint8_t *ip = view_data(g, jindex(ind, "bufferView"), &length);
+        assert_true(stored >= 1 && 4 * stored <= length);
+        const uint8_t *vp = view_data(g, jindex(val, "bufferView"), &length);
+        assert_true(bytes * components * stored <= length); /* sparse values are packed */
+        for (size_t e = 0; e < stored; e++) {
+            uint32_t at = le32(ip + 4 * e);
+            assert_true(at < *count);
+            assert_true(e == 0 || at > le32(ip + 4 * (e - 1)));
+            for (size_t c = 0; c < components; c++)
+                f[at * components + c] = read_component(vp + bytes * (e * components + c), component_type);
+        }
+    }
     return f;
 }
 
@@ -290,8 +366,10 @@ static void check_accessors(const glb *g)
         const jv *a = jat(accessors, i);
         const jv *min = jget(a, "min"), *max = jget(a, "max");
         assert_true((min == NULL) == (max == NULL));
-        if (min == NULL || (int)jnum(a, "componentType") != 5126)
+        int component_type = (int)jnum(a, "componentType");
+        if (min == NULL || component_type == 5125)
             continue;
+        double levels = component_type == 5122 ? 32767 : component_type == 5120 ? 127 : 0; /* quantized: integers */
         const char *type = jmust(a, "type")->string;
         size_t count, k = strcmp(type, "VEC3") == 0 ? 3 : 1;
         const float *f = float_data(g, i, type, &count);
@@ -300,8 +378,8 @@ static void check_accessors(const glb *g)
             float lo = FLT_MAX, hi = -FLT_MAX;
             for (size_t e = 0; e < count; e++)
                 lo = f[e * k + c] < lo ? f[e * k + c] : lo, hi = f[e * k + c] > hi ? f[e * k + c] : hi;
-            assert_true(jat(min, c)->number == (double)lo);
-            assert_true(jat(max, c)->number == (double)hi);
+            assert_true(jat(min, c)->number == (levels ? round(lo * levels) : (double)lo));
+            assert_true(jat(max, c)->number == (levels ? round(hi * levels) : (double)hi));
         }
         free((void *)f);
     }
@@ -642,10 +720,16 @@ static void test_lines_and_animation(void **state)
     uint8_t *bytes;
     uint64_t size;
     glb *g = glb_read_memory(gltf, &bytes, &size);
-    const jv *mesh = jat(jmust(&g->json, "meshes"), 0);
-    const jv *primitives = jmust(mesh, "primitives");
-    assert_int_equal(primitives->count, 2);
-    const jv *tris = jat(primitives, 0), *lines = jat(primitives, 1);
+    /* The lines are a node and a mesh of their own (clients import them as an object of their own). */
+    const jv *meshes = jmust(&g->json, "meshes"), *nodes = jmust(&g->json, "nodes");
+    assert_int_equal(meshes->count, 2);
+    assert_int_equal(nodes->count, 2);
+    assert_int_equal(jindex(jat(nodes, 1), "mesh"), 1);
+    assert_int_equal(jmust(jat(jmust(&g->json, "scenes"), 0), "nodes")->count, 2);
+    assert_int_equal(jmust(jat(meshes, 0), "primitives")->count, 1);
+    assert_int_equal(jmust(jat(meshes, 1), "primitives")->count, 1);
+    assert_string_equal(jmust(jat(meshes, 1), "name")->string, "virtual edges");
+    const jv *tris = jat(jmust(jat(meshes, 0), "primitives"), 0), *lines = jat(jmust(jat(meshes, 1), "primitives"), 0);
     assert_int_equal(jindex(lines, "mode"), 1);
     assert_string_equal(jmust(jmust(lines, "extras"), "name")->string, "virtual edges");
     /* Same vertices and the same morph targets (the spec requires equal target counts). */
@@ -664,10 +748,14 @@ static void test_lines_and_animation(void **state)
     assert_string_equal(jmust(animation, "name")->string, "performance");
     const jv *sampler = jat(jmust(animation, "samplers"), 0);
     assert_string_equal(jmust(sampler, "interpolation")->string, "LINEAR");
-    const jv *channel = jat(jmust(animation, "channels"), 0);
-    assert_int_equal(jindex(channel, "sampler"), 0);
-    assert_int_equal(jindex(jmust(channel, "target"), "node"), 0);
-    assert_string_equal(jmust(jmust(channel, "target"), "path")->string, "weights");
+    /* One channel per node, face and lines, on the one sampler. */
+    assert_int_equal(jmust(animation, "channels")->count, 2);
+    for (size_t c = 0; c < 2; c++) {
+        const jv *channel = jat(jmust(animation, "channels"), c);
+        assert_int_equal(jindex(channel, "sampler"), 0);
+        assert_int_equal(jindex(jmust(channel, "target"), "node"), c);
+        assert_string_equal(jmust(jmust(channel, "target"), "path")->string, "weights");
+    }
     const float *t = float_data(g, jindex(sampler, "input"), "SCALAR", &k);
     assert_int_equal(k, 4);
     for (size_t i = 0; i < 4; i++)
@@ -688,6 +776,221 @@ static void test_lines_and_animation(void **state)
     assert_memory_equal(file, bytes, size);
     free(file), free(path);
     write_expect("gltf_sheet", n, names, 2, 7, 4);
+    glb_free(g, bytes);
+    vebs_gltf_destroy(gltf);
+    vebs_mesh_destroy(base);
+    free(b), free(shape);
+}
+
+/* A strip of two quads whose middle column (vertices 1 and 4) is on a uv seam: the left quad maps it
+ * to u = 0.5, the right quad to u = 0.25 (vt 5 and 6). Vertex 6 is isolated (no face). */
+static const char SEAM_OBJ[] = "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nv 1 1 0\nv 2 1 0\nv 5 5 5\n"
+                               "vt 0 0\nvt 0.5 0\nvt 0 1\nvt 0.5 1\nvt 0.25 0\nvt 0.25 1\nvt 0.75 0\nvt 0.75 1\n"
+                               "f 1/1 2/2 5/4 4/3\nf 2/5 3/7 6/8 5/6\n";
+/* The same, as the reference: per face corner its vertex and vt (0-based). */
+static const uint32_t SEAM_CORNER_VERTEX[8] = {0, 1, 4, 3, 1, 2, 5, 4};
+static const uint32_t SEAM_CORNER_UV[8] = {0, 1, 3, 2, 4, 6, 7, 5};
+static const double SEAM_UV[8][2] = {{0, 0}, {0.5, 0}, {0, 1}, {0.5, 1}, {0.25, 0}, {0.25, 1}, {0.75, 0}, {0.75, 1}};
+
+/* TEXCOORD_0 from an OBJ's vt with seam vertices split, the vertex map, the unit (centimetres written
+ * in metres) and sparse morph targets, all read back with the test's own GLB parser. */
+static void test_texcoords_unit_sparse(void **state)
+{
+    (void)state;
+    char *path = test_tmp_path("gltf_seam.obj");
+    write_file("gltf_seam.obj", SEAM_OBJ, sizeof SEAM_OBJ - 1);
+    vebs_mesh *base = test_load_obj(path);
+    uint32_t n;
+    double *b = test_positions(base, &n);
+    assert_int_equal(n, 7);
+    vebs_gltf *gltf = NULL;
+    CHECK_OK(vebs_gltf_create(NULL, base, "seam", &gltf));
+    CHECK_OK(vebs_gltf_set_f64(gltf, VEBS_GLTF_UNIT_SCALE, 0.01));
+    CHECK_OK(vebs_gltf_set_i32(gltf, VEBS_GLTF_SPARSE, 1));
+    CHECK_OK(vebs_gltf_set_f64(gltf, VEBS_GLTF_SPARSE_TOLERANCE, 1e-4)); /* metres: 0.01 cm */
+    CHECK_OK(vebs_gltf_set_texcoords_obj(gltf, path));
+    /* The reference split: the distinct (vertex, vt) of the corners sorted, plus the isolated vertex. */
+    uint32_t ref_vertex[16], ref_uv[16], ref_count = 0;
+    for (uint32_t v = 0; v < n; v++) {
+        uint32_t first = ref_count;
+        for (uint32_t uv = 0; uv < 8; uv++)
+            for (uint32_t k = 0; k < 8; k++)
+                if (SEAM_CORNER_VERTEX[k] == v && SEAM_CORNER_UV[k] == uv) {
+                    ref_vertex[ref_count] = v, ref_uv[ref_count++] = uv;
+                    break;
+                }
+        if (ref_count == first)
+            ref_vertex[ref_count] = v, ref_uv[ref_count++] = UINT32_MAX;
+    }
+    assert_int_equal(ref_count, 9); /* 7 vertices, 2 of them on the seam */
+    int32_t count = 0;
+    CHECK_OK(vebs_gltf_get_i32(gltf, VEBS_GLTF_VERTEX_COUNT, &count));
+    assert_int_equal(count, ref_count);
+    uint32_t map[16];
+    assert_int_equal(vebs_gltf_copy_vertex_map(gltf, map, 8), VEBS_ERROR_BUFFER_TOO_SMALL);
+    CHECK_OK(vebs_gltf_copy_vertex_map(gltf, map, 16));
+    assert_memory_equal(map, ref_vertex, ref_count * sizeof *map);
+
+    /* "corner": only vertex 0 moves (by 1 cm along z); "still": nothing moves beyond the tolerance;
+     * "all": every vertex moves. */
+    double *shape = malloc(3 * (size_t)n * sizeof *shape);
+    memcpy(shape, b, 3 * (size_t)n * sizeof *shape);
+    shape[2] += 1.0;
+    shape[3 * 5 + 0] += 0.005; /* 0.05 mm: within the tolerance */
+    CHECK_OK(vebs_gltf_add_morph(gltf, "corner", shape, n, 24, VEBS_TYPE_FLOAT64));
+    assert_int_equal(vebs_gltf_set_f64(gltf, VEBS_GLTF_UNIT_SCALE, 1.0), VEBS_ERROR_INVALID_ARGUMENT);
+    memcpy(shape, b, 3 * (size_t)n * sizeof *shape);
+    CHECK_OK(vebs_gltf_add_morph(gltf, "still", shape, n, 24, VEBS_TYPE_FLOAT64));
+    for (uint32_t v = 0; v < n; v++)
+        shape[3 * v + 1] = b[3 * v + 1] + 0.5 * v;
+    CHECK_OK(vebs_gltf_add_morph(gltf, "all", shape, n, 24, VEBS_TYPE_FLOAT64));
+
+    uint8_t *bytes;
+    uint64_t size;
+    glb *g = glb_read_memory(gltf, &bytes, &size);
+    write_file("gltf_seam.glb", bytes, size);
+    static const char *const seam_names[3] = {"corner", "still", "all"};
+    write_expect("gltf_seam", ref_count, seam_names, 3, 0, 0);
+    const jv *prim = jat(jmust(jat(jmust(&g->json, "meshes"), 0), "primitives"), 0);
+    const jv *attributes = jmust(prim, "attributes");
+    size_t k;
+    const float *pos = float_data(g, attribute(attributes, "POSITION"), "VEC3", &k);
+    assert_int_equal(k, ref_count);
+    const float *uv = float_data(g, attribute(attributes, "TEXCOORD_0"), "VEC2", &k);
+    assert_int_equal(k, ref_count);
+    for (uint32_t i = 0; i < ref_count; i++) {
+        for (int c = 0; c < 3; c++) /* metres: the OBJ's centimetres times 0.01 */
+            assert_true(pos[3 * i + c] == (float)(b[3 * ref_vertex[i] + c] * 0.01));
+        double u = ref_uv[i] == UINT32_MAX ? 0 : SEAM_UV[ref_uv[i]][0];
+        double v = ref_uv[i] == UINT32_MAX ? 0 : 1 - SEAM_UV[ref_uv[i]][1]; /* glTF's v runs down */
+        assert_true(uv[2 * i] == (float)u && uv[2 * i + 1] == (float)v);
+    }
+    /* Every triangle corner is the copy of its vertex with the corner's vt (the fan of each quad). */
+    uint32_t *tri = index_data(g, jindex(prim, "indices"), &k);
+    assert_int_equal(k, 12);
+    static const uint32_t fan[12] = {0, 1, 2, 0, 2, 3, 4, 5, 6, 4, 6, 7}; /* face corners of each triangle */
+    for (size_t c = 0; c < 12; c++) {
+        assert_int_equal(ref_vertex[tri[c]], SEAM_CORNER_VERTEX[fan[c]]);
+        assert_int_equal(ref_uv[tri[c]], SEAM_CORNER_UV[fan[c]]);
+    }
+    free(tri);
+    const jv *targets = jmust(prim, "targets");
+    const jv *corner = jat(jmust(&g->json, "accessors"), attribute(jat(targets, 0), "POSITION"));
+    assert_int_equal(jindex(jmust(corner, "sparse"), "count"), 1); /* vertex 0, which has one copy */
+    assert_null(jget(corner, "bufferView"));
+    const jv *still = jat(jmust(&g->json, "accessors"), attribute(jat(targets, 1), "POSITION"));
+    assert_null(jget(still, "bufferView")); /* all zeros: no data at all */
+    assert_null(jget(still, "sparse"));
+    const jv *all = jat(jmust(&g->json, "accessors"), attribute(jat(targets, 2), "POSITION"));
+    assert_non_null(jget(all, "bufferView"));
+    assert_null(jget(all, "sparse"));
+    for (size_t t = 0; t < 3; t++) {
+        const float *d = float_data(g, attribute(jat(targets, t), "POSITION"), "VEC3", &k);
+        assert_int_equal(k, ref_count);
+        for (uint32_t i = 0; i < ref_count; i++) {
+            uint32_t v = ref_vertex[i];
+            double expect[3] = {0, 0, 0};
+            if (t == 0 && v == 0)
+                expect[2] = 0.01;
+            if (t == 2)
+                expect[1] = 0.005 * v;
+            for (int c = 0; c < 3; c++)
+                assert_true(d[3 * i + c] == (float)expect[c]);
+        }
+        free((void *)d);
+    }
+    free((void *)pos), free((void *)uv);
+    glb_free(g, bytes);
+
+    /* Checked inputs: corners that are not the base's, a uv index out of range, an OBJ without vt. */
+    double uvs[2] = {0, 0};
+    uint32_t corner_uvs[8] = {0};
+    assert_int_equal(vebs_gltf_set_texcoords(gltf, uvs, 1, corner_uvs, 7), VEBS_ERROR_MISMATCH);
+    corner_uvs[3] = 1;
+    assert_int_equal(vebs_gltf_set_texcoords(gltf, uvs, 1, corner_uvs, 8), VEBS_ERROR_OUT_OF_RANGE);
+    assert_non_null(strstr(vebs_last_error_message(), "corner 3 references uv 1"));
+    CHECK_OK(vebs_gltf_get_i32(gltf, VEBS_GLTF_VERTEX_COUNT, &count));
+    assert_int_equal(count, ref_count); /* unchanged by the failed calls */
+    static const char NO_VT[] = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    write_file("gltf_no_vt.obj", NO_VT, sizeof NO_VT - 1);
+    char *no_vt = test_tmp_path("gltf_no_vt.obj");
+    assert_int_equal(vebs_gltf_set_texcoords_obj(gltf, no_vt), VEBS_ERROR_EMPTY);
+    free(no_vt);
+    static const char OTHER[] = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\n";
+    write_file("gltf_other.obj", OTHER, sizeof OTHER - 1);
+    char *other = test_tmp_path("gltf_other.obj");
+    assert_int_equal(vebs_gltf_set_texcoords_obj(gltf, other), VEBS_ERROR_MISMATCH);
+    assert_non_null(strstr(vebs_last_error_message(), "has 3 face corners, but the base mesh has 8"));
+    remove(other);
+    free(other);
+    CHECK_OK(vebs_gltf_set_texcoords(gltf, NULL, 0, NULL, 0)); /* removes them */
+    CHECK_OK(vebs_gltf_get_i32(gltf, VEBS_GLTF_VERTEX_COUNT, &count));
+    assert_int_equal(count, n);
+    vebs_gltf_destroy(gltf);
+    vebs_mesh_destroy(base);
+    free(b), free(shape), free(path);
+}
+
+/* KHR_mesh_quantization: the node scale S is the largest |coordinate| of the base and the deltas (in
+ * metres), the base is stored as float divided by S, and a client's reading of each quantized delta
+ * (q / 32767 times S) lies within half a step (S / 65534) of the delta; sparse leaves out the vertices
+ * whose delta rounds to 0. Read back with the test's own parser and dequantization. */
+static void test_quantization(void **state)
+{
+    (void)state;
+    vebs_mesh *base = test_quad_grid(6, 4, 0);
+    uint32_t n;
+    double *b = test_positions(base, &n);
+    vebs_gltf *gltf = NULL;
+    CHECK_OK(vebs_gltf_create(NULL, base, "quantized", &gltf));
+    CHECK_OK(vebs_gltf_set_f64(gltf, VEBS_GLTF_UNIT_SCALE, 0.01));
+    CHECK_OK(vebs_gltf_set_i32(gltf, VEBS_GLTF_NORMALS, 1));
+    CHECK_OK(vebs_gltf_set_i32(gltf, VEBS_GLTF_QUANTIZE, 1));
+    CHECK_OK(vebs_gltf_set_i32(gltf, VEBS_GLTF_SPARSE, 1));
+    double *shape = malloc(3 * (size_t)n * sizeof *shape);
+    for (uint32_t v = 0; v < n; v++) { /* a bump over x < 2 (cm); elsewhere a move far below a step */
+        memcpy(shape + 3 * v, b + 3 * v, 3 * sizeof *shape);
+        shape[3 * v + 2] += b[3 * v] < 2 ? 0.3 * (2 - b[3 * v]) * (1 + 0.1 * b[3 * v + 1]) : 1e-9;
+    }
+    CHECK_OK(vebs_gltf_add_morph(gltf, "bump", shape, n, 24, VEBS_TYPE_FLOAT64));
+    double largest = 0; /* the reference S */
+    for (uint32_t i = 0; i < 3 * n; i++)
+        largest = fmax(largest, fmax(fabs(b[i] * 0.01), fabs((double)(float)((shape[i] - b[i]) * 0.01))));
+    double S = (double)(float)largest;
+
+    uint8_t *bytes;
+    uint64_t size;
+    glb *g = glb_read_memory(gltf, &bytes, &size);
+    write_file("gltf_quantized.glb", bytes, size);
+    static const char *const quantized_names[1] = {"bump"};
+    write_expect("gltf_quantized", n, quantized_names, 1, 0, 0);
+    const jv *required = jmust(&g->json, "extensionsRequired");
+    assert_int_equal(required->count, 1);
+    assert_string_equal(jat(required, 0)->string, "KHR_mesh_quantization");
+    const jv *scale = jmust(jat(jmust(&g->json, "nodes"), 0), "scale");
+    for (size_t c = 0; c < 3; c++)
+        assert_true(jat(scale, c)->number == S);
+    const jv *prim = jat(jmust(jat(jmust(&g->json, "meshes"), 0), "primitives"), 0);
+    size_t k;
+    const float *pos = float_data(g, attribute(jmust(prim, "attributes"), "POSITION"), "VEC3", &k);
+    assert_int_equal(k, n);
+    for (uint32_t i = 0; i < 3 * n; i++)
+        assert_true(fabs(pos[i] * S - b[i] * 0.01) <= 1e-7 * S);
+    const jv *target = jat(jmust(prim, "targets"), 0);
+    const jv *accessor = jat(jmust(&g->json, "accessors"), attribute(target, "POSITION"));
+    assert_int_equal((int)jnum(accessor, "componentType"), 5122);
+    uint32_t moving = 0;
+    for (uint32_t v = 0; v < n; v++)
+        moving += b[3 * v] < 2;
+    assert_int_equal(jindex(jmust(accessor, "sparse"), "count"), moving);
+    const float *d = float_data(g, attribute(target, "POSITION"), "VEC3", &k);
+    for (uint32_t i = 0; i < 3 * n; i++) {
+        double delta = (shape[i] - b[i]) * 0.01;
+        assert_true(fabs(d[i] * S - delta) <= S / 65534 * (1 + 1e-6));
+    }
+    const jv *normal = jat(jmust(&g->json, "accessors"), attribute(target, "NORMAL"));
+    assert_int_equal((int)jnum(normal, "componentType"), 5120); /* the bump turns normals by less than 90 degrees */
+    free((void *)pos), free((void *)d);
     glb_free(g, bytes);
     vebs_gltf_destroy(gltf);
     vebs_mesh_destroy(base);
@@ -829,6 +1132,14 @@ static void test_allocation_failures(void **state)
     const double times[2] = {0, 1}, weights[4] = {0, 1, 1, 0};
     char *path = test_tmp_path("gltf_allocation.glb");
     uint8_t *buffer = NULL;
+    /* Variant 1 also splits seams (a uv per corner parity), and writes sparse and quantized. */
+    int64_t corner_count = 0;
+    CHECK_OK(vebs_mesh_get_i64(base, VEBS_MESH_POLYGON_INDEX_COUNT, &corner_count));
+    uint32_t *corner_uvs = malloc((size_t)corner_count * sizeof *corner_uvs);
+    for (int64_t c = 0; c < corner_count; c++)
+        corner_uvs[c] = (uint32_t)(c % 2);
+    const double uvs[4] = {0, 0, 1, 1};
+    for (int variant = 0; variant < 2; variant++) {
     int completed = 0;
     for (long k = 0; !completed; k++) {
         failing f = {0, k, 0};
@@ -840,6 +1151,12 @@ static void test_allocation_failures(void **state)
         int32_t status = vebs_gltf_create(ctx, base, "grid", &gltf);
         if (status == VEBS_OK)
             status = vebs_gltf_set_i32(gltf, VEBS_GLTF_NORMALS, 1);
+        if (status == VEBS_OK && variant)
+            status = vebs_gltf_set_texcoords(gltf, uvs, 2, corner_uvs, (uint64_t)corner_count);
+        if (status == VEBS_OK && variant)
+            status = vebs_gltf_set_i32(gltf, VEBS_GLTF_SPARSE, 1);
+        if (status == VEBS_OK && variant)
+            status = vebs_gltf_set_i32(gltf, VEBS_GLTF_QUANTIZE, 1);
         for (int m = 0; m < 2 && status == VEBS_OK; m++)
             status = vebs_gltf_add_morph(gltf, m ? "b" : "a", b, n, 24, VEBS_TYPE_FLOAT64);
         if (status == VEBS_OK)
@@ -863,6 +1180,8 @@ static void test_allocation_failures(void **state)
         vebs_context_destroy(ctx);
         assert_int_equal(f.outstanding, 0);
     }
+    }
+    free(corner_uvs);
     remove(path); /* the scratch folder holds only the files meant for the client checks */
     free(buffer), free(path), free(b);
     vebs_mesh_destroy(base);
@@ -945,7 +1264,7 @@ static void test_ict(void **state)
         free((void *)dn);
     }
     free((void *)normal);
-    const jv *lines = jat(jmust(jat(jmust(&g->json, "meshes"), 0), "primitives"), 1);
+    const jv *lines = jat(jmust(jat(jmust(&g->json, "meshes"), 1), "primitives"), 0);
     uint32_t *line_indices = index_data(g, jindex(lines, "indices"), &k);
     assert_int_equal(k, 2 * (size_t)edge_count);
     assert_memory_equal(line_indices, pairs, 2 * (size_t)edge_count * sizeof *pairs);
@@ -967,6 +1286,8 @@ int main(void)
         cmocka_unit_test(test_morph_targets),
         cmocka_unit_test(test_normals),
         cmocka_unit_test(test_lines_and_animation),
+        cmocka_unit_test(test_texcoords_unit_sparse),
+        cmocka_unit_test(test_quantization),
         cmocka_unit_test(test_errors),
         cmocka_unit_test(test_allocation_failures),
         cmocka_unit_test(test_ict),
