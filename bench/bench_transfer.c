@@ -12,6 +12,7 @@
  * the sensitive regions; the paper's Table 3 gap change for eyes, nose and mouth-cheek.
  * Usage: bench_transfer [ICT_DIR [PARTS.txt]]  (or VEBS_ICT_DIR, VEBS_DATA_DIR/ict-facekit/parts.txt). */
 #include "bench_common.h"
+#include "transfer/solver.h"
 #include "vebs/vebs.h"
 
 #include <math.h>
@@ -41,6 +42,21 @@ static long vm_hwm_kb(void)
     if (f)
         fclose(f);
     return kb;
+}
+
+/* The per-phase time of the solves made on this thread between two snapshots (transfer/solver.h), per shape. */
+static void print_phases(const char *what, const vebs__solve_phases *before, const vebs__solve_phases *now_)
+{
+    double shapes = (double)(now_->shapes - before->shapes);
+    if (shapes <= 0)
+        return;
+    double alloc = now_->alloc - before->alloc, load = now_->load - before->load, rhs = now_->rhs - before->rhs;
+    double solve = now_->solve - before->solve, store = now_->store - before->store;
+    double total = alloc + load + rhs + solve + store;
+    printf("  %-17s ms a shape (wall, %.0f shapes in %llu chunks): buffers %.3f, load %.3f, right-hand sides %.3f, "
+           "CHOLMOD solve %.3f, store %.3f = %.3f\n",
+           what, shapes, (unsigned long long)(now_->chunks - before->chunks), 1e3 * alloc / shapes,
+           1e3 * load / shapes, 1e3 * rhs / shapes, 1e3 * solve / shapes, 1e3 * store / shapes, 1e3 * total / shapes);
 }
 
 static double median(double *v, int n)
@@ -96,6 +112,7 @@ static void speed(const template_set *t, const char *target_name, const vebs_mes
         check(vebs_solver_assemble(solver), "assemble");
         aw[r] = now() - a, ac[r] = cpu_now() - b;
     }
+    vebs__solve_phases single_phases = *vebs__solve_phases_this_thread();
     for (int r = 0; r < 30; r++) {
         double a = now(), b = cpu_now();
         check(vebs_solver_solve(solver, t->shapes + 3 * (size_t)n * jaw, n, 24, VEBS_TYPE_FLOAT64, NULL, out, n, 24,
@@ -103,6 +120,7 @@ static void speed(const template_set *t, const char *target_name, const vebs_mes
               "solve");
         sw[r] = now() - a, sc[r] = cpu_now() - b;
     }
+    vebs__solve_phases batch_phases = *vebs__solve_phases_this_thread();
     for (int r = 0; r < 3; r++) {
         double a = now(), b = cpu_now();
         check(vebs_solver_solve_batch(solver, k, t->shapes, n, shape_bytes, 24, VEBS_TYPE_FLOAT64, NULL, out, n,
@@ -128,6 +146,10 @@ static void speed(const template_set *t, const char *target_name, const vebs_mes
     printf("batch vs refactorising per shape: %.2f ms vs %.2f ms a shape: ratio %.3f (%.0fx faster)\n",
            1e3 * b_min / k, 1e3 * refactor, b_min / k / refactor, refactor / (b_min / k));
     printf("single solve vs batch per shape: ratio %.2f\n", s_min / (b_min / k));
+    printf("where the solves' time goes (sums over the repeats above):\n");
+    vebs__solve_phases end_phases = *vebs__solve_phases_this_thread();
+    print_phases("one shape", &single_phases, &batch_phases);
+    print_phases("batch", &batch_phases, &end_phases);
     vebs_solver_destroy(solver);
     vebs_corr_destroy(corr);
     vebs_vedges_destroy(ve);

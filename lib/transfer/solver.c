@@ -13,6 +13,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <time.h>
 
 /* Shapes per multi-right-hand-side solve in a batch: 3 columns each. Beyond this the supernodal
  * BLAS-3 kernels gain little and the dense blocks only cost memory. */
@@ -554,32 +555,61 @@ static int32_t store_shape(const vebs_solver *s, const solve_request *r, uint32_
     return VEBS_OK;
 }
 
+static _Thread_local vebs__solve_phases t_phases;
+
+vebs__solve_phases *vebs__solve_phases_this_thread(void) { return &t_phases; }
+
+static double phase_clock(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Adds the time since *mark to *phase and moves the mark on. */
+static void phase_end(double *phase, double *mark)
+{
+    double t = phase_clock();
+    *phase += t - *mark;
+    *mark = t;
+}
+
 static int32_t solve_shapes(const vebs_solver *s, const solve_request *r)
 {
     const vebs__system *sys = s->system;
     size_t unknowns = sys->unknown_count;
     uint32_t chunk = r->shape_count < BATCH_CHUNK ? r->shape_count : BATCH_CHUNK;
+    vebs__solve_phases *ph = &t_phases;
+    double mark = phase_clock();
     solve_buffers w;
     int32_t status = alloc_buffers(s, chunk, &w);
+    phase_end(&ph->alloc, &mark);
     for (uint32_t first = 0; status == VEBS_OK && first < r->shape_count; first += chunk) {
         uint32_t count = r->shape_count - first < chunk ? r->shape_count - first : chunk;
         for (uint32_t j = 0; status == VEBS_OK && j < count; j++) {
             vebs__shape shape;
             double *pins = w.pins + 3 * (size_t)s->pin_count * j;
             status = load_shape(s, r, first + j, &w, pins, &shape);
+            phase_end(&ph->load, &mark);
             if (status == VEBS_OK)
                 vebs__rhs(s, sys, &shape, &w.rhs, w.b + 3 * unknowns * j, unknowns);
+            phase_end(&ph->rhs, &mark);
         }
         const double *x = w.b;
         if (status == VEBS_OK && unknowns > 0)
             status = vebs__cholmod_solve(w.work, w.b, 3 * count, &x);
+        phase_end(&ph->solve, &mark);
         for (uint32_t j = 0; status == VEBS_OK && j < count; j++)
             status = store_shape(s, r, first + j, x + 3 * unknowns * j, unknowns,
                                  w.pins + 3 * (size_t)s->pin_count * j, w.result);
+        phase_end(&ph->store, &mark);
+        ph->shapes += count, ph->chunks++;
         if (status == VEBS_OK && r->report_progress)
             status = vebs__progress(s->base.ctx, VEBS_STAGE_SOLVE, (double)(first + count) / r->shape_count);
+        mark = phase_clock();
     }
     free_buffers(s, &w);
+    phase_end(&ph->alloc, &mark);
     return status;
 }
 

@@ -109,6 +109,20 @@ void vebs__vedge_offsets(const vebs_solver *solver, const vebs__system *system, 
  * b + c * column_stride. */
 void vebs__rhs(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
                vebs__rhs_scratch *scratch, double *b, size_t column_stride);
+/* Where the solves made on this thread spent their time, in seconds (wall clock, measured by the
+ * calling thread around each phase of solve_shapes), accumulated until reset: internal, for
+ * bench_transfer (a static build reads it through this header). Thread-local, so solves running at
+ * once on other threads neither race with nor disturb it. */
+typedef struct vebs__solve_phases {
+    double alloc; /* the call's buffers and CHOLMOD workspace, allocated and freed */
+    double load;  /* source positions imported, displacements, pin values */
+    double rhs;   /* right-hand sides */
+    double solve; /* CHOLMOD's forward and backward substitution */
+    double store; /* x = x0 + u, the finiteness checks, the export into the caller's buffer */
+    uint64_t shapes, chunks;
+} vebs__solve_phases;
+vebs__solve_phases *vebs__solve_phases_this_thread(void);
+
 /* Default value of a pinned vertex v: its rest position plus its source point's displacement. */
 void vebs__default_pin(const vebs_solver *solver, const double *displacement, uint32_t v, double *xyz);
 
