@@ -207,7 +207,10 @@ int32_t vebs__cholmod_refactorize(vebs__cholmod *f, const int32_t *column_start,
 struct vebs__cholmod_work {
     const vebs__cholmod *factor;
     cholmod_common common;
-    cholmod_dense *x, *y, *e;
+    cholmod_dense *e;      /* the supernodal solve's workspace: columns x maxesize, grown on demand */
+    double *x;             /* vebs__cholmod_solve's permuted block and solution, columns x n each, */
+    double *y;             /* grown on demand */
+    size_t x_capacity;     /* doubles in x and in y */
 };
 
 int32_t vebs__cholmod_work_create(const vebs__cholmod *f, vebs__cholmod_work **out)
@@ -230,45 +233,96 @@ void vebs__cholmod_work_destroy(vebs__cholmod_work *w)
         return;
     vebs_context *ctx = w->factor->ctx;
     vebs_context *previous = scope_enter(ctx);
-    cholmod_free_dense(&w->x, &w->common);
-    cholmod_free_dense(&w->y, &w->common);
     cholmod_free_dense(&w->e, &w->common);
     cholmod_finish(&w->common);
     scope_leave(previous);
+    vebs__free(ctx, w->x);
+    vebs__free(ctx, w->y);
     vebs__free(ctx, w);
 }
 
-/* X = A^-1 B = P^T L^-T L^-1 P B through cholmod_solve2, which reuses X, Y and E while the column
- * count stays. L is only read. */
+const int32_t *vebs__cholmod_permutation(const vebs__cholmod *f) { return (const int32_t *)f->factor->Perm; }
+
+/* A CHOLMOD header over the caller's column block (nothing copied). */
+static void dense_view(uint32_t n, uint32_t columns, double *values, cholmod_dense *d)
+{
+    memset(d, 0, sizeof *d);
+    d->nrow = n;
+    d->ncol = columns;
+    d->nzmax = (size_t)n * (columns ? columns : 1);
+    d->d = n;
+    d->x = values;
+    d->xtype = CHOLMOD_REAL;
+    d->dtype = CHOLMOD_DOUBLE;
+}
+
+/* Y <- L^-T L^-1 Y, all columns at once: for a supernodal factor cholmod_super_lsolve and
+ * cholmod_super_ltsolve, one dtrsm and one dgemm per supernode over every column (BLAS-3), on the
+ * caller's block itself, with E (columns x maxesize) reused between calls; for a simplicial one
+ * cholmod_solve2 with CHOLMOD_LDLt (D = I for LL'), which applies no permutation either. These are
+ * the kernels cholmod_solve2(CHOLMOD_A) runs between its permutation of B and its inverse. */
+int32_t vebs__cholmod_solve_permuted(vebs__cholmod_work *w, double *y, uint32_t rhs_count)
+{
+    const vebs__cholmod *f = w->factor;
+    cholmod_factor *L = f->factor;
+    if (f->n == 0 || rhs_count == 0)
+        return VEBS_OK;
+    vebs_context *previous = scope_enter(f->ctx);
+    cholmod_dense block;
+    dense_view(f->n, rhs_count, y, &block);
+    int32_t status = VEBS_OK;
+    if (L->is_super) {
+        size_t need = (size_t)rhs_count * (L->maxesize ? L->maxesize : 1);
+        if (w->e == NULL || w->e->nzmax < need) {
+            cholmod_free_dense(&w->e, &w->common);
+            w->e = cholmod_allocate_dense(need, 1, need, CHOLMOD_REAL, &w->common);
+        }
+        if (w->e == NULL)
+            status = map_status(&w->common, "allocating the solve's workspace");
+        else if (!cholmod_super_lsolve(L, &block, w->e, &w->common) ||
+                 !cholmod_super_ltsolve(L, &block, w->e, &w->common))
+            status = map_status(&w->common, "solving with the factor");
+    } else {
+        cholmod_dense *x = cholmod_solve(CHOLMOD_LDLt, L, &block, &w->common);
+        if (x == NULL)
+            status = map_status(&w->common, "solving with the factor");
+        else
+            memcpy(y, x->x, (size_t)f->n * rhs_count * sizeof *y);
+        cholmod_free_dense(&x, &w->common);
+    }
+    scope_leave(previous);
+    return status;
+}
+
+/* X = A^-1 B = P^T L^-T L^-1 P B: B permuted into the work's block, solved there, and permuted back
+ * into the work's solution block. L is only read. */
 int32_t vebs__cholmod_solve(vebs__cholmod_work *w, const double *b, uint32_t rhs_count, const double **x)
 {
     const vebs__cholmod *f = w->factor;
+    size_t n = f->n, need = n * rhs_count;
     *x = NULL;
-    vebs_context *previous = scope_enter(f->ctx);
-    cholmod_dense rhs;
-    memset(&rhs, 0, sizeof rhs);
-    rhs.nrow = f->n;
-    rhs.ncol = rhs_count;
-    rhs.nzmax = (size_t)f->n * rhs_count;
-    rhs.d = f->n;
-    rhs.x = (void *)b;
-    rhs.xtype = CHOLMOD_REAL;
-    rhs.dtype = CHOLMOD_DOUBLE;
-    int32_t status = VEBS_OK;
-    /* CHOLMOD 5.12's cholmod_solve2 does not stop when allocating its supernodal workspace fails (it
-     * goes on and crashes): make the blocks it asks for here (X and Y n x k, E k x maxesize), checked,
-     * so that it only reuses them. */
-    cholmod_factor *L = f->factor;
-    if (L->is_super && (!cholmod_ensure_dense(&w->x, f->n, rhs_count, f->n, CHOLMOD_REAL, &w->common) ||
-                        !cholmod_ensure_dense(&w->y, f->n, rhs_count, f->n, CHOLMOD_REAL, &w->common) ||
-                        !cholmod_ensure_dense(&w->e, rhs_count, L->maxesize, rhs_count, CHOLMOD_REAL, &w->common)))
-        status = map_status(&w->common, "allocating the solve's workspace");
-    else if (!cholmod_solve2(CHOLMOD_A, f->factor, &rhs, NULL, &w->x, NULL, &w->y, &w->e, &w->common))
-        status = map_status(&w->common, "solving with the factor");
-    else
-        *x = w->x->x;
-    scope_leave(previous);
-    return status;
+    if (need > w->x_capacity) {
+        vebs__free(f->ctx, w->x);
+        vebs__free(f->ctx, w->y);
+        w->x_capacity = 0;
+        w->x = vebs__malloc_array(f->ctx, need, sizeof *w->x);
+        w->y = vebs__malloc_array(f->ctx, need, sizeof *w->y);
+        if (w->x == NULL || w->y == NULL)
+            return vebs__out_of_memory("the solve's blocks");
+        w->x_capacity = need;
+    }
+    const int32_t *perm = vebs__cholmod_permutation(f);
+    for (size_t c = 0; c < rhs_count; c++)
+        for (size_t i = 0; i < n; i++)
+            w->y[c * n + i] = b[c * n + (size_t)perm[i]];
+    int32_t status = vebs__cholmod_solve_permuted(w, w->y, rhs_count);
+    if (status != VEBS_OK)
+        return status;
+    for (size_t c = 0; c < rhs_count; c++)
+        for (size_t i = 0; i < n; i++)
+            w->x[c * n + (size_t)perm[i]] = w->y[c * n + i];
+    *x = w->x;
+    return VEBS_OK;
 }
 
 int64_t vebs__cholmod_nonzeros(const vebs__cholmod *f) { return (int64_t)f->nonzeros; }

@@ -37,6 +37,15 @@ int32_t vebs__cholmod_refactorize(vebs__cholmod *factor, const int32_t *column_s
  * the supernodal BLAS-3 kernels. */
 int32_t vebs__cholmod_solve(vebs__cholmod_work *work, const double *b, uint32_t rhs_count, const double **x);
 
+/* The fill-reducing permutation P (n entries): row i of the factorized system P A P^T is row perm[i]
+ * of A. Valid while the factor lives. */
+const int32_t *vebs__cholmod_permutation(const vebs__cholmod *factor);
+
+/* Solves P A P^T Y' = Y in place for `rhs_count` columns of n doubles each in `y`, already permuted
+ * (y[i] = b[perm[i]]); afterwards x[perm[i]] = y[i]. The caller owns the block, so gathering the
+ * right-hand sides and scattering the solution fuse with the permutation, and nothing is copied. */
+int32_t vebs__cholmod_solve_permuted(vebs__cholmod_work *work, double *y, uint32_t rhs_count);
+
 /* Nonzeros of the factor L. */
 int64_t vebs__cholmod_nonzeros(const vebs__cholmod *factor);
 

@@ -45,6 +45,7 @@ typedef struct {
     const vebs__rhs_scratch *scratch;
     double *gradients; /* D_t out (may be NULL) */
     double *out;
+    const uint32_t *position; /* row r of b goes to out[position[r] + c * column_stride] */
     size_t column_stride;
 } rhs_job;
 
@@ -174,7 +175,7 @@ static void vedge_offsets_range(void *arg, uint32_t begin, uint32_t end, uint32_
 void vebs__vedge_offsets(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shape,
                          double *gradient_offsets, double *offsets)
 {
-    rhs_job j = {s, sys, shape, NULL, gradient_offsets, offsets, 0};
+    rhs_job j = {s, sys, shape, NULL, gradient_offsets, offsets, NULL, 0};
     vebs__parallel_for(s->base.ctx, sys->edge_count, 512, vedge_offsets_range, &j);
 }
 
@@ -221,16 +222,16 @@ static void rhs_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
                 acc[c] -= sys->pin_value[i] * (j->shape->pins[3 * (size_t)sys->pin_slot[i] + c] - x0[3 * (size_t)p + c]);
         }
         for (int c = 0; c < 3; c++)
-            j->out[r + c * j->column_stride] = acc[c];
+            j->out[j->position[r] + c * j->column_stride] = acc[c];
     }
 }
 
 void vebs__rhs(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shape, vebs__rhs_scratch *scratch,
-               double *b, size_t column_stride)
+               const uint32_t *position, double *b, size_t column_stride)
 {
-    rhs_job j = {s, sys, shape, scratch, scratch->gradient_offsets, NULL, 0};
+    rhs_job j = {s, sys, shape, scratch, scratch->gradient_offsets, NULL, NULL, 0};
     vebs__parallel_for(s->base.ctx, s->target->topo->triangle_count, 4096, triangle_terms_range, &j);
     vebs__vedge_offsets(s, sys, shape, scratch->gradient_offsets, scratch->edge_offsets);
-    rhs_job rows = {s, sys, shape, scratch, NULL, b, column_stride};
+    rhs_job rows = {s, sys, shape, scratch, NULL, b, position, column_stride};
     vebs__parallel_for(s->base.ctx, sys->unknown_count, 2048, rhs_range, &rows);
 }

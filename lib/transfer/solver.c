@@ -453,6 +453,8 @@ typedef struct {
     double *b;          /* right-hand sides: unknowns x 3 columns per shape of a chunk */
     double *pins;       /* pin values of the chunk's shapes (3 per pin per shape) */
     double *result;     /* one shape's target positions (nt * 3) */
+    uint32_t *position; /* per unknown: its row in the factor's permuted order (P^T), where its right-hand
+                         * side is written and its solution read, so CHOLMOD permutes nothing */
     vebs__rhs_scratch rhs;
     vebs__cholmod_work *work;
 } solve_buffers;
@@ -464,6 +466,7 @@ static void free_buffers(const vebs_solver *s, solve_buffers *w)
     vebs__free(s->base.ctx, w->b);
     vebs__free(s->base.ctx, w->pins);
     vebs__free(s->base.ctx, w->result);
+    vebs__free(s->base.ctx, w->position);
     vebs__rhs_scratch_free(s, &w->rhs);
     vebs__cholmod_work_destroy(w->work);
     memset(w, 0, sizeof *w);
@@ -479,9 +482,18 @@ static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers
     w->b = vebs__malloc_array(s->base.ctx, columns * (sys->unknown_count ? sys->unknown_count : 1), sizeof(double));
     w->pins = vebs__malloc_array(s->base.ctx, columns * (s->pin_count ? s->pin_count : 1), sizeof(double));
     w->result = vebs__malloc_array(s->base.ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
+    w->position = vebs__malloc_array(s->base.ctx, sys->unknown_count ? sys->unknown_count : 1, sizeof *w->position);
     int32_t status = VEBS_OK;
-    if (!w->source || !w->displacement || !w->b || !w->pins || !w->result)
+    if (!w->source || !w->displacement || !w->b || !w->pins || !w->result || !w->position)
         status = vebs__out_of_memory("a solve's buffers");
+    if (status == VEBS_OK && sys->factor) {
+        const int32_t *perm = vebs__cholmod_permutation(sys->factor);
+        for (uint32_t i = 0; i < sys->unknown_count; i++)
+            w->position[perm[i]] = i;
+    } else if (status == VEBS_OK) {
+        for (uint32_t i = 0; i < sys->unknown_count; i++)
+            w->position[i] = i;
+    }
     if (status == VEBS_OK)
         status = vebs__rhs_scratch_alloc(s, sys, &w->rhs);
     if (status == VEBS_OK && sys->factor)
@@ -533,14 +545,15 @@ static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t
 /* Unknowns from the solution columns (x = x0 + u), pinned vertices from their values; every coordinate
  * must be finite (VEBS_ERROR_NUMERICAL otherwise, before anything of this shape is written). */
 static int32_t store_shape(const vebs_solver *s, const solve_request *r, uint32_t index, const double *x,
-                           size_t column_stride, const double *pins, double *result)
+                           size_t column_stride, const uint32_t *position, const double *pins, double *result)
 {
     const vebs__system *sys = s->system;
     uint32_t nt = s->target->topo->vertex_count;
     for (uint32_t v = 0; v < nt; v++) {
         uint32_t u = sys->unknown_of[v];
         for (int c = 0; c < 3; c++) {
-            double value = u != UINT32_MAX ? s->target->positions[3 * (size_t)v + c] + x[u + c * column_stride] : 0;
+            double value =
+                u != UINT32_MAX ? s->target->positions[3 * (size_t)v + c] + x[position[u] + c * column_stride] : 0;
             result[3 * (size_t)v + c] = value;
             if (!isfinite(value))
                 return vebs__fail(VEBS_ERROR_NUMERICAL,
@@ -592,15 +605,14 @@ static int32_t solve_shapes(const vebs_solver *s, const solve_request *r)
             status = load_shape(s, r, first + j, &w, pins, &shape);
             phase_end(&ph->load, &mark);
             if (status == VEBS_OK)
-                vebs__rhs(s, sys, &shape, &w.rhs, w.b + 3 * unknowns * j, unknowns);
+                vebs__rhs(s, sys, &shape, &w.rhs, w.position, w.b + 3 * unknowns * j, unknowns);
             phase_end(&ph->rhs, &mark);
         }
-        const double *x = w.b;
         if (status == VEBS_OK && unknowns > 0)
-            status = vebs__cholmod_solve(w.work, w.b, 3 * count, &x);
+            status = vebs__cholmod_solve_permuted(w.work, w.b, 3 * count);
         phase_end(&ph->solve, &mark);
         for (uint32_t j = 0; status == VEBS_OK && j < count; j++)
-            status = store_shape(s, r, first + j, x + 3 * unknowns * j, unknowns,
+            status = store_shape(s, r, first + j, w.b + 3 * unknowns * j, unknowns, w.position,
                                  w.pins + 3 * (size_t)s->pin_count * j, w.result);
         phase_end(&ph->store, &mark);
         ph->shapes += count, ph->chunks++;

@@ -105,10 +105,10 @@ void vebs__gradient_offsets(const vebs_solver *solver, const vebs__shape *shape,
  * reads D_t from `gradient_offsets`. */
 void vebs__vedge_offsets(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
                          double *gradient_offsets, double *offsets);
-/* b - H x0 for one shape (the system is solved for u = x - x0): column c (x, y, z) of the unknowns at
- * b + c * column_stride. */
+/* b - H x0 for one shape (the system is solved for u = x - x0): column c (x, y, z) at
+ * b + c * column_stride, row r (unknown r) at position[r] of it (the factor's permuted order). */
 void vebs__rhs(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
-               vebs__rhs_scratch *scratch, double *b, size_t column_stride);
+               vebs__rhs_scratch *scratch, const uint32_t *position, double *b, size_t column_stride);
 /* Where the solves made on this thread spent their time, in seconds (wall clock, measured by the
  * calling thread around each phase of solve_shapes), accumulated until reset: internal, for
  * bench_transfer (a static build reads it through this header). Thread-local, so solves running at
