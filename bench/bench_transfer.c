@@ -50,13 +50,13 @@ static void print_phases(const char *what, const vebs__solve_phases *before, con
     double shapes = (double)(now_->shapes - before->shapes);
     if (shapes <= 0)
         return;
-    double alloc = now_->alloc - before->alloc, load = now_->load - before->load, rhs = now_->rhs - before->rhs;
+    double alloc = now_->alloc - before->alloc, rhs = now_->rhs - before->rhs;
     double solve = now_->solve - before->solve, store = now_->store - before->store;
-    double total = alloc + load + rhs + solve + store;
-    printf("  %-17s ms a shape (wall, %.0f shapes in %llu chunks): buffers %.3f, load %.3f, right-hand sides %.3f, "
+    double total = alloc + rhs + solve + store;
+    printf("  %-17s ms a shape (wall, %.0f shapes in %llu chunks): buffers %.3f, load + right-hand sides %.3f, "
            "CHOLMOD solve %.3f, store %.3f = %.3f\n",
            what, shapes, (unsigned long long)(now_->chunks - before->chunks), 1e3 * alloc / shapes,
-           1e3 * load / shapes, 1e3 * rhs / shapes, 1e3 * solve / shapes, 1e3 * store / shapes, 1e3 * total / shapes);
+           1e3 * rhs / shapes, 1e3 * solve / shapes, 1e3 * store / shapes, 1e3 * total / shapes);
 }
 
 static double median(double *v, int n)

@@ -226,12 +226,21 @@ static void rhs_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
     }
 }
 
+/* Every index is computed alone, so the serial path (a worker that already has a shape of its own)
+ * gives the same bits as the parallel one. */
 void vebs__rhs(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shape, vebs__rhs_scratch *scratch,
-               const uint32_t *position, double *b, size_t column_stride)
+               int32_t parallel, const uint32_t *position, double *b, size_t column_stride)
 {
-    rhs_job j = {s, sys, shape, scratch, scratch->gradient_offsets, NULL, NULL, 0};
-    vebs__parallel_for(s->base.ctx, s->target->topo->triangle_count, 4096, triangle_terms_range, &j);
-    vebs__vedge_offsets(s, sys, shape, scratch->gradient_offsets, scratch->edge_offsets);
+    uint32_t m = s->target->topo->triangle_count;
+    rhs_job j = {s, sys, shape, scratch, scratch->gradient_offsets, scratch->edge_offsets, NULL, 0};
     rhs_job rows = {s, sys, shape, scratch, NULL, b, position, column_stride};
-    vebs__parallel_for(s->base.ctx, sys->unknown_count, 2048, rhs_range, &rows);
+    if (parallel) {
+        vebs__parallel_for(s->base.ctx, m, 4096, triangle_terms_range, &j);
+        vebs__parallel_for(s->base.ctx, sys->edge_count, 512, vedge_offsets_range, &j);
+        vebs__parallel_for(s->base.ctx, sys->unknown_count, 2048, rhs_range, &rows);
+        return;
+    }
+    triangle_terms_range(&j, 0, m, 0);
+    vedge_offsets_range(&j, 0, sys->edge_count, 0);
+    rhs_range(&rows, 0, sys->unknown_count, 0);
 }

@@ -4,6 +4,7 @@
  * gradients). The energy and its normal equations are in assembly.c and docs/energy.md. */
 #include "transfer/solver.h"
 
+#include "base/parallel.h"
 #include "base/params.h"
 #include "geometry/gradients.h"
 #include "geometry/incidence.h"
@@ -446,28 +447,39 @@ static int32_t check_request(const vebs_solver *s, const solve_request *r, uint3
     return VEBS_OK;
 }
 
+/* One worker's buffers for one shape at a time. */
+typedef struct {
+    double *source;       /* the shape's source positions (ns * 3) */
+    double *displacement; /* the same minus the source rest */
+    vebs__rhs_scratch rhs;
+} shape_buffers;
+
 /* Per-call buffers: nothing is shared between calls, so calls may run at once on one solver. */
 typedef struct {
-    double *source;     /* one shape's source positions (ns * 3) */
-    double *displacement; /* the same minus the source rest */
+    uint32_t workers;   /* shapes built at once, one per worker (1: one shape at a time, on all threads) */
+    shape_buffers *shape; /* one per worker */
+    int32_t *status;    /* per shape of a chunk: its loading's status */
     double *b;          /* right-hand sides: unknowns x 3 columns per shape of a chunk */
     double *pins;       /* pin values of the chunk's shapes (3 per pin per shape) */
     double *result;     /* one shape's target positions (nt * 3) */
     uint32_t *position; /* per unknown: its row in the factor's permuted order (P^T), where its right-hand
                          * side is written and its solution read, so CHOLMOD permutes nothing */
-    vebs__rhs_scratch rhs;
     vebs__cholmod_work *work;
 } solve_buffers;
 
 static void free_buffers(const vebs_solver *s, solve_buffers *w)
 {
-    vebs__free(s->base.ctx, w->source);
-    vebs__free(s->base.ctx, w->displacement);
+    for (uint32_t k = 0; w->shape && k < w->workers; k++) {
+        vebs__free(s->base.ctx, w->shape[k].source);
+        vebs__free(s->base.ctx, w->shape[k].displacement);
+        vebs__rhs_scratch_free(s, &w->shape[k].rhs);
+    }
+    vebs__free(s->base.ctx, w->shape);
+    vebs__free(s->base.ctx, w->status);
     vebs__free(s->base.ctx, w->b);
     vebs__free(s->base.ctx, w->pins);
     vebs__free(s->base.ctx, w->result);
     vebs__free(s->base.ctx, w->position);
-    vebs__rhs_scratch_free(s, &w->rhs);
     vebs__cholmod_work_destroy(w->work);
     memset(w, 0, sizeof *w);
 }
@@ -475,17 +487,27 @@ static void free_buffers(const vebs_solver *s, solve_buffers *w)
 static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers *w)
 {
     const vebs__system *sys = s->system;
+    vebs_context *ctx = s->base.ctx;
     memset(w, 0, sizeof *w);
-    size_t columns = 3 * (size_t)chunk;
-    w->source = vebs__malloc_array(s->base.ctx, 3 * (size_t)s->source->topo->vertex_count, sizeof(double));
-    w->displacement = vebs__malloc_array(s->base.ctx, 3 * (size_t)s->source->topo->vertex_count, sizeof(double));
-    w->b = vebs__malloc_array(s->base.ctx, columns * (sys->unknown_count ? sys->unknown_count : 1), sizeof(double));
-    w->pins = vebs__malloc_array(s->base.ctx, columns * (s->pin_count ? s->pin_count : 1), sizeof(double));
-    w->result = vebs__malloc_array(s->base.ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
-    w->position = vebs__malloc_array(s->base.ctx, sys->unknown_count ? sys->unknown_count : 1, sizeof *w->position);
+    size_t columns = 3 * (size_t)chunk, ns3 = 3 * (size_t)s->source->topo->vertex_count;
+    w->workers = vebs__parallel_workers(ctx, chunk, 1);
+    w->shape = vebs__calloc(ctx, w->workers, sizeof *w->shape);
+    w->status = vebs__malloc_array(ctx, chunk, sizeof *w->status);
+    w->b = vebs__malloc_array(ctx, columns * (sys->unknown_count ? sys->unknown_count : 1), sizeof(double));
+    w->pins = vebs__malloc_array(ctx, columns * (s->pin_count ? s->pin_count : 1), sizeof(double));
+    w->result = vebs__malloc_array(ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
+    w->position = vebs__malloc_array(ctx, sys->unknown_count ? sys->unknown_count : 1, sizeof *w->position);
     int32_t status = VEBS_OK;
-    if (!w->source || !w->displacement || !w->b || !w->pins || !w->result || !w->position)
+    if (!w->shape || !w->status || !w->b || !w->pins || !w->result || !w->position)
         status = vebs__out_of_memory("a solve's buffers");
+    for (uint32_t k = 0; status == VEBS_OK && k < w->workers; k++) {
+        w->shape[k].source = vebs__malloc_array(ctx, ns3, sizeof(double));
+        w->shape[k].displacement = vebs__malloc_array(ctx, ns3, sizeof(double));
+        if (!w->shape[k].source || !w->shape[k].displacement)
+            status = vebs__out_of_memory("a solve's buffers");
+        else
+            status = vebs__rhs_scratch_alloc(s, sys, &w->shape[k].rhs);
+    }
     if (status == VEBS_OK && sys->factor) {
         const int32_t *perm = vebs__cholmod_permutation(sys->factor);
         for (uint32_t i = 0; i < sys->unknown_count; i++)
@@ -494,8 +516,6 @@ static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers
         for (uint32_t i = 0; i < sys->unknown_count; i++)
             w->position[i] = i;
     }
-    if (status == VEBS_OK)
-        status = vebs__rhs_scratch_alloc(s, sys, &w->rhs);
     if (status == VEBS_OK && sys->factor)
         status = vebs__cholmod_work_create(sys->factor, &w->work);
     if (status != VEBS_OK)
@@ -505,7 +525,7 @@ static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers
 
 /* Loads shape `index`: source positions (checked finite), given gradients (checked finite) and pin
  * values (given, checked finite, or the defaults) into `pins`. */
-static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t index, solve_buffers *w,
+static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t index, shape_buffers *w,
                           double *pins, vebs__shape *shape)
 {
     uint32_t ns = s->source->topo->vertex_count, m = s->target->topo->triangle_count;
@@ -587,6 +607,63 @@ static void phase_end(double *phase, double *mark)
     *mark = t;
 }
 
+/* Shape `first + j` into column block j of b: loaded, then its right-hand side; returns the loading's
+ * status. `worker` picks the shape buffers, `parallel` whether the right-hand side uses all threads. */
+static int32_t build_shape(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first, uint32_t j,
+                           uint32_t worker, int32_t parallel)
+{
+    const vebs__system *sys = s->system;
+    size_t unknowns = sys->unknown_count;
+    vebs__shape shape;
+    double *pins = w->pins + 3 * (size_t)s->pin_count * j;
+    int32_t status = load_shape(s, r, first + j, &w->shape[worker], pins, &shape);
+    if (status == VEBS_OK)
+        vebs__rhs(s, sys, &shape, &w->shape[worker].rhs, parallel, w->position, w->b + 3 * unknowns * j, unknowns);
+    return status;
+}
+
+typedef struct {
+    const vebs_solver *s;
+    const solve_request *r;
+    solve_buffers *w;
+    uint32_t first;
+} chunk_job;
+
+/* A chunk's shapes spread over the workers, one whole shape each at a time: one parallel loop per
+ * chunk instead of three per shape, and every shape computed by the same serial code, so the bits do
+ * not depend on which worker built it. */
+static void build_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+{
+    const chunk_job *job = arg;
+    for (uint32_t j = begin; j < end; j++)
+        job->w->status[j] = build_shape(job->s, job->r, job->w, job->first, j, worker, 0);
+}
+
+/* The right-hand sides of shapes first .. first + count - 1. On a failure the first failing shape's is
+ * returned; when it was found on another thread it is loaded again here, for its message. */
+static int32_t build_chunk(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first,
+                           uint32_t count)
+{
+    if (w->workers == 1) {
+        int32_t status = VEBS_OK;
+        for (uint32_t j = 0; status == VEBS_OK && j < count; j++)
+            status = build_shape(s, r, w, first, j, 0, 1);
+        return status;
+    }
+    chunk_job job = {s, r, w, first};
+    vebs__parallel_for(s->base.ctx, count, 1, build_range, &job);
+    for (uint32_t j = 0; j < count; j++)
+        if (w->status[j] != VEBS_OK) {
+            vebs__shape shape;
+            int32_t status = load_shape(s, r, first + j, &w->shape[0], w->pins + 3 * (size_t)s->pin_count * j, &shape);
+            return status != VEBS_OK ? status : w->status[j];
+        }
+    return VEBS_OK;
+}
+
+/* Chunks of BATCH_CHUNK shapes and the rest (57: 32 + 25). The split is part of the result: the BLAS
+ * kernels' blocking depends on the column count, so another split changes the last bits (by about
+ * 2e-15 of the bounding box on ICT). */
 static int32_t solve_shapes(const vebs_solver *s, const solve_request *r)
 {
     const vebs__system *sys = s->system;
@@ -599,15 +676,8 @@ static int32_t solve_shapes(const vebs_solver *s, const solve_request *r)
     phase_end(&ph->alloc, &mark);
     for (uint32_t first = 0; status == VEBS_OK && first < r->shape_count; first += chunk) {
         uint32_t count = r->shape_count - first < chunk ? r->shape_count - first : chunk;
-        for (uint32_t j = 0; status == VEBS_OK && j < count; j++) {
-            vebs__shape shape;
-            double *pins = w.pins + 3 * (size_t)s->pin_count * j;
-            status = load_shape(s, r, first + j, &w, pins, &shape);
-            phase_end(&ph->load, &mark);
-            if (status == VEBS_OK)
-                vebs__rhs(s, sys, &shape, &w.rhs, w.position, w.b + 3 * unknowns * j, unknowns);
-            phase_end(&ph->rhs, &mark);
-        }
+        status = build_chunk(s, r, &w, first, count);
+        phase_end(&ph->rhs, &mark);
         if (status == VEBS_OK && unknowns > 0)
             status = vebs__cholmod_solve_permuted(w.work, w.b, 3 * count);
         phase_end(&ph->solve, &mark);

@@ -106,17 +106,19 @@ void vebs__gradient_offsets(const vebs_solver *solver, const vebs__shape *shape,
 void vebs__vedge_offsets(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
                          double *gradient_offsets, double *offsets);
 /* b - H x0 for one shape (the system is solved for u = x - x0): column c (x, y, z) at
- * b + c * column_stride, row r (unknown r) at position[r] of it (the factor's permuted order). */
+ * b + c * column_stride, row r (unknown r) at position[r] of it (the factor's permuted order). On the
+ * context's threads when `parallel`, else on the calling thread alone; the bits are the same. */
 void vebs__rhs(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
-               vebs__rhs_scratch *scratch, const uint32_t *position, double *b, size_t column_stride);
+               vebs__rhs_scratch *scratch, int32_t parallel, const uint32_t *position, double *b,
+               size_t column_stride);
 /* Where the solves made on this thread spent their time, in seconds (wall clock, measured by the
  * calling thread around each phase of solve_shapes), accumulated until reset: internal, for
  * bench_transfer (a static build reads it through this header). Thread-local, so solves running at
  * once on other threads neither race with nor disturb it. */
 typedef struct vebs__solve_phases {
     double alloc; /* the call's buffers and CHOLMOD workspace, allocated and freed */
-    double load;  /* source positions imported, displacements, pin values */
-    double rhs;   /* right-hand sides */
+    double rhs;   /* the shapes loaded (source positions imported and checked, displacements, pins)
+                   * and their right-hand sides */
     double solve; /* CHOLMOD's forward and backward substitution */
     double store; /* x = x0 + u, the finiteness checks, the export into the caller's buffer */
     uint64_t shapes, chunks;
