@@ -1,6 +1,7 @@
 /* Mesh construction, validation and queries. */
 #include "geometry/mesh.h"
 
+#include "base/sort.h"
 #include "base/union_find.h"
 
 #include <math.h>
@@ -32,11 +33,6 @@ static void topology_release(vebs__topology *t)
         topology_free(t);
 }
 
-static int compare_u64(const void *a, const void *b)
-{
-    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
-    return (x > y) - (x < y);
-}
 
 /* Edges: every triangle side as a key (min << 32 | max), sorted; runs of equal keys are one edge, and
  * the run length is the number of triangles on it (1 boundary, 2 manifold, more non-manifold). */
@@ -57,7 +53,11 @@ static int32_t build_edges(vebs__topology *t)
             keys[k++] = a < b ? (a << 32 | b) : (b << 32 | a);
         }
     }
-    qsort(keys, k, sizeof *keys, compare_u64);
+    int32_t status = vebs__sort_u64(ctx, keys, k, 1);
+    if (status != VEBS_OK) {
+        vebs__free(ctx, keys);
+        return status;
+    }
     uint32_t edge_count = 0;
     for (size_t i = 0; i < k;) {
         size_t j = i;
@@ -141,7 +141,11 @@ static int32_t count_duplicates(vebs__topology *t)
         keys[2 * f] = (uint64_t)a << 32 | b;
         keys[2 * f + 1] = c;
     }
-    qsort(keys, m, 2 * sizeof *keys, compare_u64); /* orders by (a,b) only */
+    int32_t status = vebs__sort_u64(ctx, keys, m, 2); /* orders by (a,b) only */
+    if (status != VEBS_OK) {
+        vebs__free(ctx, keys);
+        return status;
+    }
     for (uint32_t i = 0; i < m;) {
         uint32_t j = i;
         while (j < m && keys[2 * j] == keys[2 * i])
