@@ -19,6 +19,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 
 #define UPPER_LIP 5533u
@@ -357,9 +358,19 @@ int main(int argc, char **argv)
     check(vebs_context_create(&g_ctx), "context");
     check(vebs_context_set_i32(g_ctx, VEBS_CONTEXT_THREADS, 0), "threads");
     template_set t;
-    double l0 = now();
+    double l0 = now(), lc = cpu_now();
     load_template(g_ctx, ict, parts, &t);
-    printf("loaded the ICT template: %u vertices, %u triangles, %u shapes in %.2f s\n", t.n, t.m, t.count, now() - l0);
+    double load_wall = now() - l0, load_cpu = cpu_now() - lc, bytes = 0;
+    for (uint32_t s = 0; s <= t.count; s++) {
+        char path[4096];
+        struct stat st;
+        snprintf(path, sizeof path, "%s/FaceXModel/%s.obj", ict, s < t.count ? t.names[s] : "generic_neutral_mesh");
+        if (stat(path, &st) == 0)
+            bytes += (double)st.st_size;
+    }
+    printf("loaded the ICT template: %u vertices, %u triangles, %u shapes in %.2f s [%.2f]: %.0f MB of OBJ at "
+           "%.0f MB/s of CPU time\n",
+           t.n, t.m, t.count, load_wall, load_cpu, bytes / 1e6, bytes / 1e6 / load_cpu);
     const char *targets[2] = {"thin_cheek_a", "identity_b"};
     vebs_mesh *meshes[2];
     for (int i = 0; i < 2; i++) {

@@ -120,8 +120,47 @@ static size_t token(vebs__span *s, char *buffer, size_t capacity)
     return n;
 }
 
+/* Clinger's fast path: a plain decimal [sign] digits [. digits] of at most 15 digits is an integer
+ * m < 2^53 over 10^k (k <= 15), both exact in binary, so one IEEE division rounds it correctly: the
+ * same double strtod returns, without the token copy, the locale switch and strtod's generality.
+ * Returns 0 (and moves s->p past the number) or -1 when the token is anything else. */
+static int parse_plain_decimal(vebs__span *s, double *out)
+{
+    static const double POWERS[16] = {1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7,
+                                      1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
+    const char *p = s->p, *end = s->end;
+    int negative = 0, digits = 0, fraction = -1;
+    uint64_t m = 0;
+    if (p < end && (*p == '-' || *p == '+'))
+        negative = *p++ == '-';
+    for (; p < end; p++) {
+        if (*p >= '0' && *p <= '9') {
+            if (++digits > 15)
+                return -1;
+            m = 10 * m + (uint64_t)(*p - '0');
+            if (fraction >= 0)
+                fraction++;
+        } else if (*p == '.' && fraction < 0) {
+            fraction = 0;
+        } else {
+            break;
+        }
+    }
+    if (digits == 0 || (p < end && *p != ' ' && *p != '\t'))
+        return -1;
+    double v = (double)m;
+    if (fraction > 0)
+        v /= POWERS[fraction];
+    *out = negative ? -v : v;
+    s->p = p;
+    return 0;
+}
+
 int vebs__parse_f64(vebs__span *s, double *out)
 {
+    vebs__skip_blank(s);
+    if (parse_plain_decimal(s, out) == 0)
+        return 0;
     char buffer[128];
     size_t n = token(s, buffer, sizeof buffer);
     if (n == 0)
