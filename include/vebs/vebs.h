@@ -275,6 +275,21 @@ VEBS_API int32_t vebs_obj_read(vebs_context *ctx, const char *path, vebs_mesh **
 VEBS_API int32_t vebs_obj_read_memory(vebs_context *ctx, const void *data, uint64_t size,
                                       vebs_mesh **out);
 /**
+ * Reads the vertex positions of `path_count` OBJ files (the shapes of one mesh, say), several at once
+ * on the context's threads, without building a mesh of each: file i's `vertex_count` positions go to
+ * `out + i * out_shape_stride` bytes, `out_stride` bytes apart, as `out_type` (VEBS_TYPE_FLOAT32 or
+ * _FLOAT64). Every file is checked as vebs_obj_read checks it.
+ * - `paths` must hold `path_count` file names; every file must have exactly `vertex_count` `v` lines
+ *   (VEBS_ERROR_MISMATCH otherwise).
+ * - `out_shape_stride` must be at least one file's positions when `path_count` > 1.
+ * Returns the status of the first file (in the order given) that failed, with its message, and its
+ * index in `*failed_index` (if not NULL; UINT32_MAX when all were read); the other files' positions are
+ * written either way. The context's allocator is called from its worker threads.
+ */
+VEBS_API int32_t vebs_obj_read_positions(vebs_context *ctx, const char *const *paths, uint32_t path_count,
+                                         uint32_t vertex_count, void *out, uint64_t out_shape_stride,
+                                         uint32_t out_stride, int32_t out_type, uint32_t *failed_index);
+/**
  * Writes `mesh` as OBJ: its `v` lines and its polygons as `f` lines. `significant_digits` 1..17, or 0
  * for the shortest text that reads back to the same double.
  */
@@ -287,6 +302,21 @@ VEBS_API int32_t vebs_obj_write(const vebs_mesh *mesh, const char *path, int32_t
  */
 VEBS_API int32_t vebs_obj_write_like(const vebs_mesh *mesh, const char *like_path,
                                      const char *out_path, int32_t significant_digits);
+/**
+ * As vebs_obj_write_like for `path_count` shapes at once, several files at a time on the context's
+ * threads, `like_path` read once: shape i's `vertex_count` positions, at `positions + i *
+ * shape_stride` bytes, `stride` bytes apart, of `type` (VEBS_TYPE_FLOAT32 or _FLOAT64), go to
+ * `out_paths[i]`, each file byte for byte what vebs_obj_write_like writes for a mesh of them.
+ * - `out_paths` must hold `path_count` file names; `like_path` must have `vertex_count` `v` lines.
+ * - every position must be finite (VEBS_ERROR_NON_FINITE otherwise, and that file is not written).
+ * Returns the status of the first file (in the order given) that failed, with its message, and its
+ * index in `*failed_index` (if not NULL; UINT32_MAX when all were written); the other files are written
+ * either way. The context's allocator is called from its worker threads.
+ */
+VEBS_API int32_t vebs_obj_write_like_many(vebs_context *ctx, const char *like_path, const char *const *out_paths,
+                                          uint32_t path_count, const void *positions, uint32_t vertex_count,
+                                          uint64_t shape_stride, uint32_t stride, int32_t type,
+                                          int32_t significant_digits, uint32_t *failed_index);
 
 /** @} */
 

@@ -1,5 +1,6 @@
 /* Wavefront OBJ: reading positions and polygons, writing meshes, and re-emitting a host's file with
  * only its vertex positions replaced. */
+#include "base/parallel.h"
 #include "base/text.h"
 #include "geometry/mesh.h"
 
@@ -161,6 +162,14 @@ static int32_t parse_obj(obj_reader *r, const char *text, size_t size)
     return VEBS_OK;
 }
 
+static void reader_free(obj_reader *r)
+{
+    vebs__free(r->positions.ctx, r->positions.data);
+    vebs__free(r->positions.ctx, r->face_sizes.data);
+    vebs__free(r->positions.ctx, r->indices.data);
+    vebs__free(r->positions.ctx, r->index_line.data);
+}
+
 static int32_t read_obj_text(vebs_context *ctx, const char *text, size_t size, vebs_mesh **out)
 {
     obj_reader r = {{ctx, NULL, 0, 0, 3 * sizeof(double)}, {ctx, NULL, 0, 0, sizeof(uint32_t)},
@@ -175,10 +184,95 @@ static int32_t read_obj_text(vebs_context *ctx, const char *text, size_t size, v
         status = vebs__mesh_build(ctx, r.positions.data, (uint32_t)r.positions.count, r.face_sizes.data,
                                   (uint32_t)r.face_sizes.count, narrow, r.indices.count, out);
     }
-    vebs__free(ctx, r.positions.data);
-    vebs__free(ctx, r.face_sizes.data);
-    vebs__free(ctx, r.indices.data);
-    vebs__free(ctx, r.index_line.data);
+    reader_free(&r);
+    return status;
+}
+
+/* One file of vebs_obj_read_positions: read and parsed as vebs_obj_read does (every statement and
+ * face index checked), its positions exported without building a mesh. */
+static int32_t read_positions_file(vebs_context *ctx, const char *path, uint32_t vertex_count, void *out,
+                                   uint32_t out_stride, int32_t out_type)
+{
+    if (path == NULL)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "vebs_obj_read_positions: a path is NULL");
+    vebs__text_file file;
+    int32_t status = vebs__text_file_read(ctx, path, &file);
+    if (status != VEBS_OK)
+        return status;
+    obj_reader r = {{ctx, NULL, 0, 0, 3 * sizeof(double)}, {ctx, NULL, 0, 0, sizeof(uint32_t)},
+                    {ctx, NULL, 0, 0, sizeof(int64_t)}, {ctx, NULL, 0, 0, sizeof(uint32_t)}, 0, 0};
+    status = parse_obj(&r, file.text, file.size);
+    vebs__text_file_free(&file);
+    if (status == VEBS_ERROR_PARSE)
+        status = vebs__fail_within(status, "%s", path);
+    else if (status == VEBS_OK && r.positions.count != vertex_count)
+        status = vebs__fail(VEBS_ERROR_MISMATCH, "%s has %zu vertices, %u were expected", path, r.positions.count,
+                            vertex_count);
+    if (status == VEBS_OK)
+        vebs__export_positions(r.positions.data, vertex_count, out, out_stride, out_type);
+    reader_free(&r);
+    return status;
+}
+
+typedef struct {
+    vebs_context *ctx;
+    const char *const *paths;
+    uint32_t vertex_count;
+    unsigned char *out;
+    uint64_t out_shape_stride;
+    uint32_t out_stride;
+    int32_t out_type;
+    int32_t *status;
+} positions_job;
+
+static void positions_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+{
+    const positions_job *j = arg;
+    (void)worker;
+    for (uint32_t i = begin; i < end; i++)
+        j->status[i] = read_positions_file(j->ctx, j->paths[i], j->vertex_count, j->out + i * j->out_shape_stride,
+                                           j->out_stride, j->out_type);
+}
+
+VEBS_API int32_t vebs_obj_read_positions(vebs_context *ctx, const char *const *paths, uint32_t path_count,
+                                         uint32_t vertex_count, void *out, uint64_t out_shape_stride,
+                                         uint32_t out_stride, int32_t out_type, uint32_t *failed_index)
+{
+    vebs__clear_error();
+    if (failed_index)
+        *failed_index = UINT32_MAX;
+    if (path_count == 0)
+        return VEBS_OK;
+    VEBS__CHECK_NULL(paths);
+    ctx = vebs__context_or_default(ctx);
+    int32_t status = vebs__check_positions(out, vertex_count, out_stride, out_type, "output positions");
+    if (status != VEBS_OK)
+        return status;
+    if (out == NULL)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "vebs_obj_read_positions: out is NULL");
+    uint64_t element = out_type == VEBS_TYPE_FLOAT32 ? 4 : 8;
+    if (path_count > 1 && out_shape_stride < (uint64_t)(vertex_count - 1) * out_stride + 3 * element)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                          "vebs_obj_read_positions: the shape stride %llu bytes is smaller than one file's %u "
+                          "vertices",
+                          (unsigned long long)out_shape_stride, vertex_count);
+    int32_t *statuses = vebs__malloc_array(ctx, path_count, sizeof *statuses);
+    if (statuses == NULL)
+        return vebs__out_of_memory("the files' statuses");
+    positions_job job = {ctx, paths, vertex_count, out, out_shape_stride, out_stride, out_type, statuses};
+    vebs__parallel_for(ctx, path_count, 1, positions_range, &job);
+    status = VEBS_OK;
+    for (uint32_t i = 0; i < path_count && status == VEBS_OK; i++)
+        if (statuses[i] < 0) {
+            /* Read again here, for the message on the calling thread. */
+            status = read_positions_file(ctx, paths[i], vertex_count, job.out + i * out_shape_stride, out_stride,
+                                         out_type);
+            if (status >= 0)
+                status = statuses[i];
+            if (failed_index)
+                *failed_index = i;
+        }
+    vebs__free(ctx, statuses);
     return status;
 }
 
@@ -259,11 +353,10 @@ VEBS_API int32_t vebs_obj_write(const vebs_mesh *mesh, const char *path, int32_t
 /* Re-emits `text` with each `v` line's three coordinates replaced. A line whose numbers already read
  * as the mesh's positions is copied as it is; otherwise the coordinates are rewritten and whatever
  * followed them (w, colours, comments) is kept. Line endings are kept as they were. */
-static int32_t write_like(const vebs_mesh *mesh, const char *text, size_t size, FILE *out, int digits,
+static int32_t write_like(const double *p, uint32_t n, const char *text, size_t size, FILE *out, int digits,
                           const char *like_path)
 {
-    const double *p = mesh->positions;
-    uint32_t n = mesh->topo->vertex_count, v = 0;
+    uint32_t v = 0;
     const char *cursor = text, *end = text + size;
     uint32_t line_number = 0;
     while (cursor < end) {
@@ -320,7 +413,103 @@ VEBS_API int32_t vebs_obj_write_like(const vebs_mesh *mesh, const char *like_pat
     vebs__atomic_file f;
     status = vebs__atomic_open(mesh->base.ctx, out_path, &f);
     if (status == VEBS_OK)
-        status = vebs__atomic_close(&f, write_like(mesh, like.text, like.size, f.file, significant_digits, like_path));
+        status = vebs__atomic_close(&f, write_like(mesh->positions, mesh->topo->vertex_count, like.text, like.size,
+                                                   f.file, significant_digits, like_path));
+    vebs__text_file_free(&like);
+    return status;
+}
+
+typedef struct {
+    vebs_context *ctx;
+    const vebs__text_file *like;
+    const char *like_path;
+    const char *const *out_paths;
+    const unsigned char *positions;
+    uint32_t vertex_count;
+    uint64_t shape_stride;
+    uint32_t stride;
+    int32_t type, digits;
+    int32_t *status;
+} write_like_job;
+
+/* File i of vebs_obj_write_like_many: its positions imported (checked finite), then written as
+ * vebs_obj_write_like writes them. */
+static int32_t write_like_one(const write_like_job *j, uint32_t i)
+{
+    if (j->out_paths[i] == NULL)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "vebs_obj_write_like_many: out path %u is NULL", i);
+    double *xyz = vebs__malloc_array(j->ctx, 3 * (size_t)j->vertex_count, sizeof *xyz);
+    if (xyz == NULL)
+        return vebs__out_of_memory("a file's positions");
+    char name[64];
+    snprintf(name, sizeof name, "positions of file %u", i);
+    int32_t status = vebs__import_positions(j->positions + i * j->shape_stride, j->vertex_count, j->stride, j->type,
+                                            xyz, name);
+    vebs__atomic_file f;
+    if (status == VEBS_OK)
+        status = vebs__atomic_open(j->ctx, j->out_paths[i], &f);
+    if (status == VEBS_OK)
+        status = vebs__atomic_close(&f, write_like(xyz, j->vertex_count, j->like->text, j->like->size, f.file,
+                                                   j->digits, j->like_path));
+    vebs__free(j->ctx, xyz);
+    return status;
+}
+
+static void write_like_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+{
+    const write_like_job *j = arg;
+    (void)worker;
+    for (uint32_t i = begin; i < end; i++)
+        j->status[i] = write_like_one(j, i);
+}
+
+VEBS_API int32_t vebs_obj_write_like_many(vebs_context *ctx, const char *like_path, const char *const *out_paths,
+                                          uint32_t path_count, const void *positions, uint32_t vertex_count,
+                                          uint64_t shape_stride, uint32_t stride, int32_t type,
+                                          int32_t significant_digits, uint32_t *failed_index)
+{
+    vebs__clear_error();
+    if (failed_index)
+        *failed_index = UINT32_MAX;
+    VEBS__CHECK_NULL(like_path);
+    if (path_count == 0)
+        return VEBS_OK;
+    VEBS__CHECK_NULL(out_paths);
+    VEBS__CHECK_NULL(positions);
+    if (!check_digits(significant_digits))
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "significant_digits must be 0 to 17, got %d",
+                          significant_digits);
+    int32_t status = vebs__check_positions(positions, vertex_count, stride, type, "positions");
+    if (status != VEBS_OK)
+        return status;
+    uint64_t element = type == VEBS_TYPE_FLOAT32 ? 4 : 8;
+    if (path_count > 1 && vertex_count > 0 && shape_stride < (uint64_t)(vertex_count - 1) * stride + 3 * element)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
+                          "vebs_obj_write_like_many: the shape stride %llu bytes is smaller than one shape's %u "
+                          "vertices",
+                          (unsigned long long)shape_stride, vertex_count);
+    ctx = vebs__context_or_default(ctx);
+    vebs__text_file like;
+    if ((status = vebs__text_file_read(ctx, like_path, &like)) != VEBS_OK)
+        return status;
+    int32_t *statuses = vebs__malloc_array(ctx, path_count, sizeof *statuses);
+    if (statuses == NULL) {
+        vebs__text_file_free(&like);
+        return vebs__out_of_memory("the files' statuses");
+    }
+    write_like_job job = {ctx,          &like,  like_path, out_paths, positions, vertex_count, shape_stride,
+                          stride,       type,   significant_digits, statuses};
+    vebs__parallel_for(ctx, path_count, 1, write_like_range, &job);
+    for (uint32_t i = 0; i < path_count && status == VEBS_OK; i++)
+        if (statuses[i] < 0) {
+            /* Written again here, for the message on the calling thread. */
+            status = write_like_one(&job, i);
+            if (status >= 0)
+                status = statuses[i];
+            if (failed_index)
+                *failed_index = i;
+        }
+    vebs__free(ctx, statuses);
     vebs__text_file_free(&like);
     return status;
 }

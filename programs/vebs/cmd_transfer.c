@@ -196,8 +196,20 @@ static int load(run *r)
     double *whole = r->cut.old_index ? malloc(3 * (size_t)ns * sizeof *whole) : NULL; /* other topology */
     if (r->cut.old_index && whole == NULL)
         return cli_usage_error("transfer", "out of memory reading the source shapes");
+    if (whole == NULL) { /* the source rest's topology: every file's positions at once, files in parallel */
+        uint32_t failed = UINT32_MAX;
+        status = vebs_obj_read_positions(r->ctx, r->paths, r->shape_count, r->ns, r->source,
+                                         24 * (uint64_t)r->ns, 24, VEBS_TYPE_FLOAT64, &failed);
+        if (status < 0)
+            return cli_fail("transfer", failed < r->shape_count ? r->paths[failed] : o->source_dir, status);
+    }
     for (uint32_t s = 0; s < r->shape_count; s++) {
         vebs_mesh *shape = NULL;
+        if (whole == NULL) {
+            const char *base = strrchr(r->paths[s], '/');
+            r->results[s].name = strdup(base ? base + 1 : r->paths[s]);
+            continue;
+        }
         if ((status = vebs_obj_read(r->ctx, r->paths[s], &shape)) < 0) {
             free(whole);
             return cli_fail("transfer", r->paths[s], status);
@@ -274,25 +286,24 @@ static int write_results(run *r)
         perror(r->o.out);
         return 1;
     }
-    for (uint32_t s = 0; s < r->shape_count; s++) {
-        char *path = cli_join(r->o.out, r->results[s].name);
-        vebs_mesh *mesh = NULL;
-        int32_t status = vebs_mesh_with_positions(r->target, r->out + 3 * (size_t)r->nt * s, r->nt, 24,
-                                                  VEBS_TYPE_FLOAT64, &mesh);
-        if (status >= 0)
-            status = vebs_obj_write_like(mesh, r->o.target, path, OBJ_DIGITS);
-        vebs_mesh_destroy(mesh);
-        if (status < 0) {
-            int code = cli_fail("transfer", path, status);
-            free(path);
-            return code;
-        }
-        free(path);
-        if (r->bar.enabled)
-            cli_progress_draw("writing", (double)(s + 1) / r->shape_count);
-    }
+    /* Every result at once, files in parallel on the context's threads, the target read once. */
+    char **paths = calloc(r->shape_count ? r->shape_count : 1, sizeof *paths);
+    int32_t status = paths ? VEBS_OK : VEBS_ERROR_OUT_OF_MEMORY;
+    for (uint32_t s = 0; s < r->shape_count && status >= 0; s++)
+        if ((paths[s] = cli_join(r->o.out, r->results[s].name)) == NULL)
+            status = VEBS_ERROR_OUT_OF_MEMORY;
+    uint32_t failed = UINT32_MAX;
+    if (status >= 0)
+        status = vebs_obj_write_like_many(r->ctx, r->o.target, (const char *const *)paths, r->shape_count, r->out,
+                                          r->nt, 24 * (uint64_t)r->nt, 24, VEBS_TYPE_FLOAT64, OBJ_DIGITS, &failed);
+    int code = status < 0 ? cli_fail("transfer", failed < r->shape_count ? paths[failed] : r->o.out, status) : 0;
+    for (uint32_t s = 0; paths && s < r->shape_count; s++)
+        free(paths[s]);
+    free(paths);
+    if (code == 0 && r->bar.enabled)
+        cli_progress_draw("writing", 1);
     r->seconds.write = cli_now() - t0;
-    return 0;
+    return code;
 }
 
 /* ---- glTF: the target neutral with one morph target per result, named by its file without .obj,
