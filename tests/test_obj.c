@@ -197,6 +197,78 @@ static void test_write_like_ict(void **state)
     vebs_mesh_destroy(mesh);
 }
 
+/* Many files at once on 3 threads: vebs_obj_write_like_many writes what vebs_obj_write_like writes,
+ * byte for byte, and vebs_obj_read_positions reads back what vebs_obj_read reads; the first failing
+ * file is named by index and message. */
+static void test_many_files(void **state)
+{
+    (void)state;
+    enum { FILES = 5 };
+    char *neutral = test_ict_path("FaceXModel/generic_neutral_mesh.obj");
+    vebs_context *ctx = NULL;
+    CHECK_OK(vebs_context_create(&ctx));
+    CHECK_OK(vebs_context_set_i32(ctx, VEBS_CONTEXT_THREADS, 3));
+    vebs_mesh *mesh = test_load_obj(neutral);
+    uint32_t n;
+    double *rest = test_positions(mesh, &n);
+    size_t n3 = 3 * (size_t)n;
+    double *shapes = malloc(FILES * n3 * sizeof *shapes), *back = malloc(FILES * n3 * sizeof *back);
+    assert_true(shapes && back);
+    char *paths[FILES], *single = test_tmp_path("many_single.obj");
+    for (int f = 0; f < FILES; f++) {
+        char name[64];
+        snprintf(name, sizeof name, "many_%d.obj", f);
+        paths[f] = test_tmp_path(name);
+        for (size_t i = 0; i < n3; i++)
+            shapes[f * n3 + i] = rest[i] + (i % (size_t)(f + 2) == 0 ? 0.01 * (double)(f + 1) * (double)(i % 7) : 0);
+    }
+    uint32_t failed = 0;
+    CHECK_OK(vebs_obj_write_like_many(ctx, neutral, (const char *const *)paths, FILES, shapes, n, 24 * (uint64_t)n, 24,
+                                      VEBS_TYPE_FLOAT64, 9, &failed));
+    assert_int_equal(failed, UINT32_MAX);
+    for (int f = 0; f < FILES; f++) {
+        vebs_mesh *moved = NULL;
+        CHECK_OK(vebs_mesh_with_positions(mesh, shapes + f * n3, n, 24, VEBS_TYPE_FLOAT64, &moved));
+        CHECK_OK(vebs_obj_write_like(moved, neutral, single, 9));
+        size_t a_size, b_size;
+        char *a = slurp(single, &a_size), *b = slurp(paths[f], &b_size);
+        assert_int_equal(a_size, b_size);
+        assert_memory_equal(a, b, a_size);
+        free(a), free(b);
+        vebs_mesh *read = test_load_obj(paths[f]);
+        double *q = test_positions(read, NULL);
+        CHECK_OK(vebs_obj_read_positions(ctx, (const char *const *)paths, FILES, n, back, 24 * (uint64_t)n, 24,
+                                         VEBS_TYPE_FLOAT64, &failed));
+        assert_int_equal(failed, UINT32_MAX);
+        assert_memory_equal(q, back + f * n3, n3 * sizeof *q);
+        free(q);
+        vebs_mesh_destroy(read);
+        vebs_mesh_destroy(moved);
+    }
+    /* A file of another vertex count, third of five: index 2 and its name in the message. */
+    FILE *small = fopen(paths[2], "wb");
+    assert_non_null(small);
+    fputs("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", small);
+    fclose(small);
+    assert_int_equal(vebs_obj_read_positions(ctx, (const char *const *)paths, FILES, n, back, 24 * (uint64_t)n, 24,
+                                             VEBS_TYPE_FLOAT64, &failed),
+                     VEBS_ERROR_MISMATCH);
+    assert_int_equal(failed, 2);
+    assert_non_null(strstr(vebs_last_error_message(), "many_2.obj"));
+    /* A non-finite position: that file fails, by index. */
+    shapes[3 * n3 + 5] = NAN;
+    assert_int_equal(vebs_obj_write_like_many(ctx, neutral, (const char *const *)paths, FILES, shapes, n,
+                                              24 * (uint64_t)n, 24, VEBS_TYPE_FLOAT64, 9, &failed),
+                     VEBS_ERROR_NON_FINITE);
+    assert_int_equal(failed, 3);
+    for (int f = 0; f < FILES; f++)
+        remove(paths[f]), free(paths[f]);
+    remove(single);
+    free(single), free(shapes), free(back), free(rest), free(neutral);
+    vebs_mesh_destroy(mesh);
+    vebs_context_destroy(ctx);
+}
+
 static void test_labels(void **state)
 {
     (void)state;
@@ -227,7 +299,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_corner_forms),   cmocka_unit_test(test_parse_errors),
         cmocka_unit_test(test_null_and_io),    cmocka_unit_test(test_write_round_trip),
-        cmocka_unit_test(test_write_like_ict), cmocka_unit_test(test_labels),
+        cmocka_unit_test(test_write_like_ict), cmocka_unit_test(test_labels), cmocka_unit_test(test_many_files),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
