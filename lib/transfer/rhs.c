@@ -19,11 +19,12 @@ int32_t vebs__rhs_scratch_alloc(const vebs_solver *s, const vebs__system *sys, v
     int gradient_mode = s->mode == VEBS_VE_MODE_GRADIENT && sys->edge_count > 0;
     memset(scratch, 0, sizeof *scratch);
     scratch->corner_terms = vebs__malloc_array(s->base.ctx, 9 * (size_t)m, sizeof(double));
+    scratch->vertex_sums = vebs__malloc_array(s->base.ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
     scratch->edge_offsets = vebs__malloc_array(s->base.ctx, 3 * (size_t)(sys->edge_count ? sys->edge_count : 1),
                                                sizeof(double));
     if (gradient_mode)
         scratch->gradient_offsets = vebs__malloc_array(s->base.ctx, 9 * (size_t)m, sizeof(double));
-    if (!scratch->corner_terms || !scratch->edge_offsets || (gradient_mode && !scratch->gradient_offsets)) {
+    if (!scratch->corner_terms || !scratch->vertex_sums || !scratch->edge_offsets || (gradient_mode && !scratch->gradient_offsets)) {
         vebs__rhs_scratch_free(s, scratch);
         return vebs__out_of_memory("the right-hand side's scratch");
     }
@@ -33,6 +34,7 @@ int32_t vebs__rhs_scratch_alloc(const vebs_solver *s, const vebs__system *sys, v
 void vebs__rhs_scratch_free(const vebs_solver *s, vebs__rhs_scratch *scratch)
 {
     vebs__free(s->base.ctx, scratch->corner_terms);
+    vebs__free(s->base.ctx, scratch->vertex_sums);
     vebs__free(s->base.ctx, scratch->gradient_offsets);
     vebs__free(s->base.ctx, scratch->edge_offsets);
     memset(scratch, 0, sizeof *scratch);
@@ -78,40 +80,43 @@ static void gradient_offset(const vebs_solver *s, const vebs__shape *shape, uint
  * corner_terms[3 (3t + i) + c] = q_i . D_t[c,:], from the source frame changes and the pair operators
  * (solver.c: q_i . (S - I)[c,:] = ((V' - V) W)[c][i]), or from D_t itself when gradients are given or
  * the gradient mode needs D_t. */
-static void triangle_terms_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+static void triangle_terms(const rhs_job *j, uint32_t t, double *out)
 {
-    const rhs_job *j = arg;
     const vebs_solver *s = j->s;
     const vebs__shape *shape = j->shape;
     const uint32_t *source_triangles = s->source->topo->triangles;
-    (void)worker;
-    for (uint32_t t = begin; t < end; t++) {
-        double *out = j->scratch->corner_terms + 9 * (size_t)t;
-        if (shape->gradients || j->gradients) {
-            double d[9];
-            gradient_offset(s, shape, t, d);
-            if (j->gradients)
-                memcpy(j->gradients + 9 * (size_t)t, d, sizeof d);
-            const double *q = s->target_operator + 9 * (size_t)t;
-            for (int i = 0; i < 3; i++)
-                for (int c = 0; c < 3; c++)
-                    out[3 * i + c] = q[3 * i] * d[3 * c] + q[3 * i + 1] * d[3 * c + 1] + q[3 * i + 2] * d[3 * c + 2];
-            continue;
-        }
-        memset(out, 0, 9 * sizeof *out);
-        for (uint32_t p = s->pair_start[t]; p < s->pair_start[t + 1]; p++) {
-            uint32_t src = s->pair_source[p];
-            if (src == VEBS__CORR_IDENTITY_SOURCE)
-                continue;
-            const double *w = s->pair_operator + 9 * (size_t)p;
-            double v[9];
-            vebs__frame_change(shape->source, shape->displacement, source_triangles + 3 * (size_t)src,
-                               s->source_fourth + 3 * (size_t)src, v);
-            for (int i = 0; i < 3; i++)
-                for (int c = 0; c < 3; c++)
-                    out[3 * i + c] += v[3 * c] * w[i] + v[3 * c + 1] * w[3 + i] + v[3 * c + 2] * w[6 + i];
-        }
+    if (shape->gradients || j->gradients) {
+        double d[9];
+        gradient_offset(s, shape, t, d);
+        if (j->gradients)
+            memcpy(j->gradients + 9 * (size_t)t, d, sizeof d);
+        const double *q = s->target_operator + 9 * (size_t)t;
+        for (int i = 0; i < 3; i++)
+            for (int c = 0; c < 3; c++)
+                out[3 * i + c] = q[3 * i] * d[3 * c] + q[3 * i + 1] * d[3 * c + 1] + q[3 * i + 2] * d[3 * c + 2];
+        return;
     }
+    memset(out, 0, 9 * sizeof *out);
+    for (uint32_t p = s->pair_start[t]; p < s->pair_start[t + 1]; p++) {
+        uint32_t src = s->pair_source[p];
+        if (src == VEBS__CORR_IDENTITY_SOURCE)
+            continue;
+        const double *w = s->pair_operator + 9 * (size_t)p;
+        double v[9];
+        vebs__frame_change(shape->source, shape->displacement, source_triangles + 3 * (size_t)src,
+                           s->source_fourth + 3 * (size_t)src, v);
+        for (int i = 0; i < 3; i++)
+            for (int c = 0; c < 3; c++)
+                out[3 * i + c] += v[3 * c] * w[i] + v[3 * c + 1] * w[3 + i] + v[3 * c + 2] * w[6 + i];
+    }
+}
+
+static void triangle_terms_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+{
+    const rhs_job *j = arg;
+    (void)worker;
+    for (uint32_t t = begin; t < end; t++)
+        triangle_terms(j, t, j->scratch->corner_terms + 9 * (size_t)t);
 }
 
 void vebs__gradient_offsets(const vebs_solver *s, const vebs__shape *shape, double *offsets)
@@ -190,44 +195,57 @@ void vebs__default_pin(const vebs_solver *s, const double *displacement, uint32_
 /* Row r (vertex v) of b - H x0: sum over v's corners of their transfer terms + sum over v's edges of
  * +-w_e (g_e - e0) + w delta_v - sum over pinned columns H_rp (x_p - x0_p). One row per index, summed
  * in a fixed order, so the result does not depend on the thread count. */
+/* Row r after its corners' sum `acc`: the edges', the anchor's and the pinned columns' terms, then
+ * the row written out. */
+static void finish_row(const rhs_job *j, uint32_t r, double *acc)
+{
+    const vebs_solver *s = j->s;
+    const vebs__system *sys = j->sys;
+    const double *offsets = j->scratch->edge_offsets, *x0 = s->target->positions;
+    uint32_t v = sys->vertex_of[r];
+    for (uint32_t i = sys->vertex_edge_start[v]; i < sys->vertex_edge_start[v + 1]; i++) {
+        uint32_t e = sys->vertex_edges[i] / 2;
+        double w = sys->vertex_edges[i] % 2 ? -sys->edge_weight[e] : sys->edge_weight[e];
+        for (int c = 0; c < 3; c++)
+            acc[c] += w * offsets[3 * (size_t)e + c];
+    }
+    if (sys->anchor_weight > 0) {
+        double delta[3];
+        vebs__corr_point(s->corr, j->shape->displacement, v, delta);
+        for (int c = 0; c < 3; c++)
+            acc[c] += sys->anchor_weight * delta[c];
+    }
+    for (uint32_t i = sys->pin_start[r]; i < sys->pin_start[r + 1]; i++) {
+        uint32_t p = s->pins[sys->pin_slot[i]];
+        for (int c = 0; c < 3; c++)
+            acc[c] -= sys->pin_value[i] * (j->shape->pins[3 * (size_t)sys->pin_slot[i] + c] - x0[3 * (size_t)p + c]);
+    }
+    for (int c = 0; c < 3; c++)
+        j->out[j->position[r] + c * j->column_stride] = acc[c];
+}
+
 static void rhs_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
 {
     const rhs_job *j = arg;
     const vebs_solver *s = j->s;
-    const vebs__system *sys = j->sys;
-    const double *terms = j->scratch->corner_terms, *offsets = j->scratch->edge_offsets, *x0 = s->target->positions;
+    const double *terms = j->scratch->corner_terms;
     (void)worker;
     for (uint32_t r = begin; r < end; r++) {
-        uint32_t v = sys->vertex_of[r];
+        uint32_t v = j->sys->vertex_of[r];
         double acc[3] = {0, 0, 0};
         for (uint32_t i = s->corner_start[v]; i < s->corner_start[v + 1]; i++) {
             const double *term = terms + 3 * (size_t)s->corners[i];
             acc[0] += term[0], acc[1] += term[1], acc[2] += term[2];
         }
-        for (uint32_t i = sys->vertex_edge_start[v]; i < sys->vertex_edge_start[v + 1]; i++) {
-            uint32_t e = sys->vertex_edges[i] / 2;
-            double w = sys->vertex_edges[i] % 2 ? -sys->edge_weight[e] : sys->edge_weight[e];
-            for (int c = 0; c < 3; c++)
-                acc[c] += w * offsets[3 * (size_t)e + c];
-        }
-        if (sys->anchor_weight > 0) {
-            double delta[3];
-            vebs__corr_point(s->corr, j->shape->displacement, v, delta);
-            for (int c = 0; c < 3; c++)
-                acc[c] += sys->anchor_weight * delta[c];
-        }
-        for (uint32_t i = sys->pin_start[r]; i < sys->pin_start[r + 1]; i++) {
-            uint32_t p = s->pins[sys->pin_slot[i]];
-            for (int c = 0; c < 3; c++)
-                acc[c] -= sys->pin_value[i] * (j->shape->pins[3 * (size_t)sys->pin_slot[i] + c] - x0[3 * (size_t)p + c]);
-        }
-        for (int c = 0; c < 3; c++)
-            j->out[j->position[r] + c * j->column_stride] = acc[c];
+        finish_row(j, r, acc);
     }
 }
 
 /* Every index is computed alone, so the serial path (a worker that already has a shape of its own)
- * gives the same bits as the parallel one. */
+ * gives the same bits as the parallel one. The serial path adds each triangle's terms into its
+ * corners' vertex sums as it makes them, in triangle order, which is the order of every vertex's
+ * corner list (geometry/incidence.h): the same sums in the same order as the gather, without the
+ * 9-per-triangle array written and read back at random. */
 void vebs__rhs(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shape, vebs__rhs_scratch *scratch,
                int32_t parallel, const uint32_t *position, double *b, size_t column_stride)
 {
@@ -240,7 +258,18 @@ void vebs__rhs(const vebs_solver *s, const vebs__system *sys, const vebs__shape 
         vebs__parallel_for(s->base.ctx, sys->unknown_count, 2048, rhs_range, &rows);
         return;
     }
-    triangle_terms_range(&j, 0, m, 0);
+    const uint32_t *triangles = s->target->topo->triangles;
+    double *sums = scratch->vertex_sums;
+    memset(sums, 0, 3 * (size_t)s->target->topo->vertex_count * sizeof *sums);
+    for (uint32_t t = 0; t < m; t++) {
+        double terms[9];
+        triangle_terms(&j, t, terms);
+        for (int i = 0; i < 3; i++) {
+            double *sum = sums + 3 * (size_t)triangles[3 * (size_t)t + i];
+            sum[0] += terms[3 * i], sum[1] += terms[3 * i + 1], sum[2] += terms[3 * i + 2];
+        }
+    }
     vedge_offsets_range(&j, 0, sys->edge_count, 0);
-    rhs_range(&rows, 0, sys->unknown_count, 0);
+    for (uint32_t r = 0; r < sys->unknown_count; r++)
+        finish_row(&rows, r, sums + 3 * (size_t)sys->vertex_of[r]);
 }

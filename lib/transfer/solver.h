@@ -92,6 +92,7 @@ typedef struct vebs__shape {
 /* Per-call scratch of a right-hand side: sized by vebs__rhs_scratch_alloc for the current mode. */
 typedef struct vebs__rhs_scratch {
     double *corner_terms;     /* transfer term per triangle corner (3 per corner, corner 3t + i) */
+    double *vertex_sums;      /* the serial path's sums of them per target vertex (3 per vertex) */
     double *gradient_offsets; /* D_t = R_t - k_t I (9 per target triangle): the gradient mode only */
     double *edge_offsets;     /* g_e - e0 (3 per system edge) */
 } vebs__rhs_scratch;
