@@ -12,12 +12,14 @@
  * the sensitive regions; the paper's Table 3 gap change for eyes, nose and mouth-cheek.
  * Usage: bench_transfer [ICT_DIR [PARTS.txt]]  (or VEBS_ICT_DIR, VEBS_DATA_DIR/ict-facekit/parts.txt). */
 #include "bench_common.h"
+#include "transfer/solver.h"
 #include "vebs/vebs.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 
 #define UPPER_LIP 5533u
@@ -41,6 +43,21 @@ static long vm_hwm_kb(void)
     if (f)
         fclose(f);
     return kb;
+}
+
+/* The per-phase time of the solves made on this thread between two snapshots (transfer/solver.h), per shape. */
+static void print_phases(const char *what, const vebs__solve_phases *before, const vebs__solve_phases *now_)
+{
+    double shapes = (double)(now_->shapes - before->shapes);
+    if (shapes <= 0)
+        return;
+    double alloc = now_->alloc - before->alloc, rhs = now_->rhs - before->rhs;
+    double solve = now_->solve - before->solve, store = now_->store - before->store;
+    double total = alloc + rhs + solve + store;
+    printf("  %-17s ms a shape (wall, %.0f shapes in %llu chunks): buffers %.3f, load + right-hand sides %.3f, "
+           "CHOLMOD solve %.3f, store %.3f = %.3f\n",
+           what, shapes, (unsigned long long)(now_->chunks - before->chunks), 1e3 * alloc / shapes,
+           1e3 * rhs / shapes, 1e3 * solve / shapes, 1e3 * store / shapes, 1e3 * total / shapes);
 }
 
 static double median(double *v, int n)
@@ -96,6 +113,7 @@ static void speed(const template_set *t, const char *target_name, const vebs_mes
         check(vebs_solver_assemble(solver), "assemble");
         aw[r] = now() - a, ac[r] = cpu_now() - b;
     }
+    vebs__solve_phases single_phases = *vebs__solve_phases_this_thread();
     for (int r = 0; r < 30; r++) {
         double a = now(), b = cpu_now();
         check(vebs_solver_solve(solver, t->shapes + 3 * (size_t)n * jaw, n, 24, VEBS_TYPE_FLOAT64, NULL, out, n, 24,
@@ -103,6 +121,7 @@ static void speed(const template_set *t, const char *target_name, const vebs_mes
               "solve");
         sw[r] = now() - a, sc[r] = cpu_now() - b;
     }
+    vebs__solve_phases batch_phases = *vebs__solve_phases_this_thread();
     for (int r = 0; r < 3; r++) {
         double a = now(), b = cpu_now();
         check(vebs_solver_solve_batch(solver, k, t->shapes, n, shape_bytes, 24, VEBS_TYPE_FLOAT64, NULL, out, n,
@@ -128,6 +147,10 @@ static void speed(const template_set *t, const char *target_name, const vebs_mes
     printf("batch vs refactorising per shape: %.2f ms vs %.2f ms a shape: ratio %.3f (%.0fx faster)\n",
            1e3 * b_min / k, 1e3 * refactor, b_min / k / refactor, refactor / (b_min / k));
     printf("single solve vs batch per shape: ratio %.2f\n", s_min / (b_min / k));
+    printf("where the solves' time goes (sums over the repeats above):\n");
+    vebs__solve_phases end_phases = *vebs__solve_phases_this_thread();
+    print_phases("one shape", &single_phases, &batch_phases);
+    print_phases("batch", &batch_phases, &end_phases);
     vebs_solver_destroy(solver);
     vebs_corr_destroy(corr);
     vebs_vedges_destroy(ve);
@@ -335,9 +358,19 @@ int main(int argc, char **argv)
     check(vebs_context_create(&g_ctx), "context");
     check(vebs_context_set_i32(g_ctx, VEBS_CONTEXT_THREADS, 0), "threads");
     template_set t;
-    double l0 = now();
+    double l0 = now(), lc = cpu_now();
     load_template(g_ctx, ict, parts, &t);
-    printf("loaded the ICT template: %u vertices, %u triangles, %u shapes in %.2f s\n", t.n, t.m, t.count, now() - l0);
+    double load_wall = now() - l0, load_cpu = cpu_now() - lc, bytes = 0;
+    for (uint32_t s = 0; s <= t.count; s++) {
+        char path[4096];
+        struct stat st;
+        snprintf(path, sizeof path, "%s/FaceXModel/%s.obj", ict, s < t.count ? t.names[s] : "generic_neutral_mesh");
+        if (stat(path, &st) == 0)
+            bytes += (double)st.st_size;
+    }
+    printf("loaded the ICT template: %u vertices, %u triangles, %u shapes in %.2f s [%.2f]: %.0f MB of OBJ at "
+           "%.0f MB/s of CPU time\n",
+           t.n, t.m, t.count, load_wall, load_cpu, bytes / 1e6, bytes / 1e6 / load_cpu);
     const char *targets[2] = {"thin_cheek_a", "identity_b"};
     vebs_mesh *meshes[2];
     for (int i = 0; i < 2; i++) {

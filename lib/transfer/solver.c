@@ -4,6 +4,7 @@
  * gradients). The energy and its normal equations are in assembly.c and docs/energy.md. */
 #include "transfer/solver.h"
 
+#include "base/parallel.h"
 #include "base/params.h"
 #include "geometry/gradients.h"
 #include "geometry/incidence.h"
@@ -13,6 +14,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <time.h>
 
 /* Shapes per multi-right-hand-side solve in a batch: 3 columns each. Beyond this the supernodal
  * BLAS-3 kernels gain little and the dense blocks only cost memory. */
@@ -445,25 +447,39 @@ static int32_t check_request(const vebs_solver *s, const solve_request *r, uint3
     return VEBS_OK;
 }
 
+/* One worker's buffers for one shape at a time. */
+typedef struct {
+    double *source;       /* the shape's source positions (ns * 3) */
+    double *displacement; /* the same minus the source rest */
+    vebs__rhs_scratch rhs;
+} shape_buffers;
+
 /* Per-call buffers: nothing is shared between calls, so calls may run at once on one solver. */
 typedef struct {
-    double *source;     /* one shape's source positions (ns * 3) */
-    double *displacement; /* the same minus the source rest */
+    uint32_t workers;   /* shapes built at once, one per worker (1: one shape at a time, on all threads) */
+    shape_buffers *shape; /* one per worker */
+    int32_t *status;    /* per shape of a chunk: its loading's status */
     double *b;          /* right-hand sides: unknowns x 3 columns per shape of a chunk */
     double *pins;       /* pin values of the chunk's shapes (3 per pin per shape) */
     double *result;     /* one shape's target positions (nt * 3) */
-    vebs__rhs_scratch rhs;
+    uint32_t *position; /* per unknown: its row in the factor's permuted order (P^T), where its right-hand
+                         * side is written and its solution read, so CHOLMOD permutes nothing */
     vebs__cholmod_work *work;
 } solve_buffers;
 
 static void free_buffers(const vebs_solver *s, solve_buffers *w)
 {
-    vebs__free(s->base.ctx, w->source);
-    vebs__free(s->base.ctx, w->displacement);
+    for (uint32_t k = 0; w->shape && k < w->workers; k++) {
+        vebs__free(s->base.ctx, w->shape[k].source);
+        vebs__free(s->base.ctx, w->shape[k].displacement);
+        vebs__rhs_scratch_free(s, &w->shape[k].rhs);
+    }
+    vebs__free(s->base.ctx, w->shape);
+    vebs__free(s->base.ctx, w->status);
     vebs__free(s->base.ctx, w->b);
     vebs__free(s->base.ctx, w->pins);
     vebs__free(s->base.ctx, w->result);
-    vebs__rhs_scratch_free(s, &w->rhs);
+    vebs__free(s->base.ctx, w->position);
     vebs__cholmod_work_destroy(w->work);
     memset(w, 0, sizeof *w);
 }
@@ -471,18 +487,35 @@ static void free_buffers(const vebs_solver *s, solve_buffers *w)
 static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers *w)
 {
     const vebs__system *sys = s->system;
+    vebs_context *ctx = s->base.ctx;
     memset(w, 0, sizeof *w);
-    size_t columns = 3 * (size_t)chunk;
-    w->source = vebs__malloc_array(s->base.ctx, 3 * (size_t)s->source->topo->vertex_count, sizeof(double));
-    w->displacement = vebs__malloc_array(s->base.ctx, 3 * (size_t)s->source->topo->vertex_count, sizeof(double));
-    w->b = vebs__malloc_array(s->base.ctx, columns * (sys->unknown_count ? sys->unknown_count : 1), sizeof(double));
-    w->pins = vebs__malloc_array(s->base.ctx, columns * (s->pin_count ? s->pin_count : 1), sizeof(double));
-    w->result = vebs__malloc_array(s->base.ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
+    size_t columns = 3 * (size_t)chunk, ns3 = 3 * (size_t)s->source->topo->vertex_count;
+    w->workers = vebs__parallel_workers(ctx, chunk, 1);
+    w->shape = vebs__calloc(ctx, w->workers, sizeof *w->shape);
+    w->status = vebs__malloc_array(ctx, chunk, sizeof *w->status);
+    w->b = vebs__malloc_array(ctx, columns * (sys->unknown_count ? sys->unknown_count : 1), sizeof(double));
+    w->pins = vebs__malloc_array(ctx, columns * (s->pin_count ? s->pin_count : 1), sizeof(double));
+    w->result = vebs__malloc_array(ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
+    w->position = vebs__malloc_array(ctx, sys->unknown_count ? sys->unknown_count : 1, sizeof *w->position);
     int32_t status = VEBS_OK;
-    if (!w->source || !w->displacement || !w->b || !w->pins || !w->result)
+    if (!w->shape || !w->status || !w->b || !w->pins || !w->result || !w->position)
         status = vebs__out_of_memory("a solve's buffers");
-    if (status == VEBS_OK)
-        status = vebs__rhs_scratch_alloc(s, sys, &w->rhs);
+    for (uint32_t k = 0; status == VEBS_OK && k < w->workers; k++) {
+        w->shape[k].source = vebs__malloc_array(ctx, ns3, sizeof(double));
+        w->shape[k].displacement = vebs__malloc_array(ctx, ns3, sizeof(double));
+        if (!w->shape[k].source || !w->shape[k].displacement)
+            status = vebs__out_of_memory("a solve's buffers");
+        else
+            status = vebs__rhs_scratch_alloc(s, sys, &w->shape[k].rhs);
+    }
+    if (status == VEBS_OK && sys->factor) {
+        const int32_t *perm = vebs__cholmod_permutation(sys->factor);
+        for (uint32_t i = 0; i < sys->unknown_count; i++)
+            w->position[perm[i]] = i;
+    } else if (status == VEBS_OK) {
+        for (uint32_t i = 0; i < sys->unknown_count; i++)
+            w->position[i] = i;
+    }
     if (status == VEBS_OK && sys->factor)
         status = vebs__cholmod_work_create(sys->factor, &w->work);
     if (status != VEBS_OK)
@@ -492,7 +525,7 @@ static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers
 
 /* Loads shape `index`: source positions (checked finite), given gradients (checked finite) and pin
  * values (given, checked finite, or the defaults) into `pins`. */
-static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t index, solve_buffers *w,
+static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t index, shape_buffers *w,
                           double *pins, vebs__shape *shape)
 {
     uint32_t ns = s->source->topo->vertex_count, m = s->target->topo->triangle_count;
@@ -532,14 +565,15 @@ static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t
 /* Unknowns from the solution columns (x = x0 + u), pinned vertices from their values; every coordinate
  * must be finite (VEBS_ERROR_NUMERICAL otherwise, before anything of this shape is written). */
 static int32_t store_shape(const vebs_solver *s, const solve_request *r, uint32_t index, const double *x,
-                           size_t column_stride, const double *pins, double *result)
+                           size_t column_stride, const uint32_t *position, const double *pins, double *result)
 {
     const vebs__system *sys = s->system;
     uint32_t nt = s->target->topo->vertex_count;
     for (uint32_t v = 0; v < nt; v++) {
         uint32_t u = sys->unknown_of[v];
         for (int c = 0; c < 3; c++) {
-            double value = u != UINT32_MAX ? s->target->positions[3 * (size_t)v + c] + x[u + c * column_stride] : 0;
+            double value =
+                u != UINT32_MAX ? s->target->positions[3 * (size_t)v + c] + x[position[u] + c * column_stride] : 0;
             result[3 * (size_t)v + c] = value;
             if (!isfinite(value))
                 return vebs__fail(VEBS_ERROR_NUMERICAL,
@@ -554,32 +588,110 @@ static int32_t store_shape(const vebs_solver *s, const solve_request *r, uint32_
     return VEBS_OK;
 }
 
+static _Thread_local vebs__solve_phases t_phases;
+
+vebs__solve_phases *vebs__solve_phases_this_thread(void) { return &t_phases; }
+
+static double phase_clock(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Adds the time since *mark to *phase and moves the mark on. */
+static void phase_end(double *phase, double *mark)
+{
+    double t = phase_clock();
+    *phase += t - *mark;
+    *mark = t;
+}
+
+/* Shape `first + j` into column block j of b: loaded, then its right-hand side; returns the loading's
+ * status. `worker` picks the shape buffers, `parallel` whether the right-hand side uses all threads. */
+static int32_t build_shape(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first, uint32_t j,
+                           uint32_t worker, int32_t parallel)
+{
+    const vebs__system *sys = s->system;
+    size_t unknowns = sys->unknown_count;
+    vebs__shape shape;
+    double *pins = w->pins + 3 * (size_t)s->pin_count * j;
+    int32_t status = load_shape(s, r, first + j, &w->shape[worker], pins, &shape);
+    if (status == VEBS_OK)
+        vebs__rhs(s, sys, &shape, &w->shape[worker].rhs, parallel, w->position, w->b + 3 * unknowns * j, unknowns);
+    return status;
+}
+
+typedef struct {
+    const vebs_solver *s;
+    const solve_request *r;
+    solve_buffers *w;
+    uint32_t first;
+} chunk_job;
+
+/* A chunk's shapes spread over the workers, one whole shape each at a time: one parallel loop per
+ * chunk instead of three per shape, and every shape computed by the same serial code, so the bits do
+ * not depend on which worker built it. */
+static void build_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+{
+    const chunk_job *job = arg;
+    for (uint32_t j = begin; j < end; j++)
+        job->w->status[j] = build_shape(job->s, job->r, job->w, job->first, j, worker, 0);
+}
+
+/* The right-hand sides of shapes first .. first + count - 1. On a failure the first failing shape's is
+ * returned; when it was found on another thread it is loaded again here, for its message. */
+static int32_t build_chunk(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first,
+                           uint32_t count)
+{
+    if (w->workers == 1) {
+        int32_t status = VEBS_OK;
+        for (uint32_t j = 0; status == VEBS_OK && j < count; j++)
+            status = build_shape(s, r, w, first, j, 0, 1);
+        return status;
+    }
+    chunk_job job = {s, r, w, first};
+    vebs__parallel_for(s->base.ctx, count, 1, build_range, &job);
+    for (uint32_t j = 0; j < count; j++)
+        if (w->status[j] != VEBS_OK) {
+            vebs__shape shape;
+            int32_t status = load_shape(s, r, first + j, &w->shape[0], w->pins + 3 * (size_t)s->pin_count * j, &shape);
+            return status != VEBS_OK ? status : w->status[j];
+        }
+    return VEBS_OK;
+}
+
+/* Chunks of BATCH_CHUNK shapes and the rest (57: 32 + 25). The split is part of the result: the BLAS
+ * kernels' blocking depends on the column count, so another split changes the last bits (by about
+ * 2e-15 of the bounding box on ICT). */
 static int32_t solve_shapes(const vebs_solver *s, const solve_request *r)
 {
     const vebs__system *sys = s->system;
     size_t unknowns = sys->unknown_count;
     uint32_t chunk = r->shape_count < BATCH_CHUNK ? r->shape_count : BATCH_CHUNK;
+    vebs__solve_phases *ph = &t_phases;
+    double mark = phase_clock();
     solve_buffers w;
     int32_t status = alloc_buffers(s, chunk, &w);
+    phase_end(&ph->alloc, &mark);
     for (uint32_t first = 0; status == VEBS_OK && first < r->shape_count; first += chunk) {
         uint32_t count = r->shape_count - first < chunk ? r->shape_count - first : chunk;
-        for (uint32_t j = 0; status == VEBS_OK && j < count; j++) {
-            vebs__shape shape;
-            double *pins = w.pins + 3 * (size_t)s->pin_count * j;
-            status = load_shape(s, r, first + j, &w, pins, &shape);
-            if (status == VEBS_OK)
-                vebs__rhs(s, sys, &shape, &w.rhs, w.b + 3 * unknowns * j, unknowns);
-        }
-        const double *x = w.b;
+        status = build_chunk(s, r, &w, first, count);
+        phase_end(&ph->rhs, &mark);
         if (status == VEBS_OK && unknowns > 0)
-            status = vebs__cholmod_solve(w.work, w.b, 3 * count, &x);
+            status = vebs__cholmod_solve_permuted(w.work, w.b, 3 * count);
+        phase_end(&ph->solve, &mark);
         for (uint32_t j = 0; status == VEBS_OK && j < count; j++)
-            status = store_shape(s, r, first + j, x + 3 * unknowns * j, unknowns,
+            status = store_shape(s, r, first + j, w.b + 3 * unknowns * j, unknowns, w.position,
                                  w.pins + 3 * (size_t)s->pin_count * j, w.result);
+        phase_end(&ph->store, &mark);
+        ph->shapes += count, ph->chunks++;
         if (status == VEBS_OK && r->report_progress)
             status = vebs__progress(s->base.ctx, VEBS_STAGE_SOLVE, (double)(first + count) / r->shape_count);
+        mark = phase_clock();
     }
     free_buffers(s, &w);
+    phase_end(&ph->alloc, &mark);
     return status;
 }
 
