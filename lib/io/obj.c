@@ -176,6 +176,14 @@ static int32_t parse_obj(obj_reader *r, const char *text, size_t size)
     return VEBS_OK;
 }
 
+/* An empty reader; `uvs` and `corner_uvs`, when not NULL, also collect the texture coordinates. */
+static obj_reader reader_make(vebs_context *ctx, growable *uvs, growable *corner_uvs)
+{
+    obj_reader r = {{ctx, NULL, 0, 0, 3 * sizeof(double)}, {ctx, NULL, 0, 0, sizeof(uint32_t)},
+                    {ctx, NULL, 0, 0, sizeof(int64_t)}, {ctx, NULL, 0, 0, sizeof(uint32_t)}, 0, 0, uvs, corner_uvs};
+    return r;
+}
+
 static void reader_free(obj_reader *r)
 {
     vebs__free(r->positions.ctx, r->positions.data);
@@ -187,8 +195,7 @@ static void reader_free(obj_reader *r)
 static int32_t read_obj_text(vebs_context *ctx, const char *text, size_t size, vebs_mesh **out,
                              growable *uvs, growable *corner_uvs)
 {
-    obj_reader r = {{ctx, NULL, 0, 0, 3 * sizeof(double)}, {ctx, NULL, 0, 0, sizeof(uint32_t)},
-                    {ctx, NULL, 0, 0, sizeof(int64_t)}, {ctx, NULL, 0, 0, sizeof(uint32_t)}, 0, 0, uvs, corner_uvs};
+    obj_reader r = reader_make(ctx, uvs, corner_uvs);
     int32_t status = parse_obj(&r, text, size);
     if (status == VEBS_OK && out) {
         /* Narrow the checked indices to uint32 in place (int64 slots hold them). */
@@ -214,8 +221,7 @@ static int32_t read_positions_file(vebs_context *ctx, const char *path, uint32_t
     int32_t status = vebs__text_file_read(ctx, path, &file);
     if (status != VEBS_OK)
         return status;
-    obj_reader r = {{ctx, NULL, 0, 0, 3 * sizeof(double)}, {ctx, NULL, 0, 0, sizeof(uint32_t)},
-                    {ctx, NULL, 0, 0, sizeof(int64_t)}, {ctx, NULL, 0, 0, sizeof(uint32_t)}, 0, 0};
+    obj_reader r = reader_make(ctx, NULL, NULL);
     status = parse_obj(&r, file.text, file.size);
     vebs__text_file_free(&file);
     if (status == VEBS_ERROR_PARSE)
