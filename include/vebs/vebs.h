@@ -641,6 +641,15 @@ VEBS_API int32_t vebs_solver_assemble(vebs_solver *solver);
  */
 VEBS_API int32_t vebs_solver_copy_alignment(const vebs_solver *solver, double *out, uint32_t capacity);
 /**
+ * Copies the target rest in the frame the solver works in (the host's target mapped by the inverse of
+ * the alignment under VEBS_ALIGN_AUTO; the target as given under VEBS_ALIGN_NONE) into `out`
+ * (`capacity` vertices, `stride` bytes apart, `type`). Virtual edges detected on a mesh with these
+ * positions do not depend on the target's units and pose; vebs_solver_set_vedges takes them as they
+ * are (the topology is the target's).
+ */
+VEBS_API int32_t vebs_solver_copy_working_target(const vebs_solver *solver, void *out, uint32_t capacity,
+                                                 uint32_t stride, int32_t type);
+/**
  * Estimates the similarity that maps `from` onto `to` best: scale s > 0, proper rotation R and
  * translation t minimising sum_i w_i |to_i - (s R from_i + t)|^2 in closed form (Horn's quaternions,
  * Umeyama's scale). `from` and `to` hold `count` packed xyz doubles each; `weights` holds `count`

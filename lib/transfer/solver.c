@@ -404,6 +404,21 @@ VEBS_API int32_t vebs_solver_copy_alignment(const vebs_solver *solver, double *o
     return VEBS_OK;
 }
 
+VEBS_API int32_t vebs_solver_copy_working_target(const vebs_solver *solver, void *out, uint32_t capacity,
+                                                 uint32_t stride, int32_t type)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    VEBS__CHECK_NULL(out);
+    uint32_t n = solver->target->topo->vertex_count;
+    int32_t status = vebs__check_positions(out, capacity, stride, type, "out");
+    if (status == VEBS_OK)
+        status = vebs__check_capacity(capacity, n, "vertices");
+    if (status == VEBS_OK)
+        vebs__export_positions(solver->target->positions, n, out, stride, type);
+    return status;
+}
+
 VEBS_API int32_t vebs_solver_copy_triangle_flags(const vebs_solver *solver, uint8_t *out, uint32_t capacity)
 {
     vebs__clear_error();
