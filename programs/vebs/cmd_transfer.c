@@ -121,6 +121,7 @@ typedef struct {
     shape_result *results;
     int64_t detected, used_edges, unknowns, nonzeros, degenerate, pin_count;
     double tau_d, thin;
+    cli_alignment alignment;
     struct {
         double load, detect, thin, create, assemble, solve, write, measure, total;
     } seconds;
@@ -223,11 +224,18 @@ static int load(run *r)
     return 0;
 }
 
-/* Virtual edges: read, or detected with the automatic tau_d and thinned. */
+/* Virtual edges: read, or detected with the automatic tau_d and thinned, on the target in the frame the
+ * solver works in (so that they do not depend on the target's units and pose). */
 static int virtual_edges(run *r)
 {
     cli_vedges_info info;
-    int code = cli_transfer_vedges("transfer", r->ctx, r->target, &r->o.t, &r->ve, &info);
+    vebs_mesh *working = NULL;
+    if (vebs_solver_set_i32(r->solver, VEBS_SOLVER_ALIGN, r->o.t.align) < 0)
+        return cli_fail("transfer", "--align", VEBS_ERROR_INVALID_ARGUMENT);
+    if (cli_transfer_working_mesh("transfer", r->solver, r->target, &working) != 0)
+        return 1;
+    int code = cli_transfer_vedges("transfer", r->ctx, working, &r->o.t, &r->ve, &info);
+    vebs_mesh_destroy(working);
     r->detected = info.detected, r->tau_d = info.tau_d, r->thin = info.thin;
     r->seconds.detect = info.detect_seconds, r->seconds.thin = info.thin_seconds;
     return code;
@@ -245,10 +253,14 @@ static int transfer(run *r)
     if ((!r->corr && (status = vebs_corr_identity(r->ctx, r->cut.mesh, r->target, &r->corr)) < 0) ||
         (what = "solver", status = vebs_solver_create(r->ctx, r->cut.mesh, r->target, r->corr, &r->solver)) < 0)
         return cli_fail("transfer", what, status);
+    if (cli_transfer_alignment("transfer", r->solver, &o->t, &r->alignment) != 0)
+        return 1;
+    if (o->t.ve && virtual_edges(r) != 0)
+        return 1;
     if (cli_transfer_configure("transfer", r->ctx, r->solver, r->ve, &o->t, &r->pin_count) != 0)
         return 1;
     double t1 = cli_now();
-    r->seconds.create = t1 - t0;
+    r->seconds.create = t1 - t0 - r->seconds.detect - r->seconds.thin;
     if ((status = vebs_solver_assemble(r->solver)) < 0)
         return cli_fail("transfer", "assembly", status);
     if (status == VEBS_WARNING_DEGENERATE)
@@ -426,6 +438,7 @@ static int write_report(const run *r)
     cli_json_string(&j, "ve_mode", cli_ve_mode_name(o->t.mode));
     cli_json_number(&j, "alpha", o->t.alpha);
     cli_json_number(&j, "eps", o->t.eps);
+    cli_json_string(&j, "align", o->t.align == VEBS_ALIGN_AUTO ? "auto" : "none");
     if (o->t.ve_edges)
         cli_json_string(&j, "ve_edges", o->t.ve_edges);
     else {
@@ -438,6 +451,15 @@ static int write_report(const run *r)
     int32_t threads = 0;
     vebs_context_get_i32(r->ctx, VEBS_CONTEXT_THREADS, &threads);
     cli_json_integer(&j, "threads", threads);
+    cli_json_end_object(&j);
+    cli_json_object(&j, "alignment");
+    cli_json_number(&j, "scale", r->alignment.scale);
+    cli_json_number(&j, "rotation_degrees", r->alignment.angle);
+    cli_json_array(&j, "translation");
+    for (int c = 0; c < 3; c++)
+        cli_json_number(&j, NULL, r->alignment.translation[c]);
+    cli_json_end_array(&j);
+    cli_json_string(&j, "applied", o->t.align == VEBS_ALIGN_AUTO ? "yes" : "no");
     cli_json_end_object(&j);
     cli_json_object(&j, "counts");
     cli_json_integer(&j, "virtual_edges_detected", r->detected);
@@ -517,7 +539,7 @@ static int run_command(int argc, char **argv)
         goto done;
     r.seconds.load = cli_now() - start;
     double after_load = cli_now();
-    if ((r.o.t.ve && (code = virtual_edges(&r)) != 0) || (code = transfer(&r)) != 0 || (code = write_results(&r)) != 0)
+    if ((code = transfer(&r)) != 0 || (code = write_results(&r)) != 0)
         goto done;
     if (r.o.glb && (code = write_glb(&r)) != 0)
         goto done;
@@ -529,6 +551,13 @@ static int run_command(int argc, char **argv)
     if (r.o.t.ve)
         printf("%-24s %lld %s, %lld used (%s, alpha %g)\n", "virtual edges", (long long)r.detected,
                r.o.t.ve_edges ? "read" : "detected", (long long)r.used_edges, cli_ve_mode_name(r.o.t.mode), r.o.t.alpha);
+    if (r.o.t.align == VEBS_ALIGN_AUTO)
+        printf("%-24s scale %.6g, rotation %.4g degrees, translation (%.6g, %.6g, %.6g)\n", "alignment",
+               r.alignment.scale, r.alignment.angle, r.alignment.translation[0], r.alignment.translation[1],
+               r.alignment.translation[2]);
+    else
+        printf("%-24s none (--align none; estimated scale %.6g, rotation %.4g degrees)\n", "alignment",
+               r.alignment.scale, r.alignment.angle);
     printf("%-24s %lld unknowns, %lld factor nonzeros\n", "system", (long long)r.unknowns, (long long)r.nonzeros);
     printf("%-24s detect %.3f s, assemble %.3f s, solve %.3f s (%.2f ms a shape), write %.3f s\n", "time",
            r.seconds.detect + r.seconds.thin, r.seconds.assemble, r.seconds.solve,
