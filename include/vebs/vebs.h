@@ -439,6 +439,16 @@ VEBS_API int32_t vebs_corr_identity(vebs_context *ctx, const vebs_mesh *source_r
 /** Releases the host's reference; the correspondence lives on while solvers made from it exist.
  * NULL does nothing. */
 VEBS_API void vebs_corr_destroy(vebs_corr *corr);
+/**
+ * A correspondence for a target with the source's vertices (same count, vertex v of one is vertex v of
+ * the other) and its own triangles: the same polygons split along other diagonals, corner lists
+ * started at another vertex, any other triangulation of the surface. Every target triangle is paired
+ * with the source triangles that cover it (on the source rest: overlapping it by more than 1e-3 of the
+ * smaller area in its plane, facing the same way); one that nothing covers gets the identity
+ * deformation. VEBS_ERROR_MISMATCH when the vertex counts differ. Keeps both meshes alive.
+ */
+VEBS_API int32_t vebs_corr_from_vertices(vebs_context *ctx, const vebs_mesh *source_rest,
+                                         const vebs_mesh *target_rest, vebs_corr **out);
 /** Correspondence queries (pinned). */
 #define VEBS_CORR_PAIR_COUNT 1 /**< i64: (source triangle, target triangle) pairs */
 VEBS_API int32_t vebs_corr_get_i64(const vebs_corr *corr, int32_t key, int64_t *value);
