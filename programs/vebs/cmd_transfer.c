@@ -12,6 +12,7 @@
 #include "cli_json.h"
 #include "cli_messages.h"
 #include "cli_options.h"
+#include "cli_same_vertices.h" /* the template's vertices, other triangles: --triangle-pairs */
 #include "cli_transfer.h" /* the transfer options, virtual edges, solver settings, context */
 #include "commands.h"
 
@@ -35,6 +36,7 @@ typedef struct {
     uint32_t opening[2];
     const char *glb; /* --glb: the results as glTF morph targets (write_glb) */
     cli_corr_options corr; /* other topology */
+    const char *triangle_pairs; /* --triangle-pairs: the template's vertices, other triangles */
 } options;
 
 /* --source FILE: one more source shape. */
@@ -77,6 +79,10 @@ static const cli_option OPTIONS[] = {
     {.kind = CLI_HEADING, .value = "other-topology options",
      .help = "a target of another topology (docs/correspondence.md):"},
     CLI_CORR_INPUT_OPTIONS(options, corr, 0),
+    {.kind = CLI_TEXT, .name = "--triangle-pairs", .value = "PAIRS.txt",
+     .help = "a target with the template's vertices and other triangles: use these (source triangle, target "
+             "triangle) pairs (vebs correspond --pairs writes them) instead of retriangulating the template",
+     .offset = offsetof(options, triangle_pairs)},
     CLI_CORR_FIT_OPTIONS(options, corr),
 };
 
@@ -92,6 +98,8 @@ static int parse(int argc, char **argv, options *o)
         return cli_usage_error("transfer", "--source-rest, --target and --out are required (see --help)");
     if (!o->source_dir == !o->source_count)
         return cli_usage_error("transfer", "give either --source-dir DIR or one or more --source FILE");
+    if (o->triangle_pairs && o->corr.markers_path)
+        return cli_usage_error("transfer", "--triangle-pairs and --markers are two correspondences: give one");
     return cli_transfer_check("transfer", &o->t);
 }
 
@@ -120,6 +128,7 @@ typedef struct {
     int32_t *labels;
     shape_result *results;
     int64_t detected, used_edges, unknowns, nonzeros, degenerate, pin_count;
+    int retriangulated; /* the template was retriangulated like the target */
     double tau_d, thin;
     cli_alignment alignment;
     struct {
@@ -250,8 +259,10 @@ static int transfer(run *r)
     /* Other topology: the marker correspondence when --markers is given. */
     if (o->corr.markers_path && cli_corr_build("transfer", r->ctx, &r->cut, r->target, &o->corr, &r->corr) != 0)
         return 1;
-    if ((!r->corr && (status = vebs_corr_identity(r->ctx, r->cut.mesh, r->target, &r->corr)) < 0) ||
-        (what = "solver", status = vebs_solver_create(r->ctx, r->cut.mesh, r->target, r->corr, &r->solver)) < 0)
+    if (!r->corr && cli_corr_same_vertices("transfer", r->ctx, &r->cut, r->target, o->triangle_pairs, &r->corr,
+                                           &r->retriangulated) != 0)
+        return 1;
+    if ((what = "solver", status = vebs_solver_create(r->ctx, r->cut.mesh, r->target, r->corr, &r->solver)) < 0)
         return cli_fail("transfer", what, status);
     if (cli_transfer_alignment("transfer", r->solver, &o->t, &r->alignment) != 0)
         return 1;
@@ -548,6 +559,10 @@ static int run_command(int argc, char **argv)
         goto done;
     r.seconds.total = cli_now() - start;
     printf("%-24s %u shapes, %u target vertices\n", "transferred", r.shape_count, r.nt);
+    if (r.retriangulated)
+        printf("%-24s the target's own: the template retriangulated like it (same vertices)\n", "triangles");
+    else if (r.o.triangle_pairs)
+        printf("%-24s pairs from %s\n", "triangles", r.o.triangle_pairs);
     if (r.o.t.ve)
         printf("%-24s %lld %s, %lld used (%s, alpha %g)\n", "virtual edges", (long long)r.detected,
                r.o.t.ve_edges ? "read" : "detected", (long long)r.used_edges, cli_ve_mode_name(r.o.t.mode), r.o.t.alpha);
