@@ -256,7 +256,14 @@ static void test_cli(void **state)
     vebs_solver *solver = NULL;
     CHECK_OK(vebs_corr_identity(g_ctx, g_head.rest, target_mesh, &corr));
     CHECK_OK(vebs_solver_create(g_ctx, g_head.rest, target_mesh, corr, &solver));
-    vebs_vedges *ve = default_vedges(target_mesh);
+    /* vebs transfer detects on the target in the solver's frame (vebs_solver_copy_working_target). */
+    double *working = malloc(3 * (size_t)n * sizeof *working);
+    vebs_mesh *working_mesh = NULL;
+    CHECK_OK(vebs_solver_copy_working_target(solver, working, n, 24, VEBS_TYPE_FLOAT64));
+    CHECK_OK(vebs_mesh_with_positions(target_mesh, working, n, 24, VEBS_TYPE_FLOAT64, &working_mesh));
+    free(working);
+    vebs_vedges *ve = default_vedges(working_mesh);
+    vebs_mesh_destroy(working_mesh);
     CHECK_OK(vebs_solver_set_vedges(solver, ve));
     CHECK_OK(vebs_solver_assemble(solver));
     const char *names[2] = {"jawOpen", "mouthPucker"};

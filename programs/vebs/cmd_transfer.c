@@ -12,11 +12,14 @@
 #include "cli_json.h"
 #include "cli_messages.h"
 #include "cli_options.h"
-#include "cli_same_vertices.h" /* the template's vertices, other triangles: --triangle-pairs */
+#include "cli_same_vertices.h"
+#include "cli_shapes.h"        /* --include, --exclude, --shapes */ /* the template's vertices, other triangles: --triangle-pairs */
 #include "cli_transfer.h" /* the transfer options, virtual edges, solver settings, context */
 #include "commands.h"
 
+#include <errno.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -37,7 +40,19 @@ typedef struct {
     const char *glb; /* --glb: the results as glTF morph targets (write_glb) */
     cli_corr_options corr; /* other topology */
     const char *triangle_pairs; /* --triangle-pairs: the template's vertices, other triangles */
+    cli_shape_options shapes;   /* --include, --exclude, --shapes: which shapes of --source-dir */
 } options;
+
+/* --include GLOB, --exclude GLOB: one more pattern on the shape names of --source-dir. */
+static int take_include(const char *command, const char *value, void *into)
+{
+    return cli_shapes_add(command, "--include", value, &((options *)into)->shapes);
+}
+
+static int take_exclude(const char *command, const char *value, void *into)
+{
+    return cli_shapes_add(command, "--exclude", value, &((options *)into)->shapes);
+}
 
 /* --source FILE: one more source shape. */
 static int take_source(const char *command, const char *value, void *into)
@@ -57,6 +72,16 @@ static const cli_option OPTIONS[] = {
      .offset = offsetof(options, source_dir)},
     {.kind = CLI_CUSTOM, .name = "--source", .value = "FILE", .flags = CLI_REQUIRED | CLI_OR | CLI_REPEAT,
      .help = "or one source shape (repeat for more)", .take = take_source},
+    {.kind = CLI_CUSTOM, .name = "--include", .value = "GLOB", .flags = CLI_REPEAT,
+     .help = "of --source-dir, only the shapes whose name (file name without .obj) matches (repeat for more)",
+     .take = take_include},
+    {.kind = CLI_CUSTOM, .name = "--exclude", .value = "GLOB", .flags = CLI_REPEAT,
+     .help = "of --source-dir, not the shapes whose name matches (repeat for more); identity components "
+             "(identity000...) are left out unless --include names them",
+     .take = take_exclude},
+    {.kind = CLI_TEXT, .name = "--shapes", .value = "FILE",
+     .help = "of --source-dir, the shapes named in FILE (one name a line, '#' comments)",
+     .offset = offsetof(options, shapes.shapes_file)},
     {.kind = CLI_TEXT, .name = "--target", .value = "T.obj", .flags = CLI_REQUIRED,
      .help = "the target's neutral", .offset = offsetof(options, target)},
     {.kind = CLI_TEXT, .name = "--out", .value = "DIR", .flags = CLI_REQUIRED,
@@ -98,6 +123,8 @@ static int parse(int argc, char **argv, options *o)
         return cli_usage_error("transfer", "--source-rest, --target and --out are required (see --help)");
     if (!o->source_dir == !o->source_count)
         return cli_usage_error("transfer", "give either --source-dir DIR or one or more --source FILE");
+    if (!o->source_dir && cli_shapes_given(&o->shapes))
+        return cli_usage_error("transfer", "--include, --exclude and --shapes choose among --source-dir's shapes");
     if (o->triangle_pairs && o->corr.markers_path)
         return cli_usage_error("transfer", "--triangle-pairs and --markers are two correspondences: give one");
     return cli_transfer_check("transfer", &o->t);
@@ -129,6 +156,7 @@ typedef struct {
     shape_result *results;
     int64_t detected, used_edges, unknowns, nonzeros, degenerate, pin_count;
     int retriangulated; /* the template was retriangulated like the target */
+    uint32_t identity_skipped; /* identity components of --source-dir left out */
     double tau_d, thin;
     cli_alignment alignment;
     struct {
@@ -159,6 +187,28 @@ static void run_free(run *r)
     free(r->labels);
 }
 
+/* The source shapes to read: --source files, or --source-dir's chosen with --include, --exclude and
+ * --shapes (before anything is loaded). */
+static int select_sources(run *r)
+{
+    const options *o = &r->o;
+    if (o->source_dir) {
+        r->listed = cli_list_obj(o->source_dir);
+        if (r->listed == NULL) {
+            fprintf(stderr, "vebs transfer: --source-dir %s: %s\n", o->source_dir, strerror(errno));
+            return 1;
+        }
+        return cli_shapes_select("transfer", o->source_dir, r->listed, o->source_rest, &o->shapes, &r->paths,
+                                 &r->shape_count, &r->identity_skipped);
+    }
+    r->paths = malloc((size_t)o->source_count * sizeof *r->paths);
+    if (r->paths == NULL)
+        return cli_usage_error("transfer", "out of memory listing the source shapes");
+    for (int i = 0; i < o->source_count; i++)
+        r->paths[r->shape_count++] = o->sources[i];
+    return 0;
+}
+
 static int load(run *r)
 {
     const options *o = &r->o;
@@ -175,28 +225,6 @@ static int load(run *r)
     if (code != 0)
         return code;
     r->ns = r->cut.vertex_count, r->nt = (uint32_t)nt;
-    if (o->source_dir) {
-        r->listed = cli_list_obj(o->source_dir);
-        if (r->listed == NULL) {
-            perror(o->source_dir);
-            return 1;
-        }
-        size_t count = 0;
-        while (r->listed[count])
-            count++;
-        r->paths = malloc((count + 1) * sizeof *r->paths);
-        for (size_t i = 0; r->paths && i < count; i++)
-            if (!cli_same_file(r->listed[i], o->source_rest))
-                r->paths[r->shape_count++] = r->listed[i];
-    } else {
-        r->paths = malloc((size_t)o->source_count * sizeof *r->paths);
-        for (int i = 0; r->paths && i < o->source_count; i++)
-            r->paths[r->shape_count++] = o->sources[i];
-    }
-    if (r->paths == NULL)
-        return cli_usage_error("transfer", "out of memory listing the source shapes");
-    if (r->shape_count == 0)
-        return cli_usage_error("transfer", "no source shapes (*.obj) in %s", o->source_dir);
     size_t shape_size = 3 * (size_t)r->ns;
     r->source = malloc(shape_size * r->shape_count * sizeof *r->source);
     r->out = malloc(3 * (size_t)r->nt * r->shape_count * sizeof *r->out);
@@ -546,7 +574,7 @@ static int run_command(int argc, char **argv)
     double start = cli_now();
     if ((code = cli_transfer_context("transfer", &r.o.t, &r.bar, &r.ctx)) != 0)
         goto done;
-    if ((code = load(&r)) != 0)
+    if ((code = select_sources(&r)) != 0 || (code = load(&r)) != 0)
         goto done;
     r.seconds.load = cli_now() - start;
     double after_load = cli_now();
@@ -559,6 +587,9 @@ static int run_command(int argc, char **argv)
         goto done;
     r.seconds.total = cli_now() - start;
     printf("%-24s %u shapes, %u target vertices\n", "transferred", r.shape_count, r.nt);
+    if (r.identity_skipped)
+        printf("%-24s %u identity components of %s left out (--include 'identity*' takes them)\n", "skipped",
+               r.identity_skipped, r.o.source_dir);
     if (r.retriangulated)
         printf("%-24s the target's own: the template retriangulated like it (same vertices)\n", "triangles");
     else if (r.o.triangle_pairs)
