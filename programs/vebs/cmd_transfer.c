@@ -7,6 +7,7 @@
  * vebs_vedges_estimate_tau_d_auto, the detection's other defaults, thinning at 0.4 x the target's
  * mean edge length, CLOSING_RELATIVE mode, alpha 1, eps 1e-3.
  */
+#include "cli_check.h"    /* inputs readable, outputs writable, before anything is loaded */
 #include "cli_corr.h"     /* other topology: --markers, --source-vertices */
 #include "cli_files.h"
 #include "cli_json.h"
@@ -207,6 +208,24 @@ static int select_sources(run *r)
     for (int i = 0; i < o->source_count; i++)
         r->paths[r->shape_count++] = o->sources[i];
     return 0;
+}
+
+/* Before anything is loaded: every input can be read and every output written, so that a wrong path
+ * fails at once, naming its flag. */
+static int check_first(const run *r)
+{
+    const options *o = &r->o;
+    int bad = cli_check_readable("transfer", "--source-rest", o->source_rest) ||
+              cli_check_readable("transfer", "--target", o->target) ||
+              cli_check_readable("transfer", "--markers", o->corr.markers_path) ||
+              cli_check_readable("transfer", "--triangle-pairs", o->triangle_pairs) ||
+              cli_check_readable("transfer", "--parts", o->parts) || cli_check_readable("transfer", "--pins", o->t.pins) ||
+              cli_check_readable("transfer", "--ve-edges", o->t.ve_edges);
+    for (uint32_t s = 0; !bad && s < r->shape_count; s++)
+        bad = cli_check_readable("transfer", o->source_dir ? "--source-dir" : "--source", r->paths[s]);
+    return bad || cli_check_writable_dir("transfer", "--out", o->out) ||
+           cli_check_writable_file("transfer", "--report", o->report) ||
+           cli_check_writable_file("transfer", "--glb", o->glb);
 }
 
 static int load(run *r)
@@ -574,7 +593,7 @@ static int run_command(int argc, char **argv)
     double start = cli_now();
     if ((code = cli_transfer_context("transfer", &r.o.t, &r.bar, &r.ctx)) != 0)
         goto done;
-    if ((code = select_sources(&r)) != 0 || (code = load(&r)) != 0)
+    if ((code = select_sources(&r)) != 0 || (code = check_first(&r)) != 0 || (code = load(&r)) != 0)
         goto done;
     r.seconds.load = cli_now() - start;
     double after_load = cli_now();
