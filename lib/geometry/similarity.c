@@ -108,6 +108,36 @@ static int collinear(const double *points, const double *weights, uint32_t count
     return !(sv[1] > 1e-12 * sv[0]);
 }
 
+/* The proper rotation R maximising tr(R M) (M_rk = sum w a_r b_k): the unit quaternion of the largest
+ * eigenvalue of Horn's symmetric 4x4 matrix N. */
+static void horn(const double *m, double *R)
+{
+    /* Horn's N from S = M (S_rk = sum w a_r b_k). */
+    double sxx = m[0], sxy = m[1], sxz = m[2], syx = m[3], syy = m[4], syz = m[5], szx = m[6], szy = m[7], szz = m[8];
+    double n[16] = {sxx + syy + szz, syz - szy,        szx - sxz,        sxy - syx,
+                    syz - szy,       sxx - syy - szz,  sxy + syx,        szx + sxz,
+                    szx - sxz,       sxy + syx,        -sxx + syy - szz, syz + szy,
+                    sxy - syx,       szx + sxz,        syz + szy,        -sxx - syy + szz};
+    double d[4], v[16];
+    jacobi(n, 4, d, v);
+    int top = 0;
+    for (int i = 1; i < 4; i++)
+        if (d[i] > d[top])
+            top = i;
+    double q0 = v[top], qx = v[4 + top], qy = v[8 + top], qz = v[12 + top];
+    double len = sqrt(q0 * q0 + qx * qx + qy * qy + qz * qz);
+    q0 /= len, qx /= len, qy /= len, qz /= len;
+    R[0] = q0 * q0 + qx * qx - qy * qy - qz * qz;
+    R[1] = 2 * (qx * qy - q0 * qz);
+    R[2] = 2 * (qx * qz + q0 * qy);
+    R[3] = 2 * (qy * qx + q0 * qz);
+    R[4] = q0 * q0 - qx * qx + qy * qy - qz * qz;
+    R[5] = 2 * (qy * qz - q0 * qx);
+    R[6] = 2 * (qz * qx - q0 * qy);
+    R[7] = 2 * (qz * qy + q0 * qx);
+    R[8] = q0 * q0 - qx * qx - qy * qy + qz * qz;
+}
+
 int32_t vebs__similarity_estimate(const double *from, const double *to, const double *weights, uint32_t count,
                                   const char *what, vebs__similarity *out)
 {
@@ -161,18 +191,19 @@ int32_t vebs__similarity_estimate(const double *from, const double *to, const do
     double sv[3];
     singular_values(m, sv);
     if (det3(m) < 0 && sv[2] > 1e-3 * sv[0]) {
-        /* Improper: name the axis of `to` whose flip makes the best map closest to the identity. */
+        /* Improper: name the axis of `to` whose flip leaves the smallest rotation to fit (ties: the
+         * first). */
         static const char *const AXES[3] = {"x", "y", "z"};
         int best = 0;
         double best_score = -1e300;
         for (int axis = 0; axis < 3; axis++) {
-            double flipped[9];
+            double flipped[9], R[9];
             memcpy(flipped, m, sizeof flipped);
             for (int r = 0; r < 3; r++)
                 flipped[3 * r + axis] = -flipped[3 * r + axis];
-            /* tr(R M') for R = I measures how far from the identity the flipped fit is. */
-            double score = flipped[0] + flipped[4] + flipped[8];
-            if (score > best_score)
+            horn(flipped, R);
+            double score = R[0] + R[4] + R[8]; /* 1 + 2 cos(angle) */
+            if (score > best_score + 1e-9)
                 best_score = score, best = axis;
         }
         return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT,
@@ -180,31 +211,8 @@ int32_t vebs__similarity_estimate(const double *from, const double *to, const do
                           "%s axis of the target (negate its %s coordinates) and try again",
                           what, AXES[best], AXES[best]);
     }
-    /* Horn's N from S = M (S_rk = sum w a_r b_k). */
-    double sxx = m[0], sxy = m[1], sxz = m[2], syx = m[3], syy = m[4], syz = m[5], szx = m[6], szy = m[7], szz = m[8];
-    double n[16] = {sxx + syy + szz, syz - szy,        szx - sxz,        sxy - syx,
-                    syz - szy,       sxx - syy - szz,  sxy + syx,        szx + sxz,
-                    szx - sxz,       sxy + syx,        -sxx + syy - szz, syz + szy,
-                    sxy - syx,       szx + sxz,        syz + szy,        -sxx - syy + szz};
-    double d[4], v[16];
-    jacobi(n, 4, d, v);
-    int top = 0;
-    for (int i = 1; i < 4; i++)
-        if (d[i] > d[top])
-            top = i;
-    double q0 = v[top], qx = v[4 + top], qy = v[8 + top], qz = v[12 + top];
-    double len = sqrt(q0 * q0 + qx * qx + qy * qy + qz * qz);
-    q0 /= len, qx /= len, qy /= len, qz /= len;
     double *R = out->rotation;
-    R[0] = q0 * q0 + qx * qx - qy * qy - qz * qz;
-    R[1] = 2 * (qx * qy - q0 * qz);
-    R[2] = 2 * (qx * qz + q0 * qy);
-    R[3] = 2 * (qy * qx + q0 * qz);
-    R[4] = q0 * q0 - qx * qx + qy * qy - qz * qz;
-    R[5] = 2 * (qy * qz - q0 * qx);
-    R[6] = 2 * (qz * qx - q0 * qy);
-    R[7] = 2 * (qz * qy + q0 * qx);
-    R[8] = q0 * q0 - qx * qx - qy * qy + qz * qz;
+    horn(m, R);
     /* s = sum w b . R a / sum w |a|^2 = tr(R M) / var_from (M_rk = sum w a_r b_k). */
     double trace = 0;
     for (int r = 0; r < 3; r++)
