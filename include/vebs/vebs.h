@@ -614,7 +614,7 @@ VEBS_API int32_t vebs_solver_set_f64(vebs_solver *solver, int32_t key, double va
  * assembled solver stays assembled) or VEBS_SOLVER_ALIGN (a VEBS_ALIGN_*; a change makes the solver
  * not assembled). */
 VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t value);
-/** Reads VEBS_SOLVER_ALPHA, VEBS_SOLVER_EPS or an alignment query (VEBS_SOLVER_ALIGN_SCALE ..
+/** Reads VEBS_SOLVER_ALPHA, VEBS_SOLVER_EPS or an alignment query (VEBS_SOLVER_ALIGN_SCALE to
  * VEBS_SOLVER_ALIGN_TZ: the estimate, whichever VEBS_SOLVER_ALIGN is) into `*value`. */
 VEBS_API int32_t vebs_solver_get_f64(const vebs_solver *solver, int32_t key, double *value);
 /** Reads VEBS_SOLVER_VE_MODE, VEBS_SOLVER_ALIGN or the query VEBS_SOLVER_ASSEMBLED into `*value`. */

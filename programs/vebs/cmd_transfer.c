@@ -107,7 +107,7 @@ static const cli_option OPTIONS[] = {
     CLI_CORR_INPUT_OPTIONS(options, corr, 0),
     {.kind = CLI_TEXT, .name = "--triangle-pairs", .value = "PAIRS.txt",
      .help = "a target with the template's vertices and other triangles: use these (source triangle, target "
-             "triangle) pairs (vebs correspond --pairs writes them) instead of retriangulating the template",
+             "triangle) pairs (the pairs file of vebs correspond) instead of retriangulating the template",
      .offset = offsetof(options, triangle_pairs)},
     CLI_CORR_FIT_OPTIONS(options, corr),
 };

@@ -20,6 +20,7 @@ _PROTOTYPES = {
     "vebs_corr_options_set_f64": (c_int32, [c_void_p, c_int32, c_double]),
     "vebs_corr_options_set_schedule": (c_int32, [c_void_p, c_void_p, c_uint32]),
     "vebs_corr_from_markers": (c_int32, [c_void_p, c_void_p, c_void_p, c_void_p, c_uint32, c_void_p, P(c_void_p)]),
+    "vebs_corr_from_vertices": (c_int32, [c_void_p, c_void_p, c_void_p, P(c_void_p)]),
     "vebs_corr_from_pairs": (c_int32, [c_void_p, c_void_p, c_void_p, c_void_p, c_uint32, P(c_void_p)]),
     "vebs_markers_read": (c_int32, [c_void_p, c_char_p, c_void_p, c_uint32, P(c_uint32)]),
     "vebs_corr_get_f64": (c_int32, [c_void_p, c_int32, P(c_double)]),
@@ -79,6 +80,13 @@ class Correspondence(Handle):
         """Triangle t to triangle t (and vertex v to vertex v); Error MISMATCH when the triangle lists
         differ."""
         return cls._wrap(n.new_handle("vebs_corr_identity", context_arg(ctx), source_rest,
+                                      target_rest))._set_counts(target_rest)
+
+    @classmethod
+    def from_vertices(cls, source_rest, target_rest, ctx=None):
+        """The source's vertices with the target's own triangles (quads split otherwise, corner lists
+        started elsewhere): every target triangle paired with the source triangles covering it."""
+        return cls._wrap(n.new_handle("vebs_corr_from_vertices", context_arg(ctx), source_rest,
                                       target_rest))._set_counts(target_rest)
 
     @classmethod
