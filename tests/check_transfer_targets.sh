@@ -7,6 +7,7 @@
 #   out unless --include asks for them; a pattern matching nothing is a usage error (exit 2);
 # - a target in millimetres, turned 90 degrees and moved, is aligned: the summary gives its scale
 #   (about 10) and the warning names the unit mismatch; its lip opening is the cm target's x scale;
+# - remeshed_c (markers) moved the same way is within 0.005 cm RMS of the unmoved result;
 # - a mirrored target fails before solving, naming the axis to flip and --align none, and writes
 #   no result.
 set -euo pipefail
@@ -73,6 +74,22 @@ cm=$(awk -F': ' '/"opening"/ { gsub(",", "", $2); print $2 }' "$work/cm.json")
 echo "jawOpen lip opening: $cm cm on the cm target, $mm mm on the mm target"
 awk -v a="$mm" -v b="$cm" 'BEGIN { r = a / (10 * b); exit !(r > 0.999 && r < 1.001) }' ||
   fail "the mm target's opening $mm is not 10 x the cm target's $cm"
+
+# A marker target (another topology) moved the same way: the fit starts from the template moved by the
+# markers' similarity, the solve is aligned, and the result maps back onto the unmoved one.
+markers=$ict/targets/remeshed_c.markers.txt
+move "$ict/targets/remeshed_c.obj" "$work/rc_mm.obj" 10
+for t in "$ict/targets/remeshed_c.obj" "$work/rc_mm.obj"; do
+  out=$work/rc_$(basename "$t" .obj)
+  expect 0 "alignment" "$cli" transfer --source-rest "$rest" --source "$ict/FaceXModel/jawOpen.obj" --target "$t" \
+    --markers "$markers" --source-vertices 0-14061 --out "$out"
+done
+rms=$(awk 'FNR == 1 { file++ } /^v / { if (file == 1) { x[++n] = $2; y[n] = $3; z[n] = $4 } else {
+        k++; a = ($2 - 100) / 10; b = ($3 + 50) / 10; c = ($4 - 30) / 10;
+        dx = -c - x[k]; dy = b - y[k]; dz = a - z[k]; s += dx * dx + dy * dy + dz * dz } }
+      END { printf "%.3g", sqrt(s / k) }' "$work/rc_remeshed_c/jawOpen.obj" "$work/rc_rc_mm/jawOpen.obj")
+echo "remeshed_c in mm, turned and moved: jawOpen $rms cm RMS from the unmoved result (goal 0.005)"
+awk -v r="$rms" 'BEGIN { exit !(r < 0.005) }' || fail "the moved marker target is $rms cm RMS off"
 
 # A mirror: refused before solving, nothing written.
 move "$target" "$work/mirror.obj" 1 1

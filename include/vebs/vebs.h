@@ -472,6 +472,11 @@ typedef struct vebs_corr_options vebs_corr_options;
 #define VEBS_CORR_OPTION_CENTROID_THRESHOLD 4 /**< f64: triangle pairs need centroids closer than this (mesh
                                                    units); 0 = 2 x the larger mean edge length of fitted
                                                    source and target (default) */
+#define VEBS_CORR_OPTION_ALIGN 5              /**< f64: 1 starts the fit from the source rest moved onto the
+                                                   target by the markers' similarity (scale, rotation,
+                                                   translation; vebs_similarity_estimate), so that the fit
+                                                   does not depend on the target's units and pose; 0 (default)
+                                                   from the source as it is */
 
 /** Creates options with the defaults above and the closeness schedule w_C = 1, 50, 500, 5000. */
 VEBS_API int32_t vebs_corr_options_create(vebs_context *ctx, vebs_corr_options **out);

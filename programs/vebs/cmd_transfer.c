@@ -117,6 +117,7 @@ static int parse(int argc, char **argv, options *o)
     memset(o, 0, sizeof *o);
     cli_transfer_defaults(&o->t);
     cli_corr_defaults(&o->corr);
+    o->corr.align = 1; /* the marker fit starts from the template moved onto the target (--align) */
     int code = cli_parse(&cmd_transfer, argc, argv, o);
     if (code != 0)
         return code;
@@ -126,6 +127,8 @@ static int parse(int argc, char **argv, options *o)
         return cli_usage_error("transfer", "give either --source-dir DIR or one or more --source FILE");
     if (!o->source_dir && cli_shapes_given(&o->shapes))
         return cli_usage_error("transfer", "--include, --exclude and --shapes choose among --source-dir's shapes");
+    if (o->t.align == VEBS_ALIGN_NONE)
+        o->corr.align = 0;
     if (o->triangle_pairs && o->corr.markers_path)
         return cli_usage_error("transfer", "--triangle-pairs and --markers are two correspondences: give one");
     return cli_transfer_check("transfer", &o->t);
