@@ -154,3 +154,16 @@ vebs_context *test_allocator_context(test_allocator *a, int32_t threads)
     CHECK_OK(vebs_context_set_i32(ctx, VEBS_CONTEXT_THREADS, threads));
     return ctx;
 }
+
+vebs_vedges *test_default_vedges(vebs_context *ctx, const vebs_mesh *mesh)
+{
+    double tau_d, h;
+    vebs_vedges *ve = NULL;
+    CHECK_OK(vebs_vedges_estimate_tau_d_auto(mesh, &tau_d));
+    CHECK_OK(vebs_mesh_get_f64(mesh, VEBS_MESH_MEAN_EDGE_LENGTH, &h));
+    CHECK_OK(vebs_vedges_create(ctx, mesh, &ve));
+    CHECK_OK(vebs_vedges_set_f64(ve, VEBS_VE_TAU_D, tau_d));
+    CHECK_OK(vebs_vedges_detect(ve));
+    CHECK_OK(vebs_vedges_thin(ve, 0.4 * h));
+    return ve;
+}

@@ -212,18 +212,6 @@ static void test_copy_of_source(void **state)
 #define SHAPES 3
 static const char *const NAMES[SHAPES] = {"jawOpen", "mouthPucker", "mouthFunnel"};
 
-static vebs_vedges *detect(vebs_context *ctx, const vebs_mesh *target)
-{
-    double tau_d, h;
-    vebs_vedges *ve = NULL;
-    CHECK_OK(vebs_vedges_estimate_tau_d_auto(target, &tau_d));
-    CHECK_OK(vebs_mesh_get_f64(target, VEBS_MESH_MEAN_EDGE_LENGTH, &h));
-    CHECK_OK(vebs_vedges_create(ctx, target, &ve));
-    CHECK_OK(vebs_vedges_set_f64(ve, VEBS_VE_TAU_D, tau_d));
-    CHECK_OK(vebs_vedges_detect(ve));
-    CHECK_OK(vebs_vedges_thin(ve, 0.4 * h));
-    return ve;
-}
 
 /* Results of plain transfer (slot 0) and the three virtual-edge modes (slots 1..3) for SHAPES shapes,
  * with the virtual edges `pairs` (detected on the unmoved target). */
@@ -246,7 +234,7 @@ static void transfer_all(vebs_context *ctx, const vebs_mesh *rest, const vebs_me
     CHECK_OK(vebs_solver_assemble(solver));
     CHECK_OK(vebs_solver_solve_batch(solver, SHAPES, shapes, n, bytes, 24, VEBS_TYPE_FLOAT64, NULL, out, n, bytes, 24,
                                      VEBS_TYPE_FLOAT64));
-    ve = detect(ctx, aligned);
+    ve = test_default_vedges(ctx, aligned);
     int64_t detected = 0;
     CHECK_OK(vebs_vedges_get_i64(ve, VEBS_VE_EDGE_COUNT, &detected));
     if (*pairs == NULL) {

@@ -91,25 +91,13 @@ static char *rotated_copy(const char *path)
 #define SHAPES 4
 static const char *const NAMES[SHAPES] = {"jawOpen", "mouthPucker", "mouthFunnel", "mouthSmile_L"};
 
-static vebs_vedges *detect(const vebs_mesh *target)
-{
-    double tau_d, h;
-    vebs_vedges *ve = NULL;
-    CHECK_OK(vebs_vedges_estimate_tau_d_auto(target, &tau_d));
-    CHECK_OK(vebs_mesh_get_f64(target, VEBS_MESH_MEAN_EDGE_LENGTH, &h));
-    CHECK_OK(vebs_vedges_create(NULL, target, &ve));
-    CHECK_OK(vebs_vedges_set_f64(ve, VEBS_VE_TAU_D, tau_d));
-    CHECK_OK(vebs_vedges_detect(ve));
-    CHECK_OK(vebs_vedges_thin(ve, 0.4 * h));
-    return ve;
-}
 
 static void transfer(const vebs_mesh *rest, const vebs_mesh *target, const vebs_corr *corr, const double *shapes,
                      uint32_t n, int with_vedges, double *out)
 {
     uint64_t bytes = 24 * (uint64_t)n;
     vebs_solver *solver = NULL;
-    vebs_vedges *ve = with_vedges ? detect(target) : NULL;
+    vebs_vedges *ve = with_vedges ? test_default_vedges(NULL, target) : NULL;
     CHECK_OK(vebs_solver_create(NULL, rest, target, corr, &solver));
     CHECK_OK(vebs_solver_set_vedges(solver, ve));
     CHECK_OK(vebs_solver_assemble(solver));

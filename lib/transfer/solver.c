@@ -19,23 +19,16 @@
 #define BATCH_CHUNK 32
 #define PARAMETER_MAX 1e9
 
+static void unprepare(vebs_solver *s);
+
 static void solver_free(vebs_solver *s)
 {
     vebs_context *ctx = s->base.ctx;
     vebs__system_free(ctx, s->system);
     vebs__free(ctx, s->pins);
     vebs__free(ctx, s->vedges);
-    vebs__free(ctx, s->source_inverse);
-    vebs__free(ctx, s->source_fourth);
-    vebs__free(ctx, s->source_degenerate);
-    vebs__free(ctx, s->target_operator);
-    vebs__free(ctx, s->target_weight);
-    vebs__free(ctx, s->pair_start);
-    vebs__free(ctx, s->pair_source);
-    vebs__free(ctx, s->pair_operator);
+    unprepare(s);
     vebs__free(ctx, s->rest_points);
-    vebs__free(ctx, s->corner_start);
-    vebs__free(ctx, s->corners);
     vebs_corr_destroy(s->corr);
     vebs_mesh_destroy(s->source);
     vebs_mesh_destroy(s->target);
