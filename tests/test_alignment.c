@@ -279,16 +279,7 @@ static void test_ict_moved(void **state)
     free(path);
     uint32_t n = 0;
     double *x0 = test_positions(target, &n);
-    double *shapes = malloc(3 * (size_t)n * SHAPES * sizeof *shapes);
-    for (int s = 0; s < SHAPES; s++) {
-        char relative[256];
-        snprintf(relative, sizeof relative, "FaceXModel/%s.obj", NAMES[s]);
-        path = test_ict_path(relative);
-        vebs_mesh *m = test_load_obj(path);
-        free(path);
-        CHECK_OK(vebs_mesh_copy_positions(m, shapes + 3 * (size_t)n * s, n, 24, VEBS_TYPE_FLOAT64));
-        vebs_mesh_destroy(m);
-    }
+    double *shapes = test_ict_shapes(NAMES, SHAPES, n);
     size_t all = 4 * SHAPES * 3 * (size_t)n;
     double *base = malloc(all * sizeof *base), *moved_out = malloc(all * sizeof *moved_out);
     double *mapped = malloc(3 * (size_t)n * sizeof *mapped), *moved = malloc(3 * (size_t)n * sizeof *moved);

@@ -136,16 +136,7 @@ static void test_ict_retriangulated(void **state)
     int64_t n64 = 0;
     CHECK_OK(vebs_mesh_get_i64(target, VEBS_MESH_VERTEX_COUNT, &n64));
     uint32_t n = (uint32_t)n64;
-    double *shapes = malloc(3 * (size_t)n * SHAPES * sizeof *shapes);
-    for (int s = 0; s < SHAPES; s++) {
-        char relative[256];
-        snprintf(relative, sizeof relative, "FaceXModel/%s.obj", NAMES[s]);
-        path = test_ict_path(relative);
-        vebs_mesh *m = test_load_obj(path);
-        free(path);
-        CHECK_OK(vebs_mesh_copy_positions(m, shapes + 3 * (size_t)n * s, n, 24, VEBS_TYPE_FLOAT64));
-        vebs_mesh_destroy(m);
-    }
+    double *shapes = test_ict_shapes(NAMES, SHAPES, n);
     char parts_path[4096];
     snprintf(parts_path, sizeof parts_path, "%s/ict-facekit/parts.txt", getenv("VEBS_DATA_DIR"));
     int32_t *parts = malloc(n * sizeof *parts);
