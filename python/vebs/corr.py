@@ -31,7 +31,7 @@ n.declare(_PROTOTYPES)
 
 PAIR_COUNT = 1
 #: Marker options (pinned keys of vebs.h).
-MARKER_OPTIONS = {"w_smooth": 1, "w_identity": 2, "cutoff": 3, "centroid_threshold": 4}
+MARKER_OPTIONS = {"w_smooth": 1, "w_identity": 2, "cutoff": 3, "centroid_threshold": 4, "align": 5}
 I64_QUERIES = {"identity_pair_count": 2, "matched_vertex_count": 32, "step_count": 33, "factorization_count": 34}
 F64_QUERIES = {"fit_mean_distance": 40, "fit_rms_distance": 41, "fit_max_distance": 42,
                "target_mean_distance": 43, "target_max_distance": 44, "centroid_threshold": 45}
@@ -92,7 +92,8 @@ class Correspondence(Handle):
     @classmethod
     def from_markers(cls, source_rest, target_rest, markers, ctx=None, schedule=None, **options):
         """Marker correspondence: `markers` (m, 2) pairs (source vertex, target vertex), or a marker
-        file's path. Options: w_smooth, w_identity, cutoff, centroid_threshold (0: derived), and
+        file's path. Options: w_smooth, w_identity, cutoff, centroid_threshold (0: derived), align (1: start
+        the fit from the source moved by the markers' similarity; default 0), and
         `schedule`, the closeness weights w_C after the first solve (default 1, 50, 500, 5000)."""
         if isinstance(markers, (str, bytes)) or hasattr(markers, "__fspath__"):
             markers = read_markers(markers, ctx)
