@@ -224,6 +224,8 @@ PINS = {
     ("solver", "ALPHA"): "VEBS_SOLVER_ALPHA",
     ("solver", "EPS"): "VEBS_SOLVER_EPS",
     ("solver", "VE_MODE"): "VEBS_SOLVER_VE_MODE",
+    ("solver", "ALIGN"): "VEBS_SOLVER_ALIGN",
+    ("solver", "ALIGNS"): "VEBS_ALIGN_{}",
     ("solver", "QUERIES"): "VEBS_SOLVER_{}",
     ("solver", "ASSEMBLED"): "VEBS_SOLVER_ASSEMBLED",
     ("vedges", "PARAMETERS"): "VEBS_VE_{}",

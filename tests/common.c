@@ -154,3 +154,32 @@ vebs_context *test_allocator_context(test_allocator *a, int32_t threads)
     CHECK_OK(vebs_context_set_i32(ctx, VEBS_CONTEXT_THREADS, threads));
     return ctx;
 }
+
+vebs_vedges *test_default_vedges(vebs_context *ctx, const vebs_mesh *mesh)
+{
+    double tau_d, h;
+    vebs_vedges *ve = NULL;
+    CHECK_OK(vebs_vedges_estimate_tau_d_auto(mesh, &tau_d));
+    CHECK_OK(vebs_mesh_get_f64(mesh, VEBS_MESH_MEAN_EDGE_LENGTH, &h));
+    CHECK_OK(vebs_vedges_create(ctx, mesh, &ve));
+    CHECK_OK(vebs_vedges_set_f64(ve, VEBS_VE_TAU_D, tau_d));
+    CHECK_OK(vebs_vedges_detect(ve));
+    CHECK_OK(vebs_vedges_thin(ve, 0.4 * h));
+    return ve;
+}
+
+double *test_ict_shapes(const char *const *names, int count, uint32_t n)
+{
+    double *shapes = malloc(3 * (size_t)n * (size_t)count * sizeof *shapes);
+    assert_non_null(shapes);
+    for (int s = 0; s < count; s++) {
+        char relative[256];
+        snprintf(relative, sizeof relative, "FaceXModel/%s.obj", names[s]);
+        char *path = test_ict_path(relative);
+        vebs_mesh *m = test_load_obj(path);
+        free(path);
+        CHECK_OK(vebs_mesh_copy_positions(m, shapes + 3 * (size_t)n * s, n, 24, VEBS_TYPE_FLOAT64));
+        vebs_mesh_destroy(m);
+    }
+    return shapes;
+}

@@ -42,6 +42,12 @@ double *test_positions(const vebs_mesh *mesh, uint32_t *count);
 /* A w x h grid of unit quads in z = 0 (counter-clockwise seen from +z), given as polygons, plus one
  * isolated vertex at (10, 10, 10) when `isolated`; fails the test on error. */
 vebs_mesh *test_quad_grid(uint32_t w, uint32_t h, int isolated);
+/* The product's virtual edges on `mesh` (vebs transfer's defaults: the automatic tau_d, thinning at
+ * 0.4 x the mean edge length). */
+vebs_vedges *test_default_vedges(vebs_context *ctx, const vebs_mesh *mesh);
+/* The ICT expressions `names` (FaceXModel/<name>.obj, `n` vertices each) one after another, packed
+ * xyz; malloc'd. */
+double *test_ict_shapes(const char *const *names, int count, uint32_t n);
 /* FNV-1a hashing of outputs, to compare runs: test_fnv continues the hash `h` (start from
  * TEST_FNV_OFFSET) over `size` bytes of `data`. */
 #define TEST_FNV_OFFSET 0xcbf29ce484222325ull

@@ -1592,8 +1592,16 @@ static void test_ict_cli(void **state)
              "--ve off --out '%s' > /dev/null",
              cli, rest, jaw, target, markers, ICT_FACE_LAST, out);
     assert_int_equal(system(command), 0);
+    /* vebs transfer starts the fit from the template moved by the markers' similarity. */
+    vebs_corr_options *aligned_options = NULL;
+    vebs_corr *aligned = NULL;
+    CHECK_OK(vebs_corr_options_create(NULL, &aligned_options));
+    CHECK_OK(vebs_corr_options_set_f64(aligned_options, VEBS_CORR_OPTION_ALIGN, 1));
+    CHECK_OK(vebs_corr_from_markers(NULL, c.source, c.target, c.markers, c.marker_count, aligned_options, &aligned));
+    vebs_corr_options_destroy(aligned_options);
     vebs_solver *solver = NULL;
-    CHECK_OK(vebs_solver_create(NULL, c.source, c.target, c.corr, &solver));
+    CHECK_OK(vebs_solver_create(NULL, c.source, c.target, aligned, &solver));
+    vebs_corr_destroy(aligned);
     assert_true(vebs_solver_assemble(solver) >= 0);
     vebs_mesh *shape = test_load_obj(jaw);
     uint32_t full;

@@ -580,6 +580,10 @@ static void test_reproduces_examples(void **state)
     assert_non_null(w), assert_non_null(blend), assert_non_null(shape);
     example_weights(21, m, w);
     vebs_mesh **ex = make_examples(&s, w, m, 0, &positions);
+    /* The examples are built with the anchor of the target as given (B0 + sum w_i (A_i - A0), not the
+     * aligned B0 + s R sum w_i (A_i - A0)). */
+    CHECK_OK(vebs_solver_set_i32(s.solver, VEBS_SOLVER_ALIGN, VEBS_ALIGN_NONE));
+    CHECK_OK(vebs_solver_assemble(s.solver));
     vebs_rig *rig = make_rig(&s, NULL, ex, m, w);
     CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_BETA_START, 1e-9));
     CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_BETA_END, 1e-9));

@@ -124,10 +124,14 @@ static void target_load(target_set *s, const char *file, int with_vedges)
         CHECK_OK(vebs_vedges_set_f64(s->ve, VEBS_VE_TAU_D, tau_d));
         CHECK_OK(vebs_vedges_detect(s->ve));
         CHECK_OK(vebs_solver_create(T.ctx, T.a0m, s->b0m, s->corr, &s->constrained));
+        /* The truth B0 + (A_i - A0) is the template's offsets as they are, in the target's frame as
+         * given: the transfer it is compared with is not aligned either. */
+        CHECK_OK(vebs_solver_set_i32(s->constrained, VEBS_SOLVER_ALIGN, VEBS_ALIGN_NONE));
         CHECK_OK(vebs_solver_set_vedges(s->constrained, s->ve));
         CHECK_OK(vebs_solver_assemble(s->constrained));
     } else {
         CHECK_OK(vebs_solver_create(T.ctx, T.a0m, s->b0m, s->corr, &s->plain));
+        CHECK_OK(vebs_solver_set_i32(s->plain, VEBS_SOLVER_ALIGN, VEBS_ALIGN_NONE));
         CHECK_OK(vebs_solver_assemble(s->plain));
     }
 }

@@ -101,6 +101,9 @@ static void setup_make(setup *S, uint32_t w, int same_shape, uint32_t vedge_step
     S->target = mesh_of(&S->tgt, NULL);
     CHECK_OK(vebs_corr_identity(NULL, S->source, S->target, &S->corr));
     CHECK_OK(vebs_solver_create(NULL, S->source, S->target, S->corr, &S->solver));
+    /* These tests check the energy as stated on the target as given (docs/energy.md); the alignment
+     * into the source's frame has its own tests below. */
+    CHECK_OK(vebs_solver_set_i32(S->solver, VEBS_SOLVER_ALIGN, VEBS_ALIGN_NONE));
     if (vedge_step) {
         uint32_t given[2 * 256];
         uint32_t count = layer_pairs(&S->tgt, vedge_step, given);
@@ -585,6 +588,8 @@ static void test_modes_by_hand(void **state)
     vebs_vedges *ve = NULL;
     CHECK_OK(vebs_corr_identity(NULL, source, tgt, &corr));
     CHECK_OK(vebs_solver_create(NULL, source, tgt, corr, &solver));
+    /* The cases are worked by hand on the target as given. */
+    CHECK_OK(vebs_solver_set_i32(solver, VEBS_SOLVER_ALIGN, VEBS_ALIGN_NONE));
     CHECK_OK(vebs_vedges_from_pairs(NULL, tgt, pair, 1, &ve));
     CHECK_OK(vebs_solver_set_vedges(solver, ve));
     CHECK_OK(vebs_solver_assemble(solver));

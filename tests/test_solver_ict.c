@@ -89,19 +89,6 @@ static vebs_mesh *load_target(const char *name)
     return m;
 }
 
-/* The product's virtual edges (the defaults of `vebs transfer`). */
-static vebs_vedges *default_vedges(const vebs_mesh *target)
-{
-    double tau_d, h;
-    vebs_vedges *ve = NULL;
-    CHECK_OK(vebs_vedges_estimate_tau_d_auto(target, &tau_d));
-    CHECK_OK(vebs_mesh_get_f64(target, VEBS_MESH_MEAN_EDGE_LENGTH, &h));
-    CHECK_OK(vebs_vedges_create(g_ctx, target, &ve));
-    CHECK_OK(vebs_vedges_set_f64(ve, VEBS_VE_TAU_D, tau_d));
-    CHECK_OK(vebs_vedges_detect(ve));
-    CHECK_OK(vebs_vedges_thin(ve, 0.4 * h));
-    return ve;
-}
 
 static double opening(const double *p)
 {
@@ -122,7 +109,7 @@ static void check_target(const head *h, const char *target_name)
     CHECK_OK(vebs_corr_identity(g_ctx, h->rest, target, &corr));
     CHECK_OK(vebs_solver_create(g_ctx, h->rest, target, corr, &plain));
     CHECK_OK(vebs_solver_create(g_ctx, h->rest, target, corr, &solver));
-    vebs_vedges *ve = default_vedges(target);
+    vebs_vedges *ve = test_default_vedges(g_ctx, target);
     CHECK_OK(vebs_solver_set_vedges(solver, ve));
     CHECK_OK(vebs_solver_assemble(plain));
     CHECK_OK(vebs_solver_assemble(solver));
@@ -256,7 +243,14 @@ static void test_cli(void **state)
     vebs_solver *solver = NULL;
     CHECK_OK(vebs_corr_identity(g_ctx, g_head.rest, target_mesh, &corr));
     CHECK_OK(vebs_solver_create(g_ctx, g_head.rest, target_mesh, corr, &solver));
-    vebs_vedges *ve = default_vedges(target_mesh);
+    /* vebs transfer detects on the target in the solver's frame (vebs_solver_copy_working_target). */
+    double *working = malloc(3 * (size_t)n * sizeof *working);
+    vebs_mesh *working_mesh = NULL;
+    CHECK_OK(vebs_solver_copy_working_target(solver, working, n, 24, VEBS_TYPE_FLOAT64));
+    CHECK_OK(vebs_mesh_with_positions(target_mesh, working, n, 24, VEBS_TYPE_FLOAT64, &working_mesh));
+    free(working);
+    vebs_vedges *ve = test_default_vedges(g_ctx, working_mesh);
+    vebs_mesh_destroy(working_mesh);
     CHECK_OK(vebs_solver_set_vedges(solver, ve));
     CHECK_OK(vebs_solver_assemble(solver));
     const char *names[2] = {"jawOpen", "mouthPucker"};

@@ -469,6 +469,16 @@ VEBS_API int32_t vebs_corr_identity(vebs_context *ctx, const vebs_mesh *source_r
 /** Releases the host's reference; the correspondence lives on while solvers made from it exist.
  * NULL does nothing. */
 VEBS_API void vebs_corr_destroy(vebs_corr *corr);
+/**
+ * A correspondence for a target with the source's vertices (same count, vertex v of one is vertex v of
+ * the other) and its own triangles: the same polygons split along other diagonals, corner lists
+ * started at another vertex, any other triangulation of the surface. Every target triangle is paired
+ * with the source triangles that cover it (on the source rest: overlapping it by more than 1e-3 of the
+ * smaller area in its plane, facing the same way); one that nothing covers gets the identity
+ * deformation. VEBS_ERROR_MISMATCH when the vertex counts differ. Keeps both meshes alive.
+ */
+VEBS_API int32_t vebs_corr_from_vertices(vebs_context *ctx, const vebs_mesh *source_rest,
+                                         const vebs_mesh *target_rest, vebs_corr **out);
 /** Correspondence queries (pinned). */
 #define VEBS_CORR_PAIR_COUNT 1 /**< i64: (source triangle, target triangle) pairs */
 VEBS_API int32_t vebs_corr_get_i64(const vebs_corr *corr, int32_t key, int64_t *value);
@@ -492,6 +502,11 @@ typedef struct vebs_corr_options vebs_corr_options;
 #define VEBS_CORR_OPTION_CENTROID_THRESHOLD 4 /**< f64: triangle pairs need centroids closer than this (mesh
                                                    units); 0 = 2 x the larger mean edge length of fitted
                                                    source and target (default) */
+#define VEBS_CORR_OPTION_ALIGN 5              /**< f64: 1 starts the fit from the source rest moved onto the
+                                                   target by the markers' similarity (scale, rotation,
+                                                   translation; vebs_similarity_estimate), so that the fit
+                                                   does not depend on the target's units and pose; 0 (default)
+                                                   from the source as it is */
 
 /** Creates options with the defaults above and the closeness schedule w_C = 1, 50, 500, 5000. */
 VEBS_API int32_t vebs_corr_options_create(vebs_context *ctx, vebs_corr_options **out);
@@ -591,6 +606,11 @@ typedef struct vebs_solver vebs_solver;
 #define VEBS_SOLVER_ALPHA 1   /**< f64 [matrix]: virtual-edge weight (>= 0; default 1) */
 #define VEBS_SOLVER_EPS 2     /**< f64 [matrix]: anchor weight (>= 0; default 1e-3) */
 #define VEBS_SOLVER_VE_MODE 3 /**< i32: VEBS_VE_MODE_* (default CLOSING_RELATIVE) */
+#define VEBS_SOLVER_ALIGN 4   /**< i32 [matrix]: VEBS_ALIGN_* (default AUTO): solve in the source's frame */
+/** Alignment modes (pinned): NONE solves on the target as given; AUTO maps the target into the source's
+ * frame by the similarity estimated at creation, solves there, and maps every result back. */
+#define VEBS_ALIGN_NONE 0
+#define VEBS_ALIGN_AUTO 1
 /** Solver queries (pinned). */
 #define VEBS_SOLVER_DEGENERATE_TRIANGLE_COUNT 32 /**< i64: target triangles left out of the transfer term */
 #define VEBS_SOLVER_VEDGE_COUNT 33               /**< i64: virtual edges in the system (as given, before
@@ -598,13 +618,24 @@ typedef struct vebs_solver vebs_solver;
 #define VEBS_SOLVER_UNKNOWN_COUNT 34             /**< i64: rows of the factorized matrix */
 #define VEBS_SOLVER_NONZERO_COUNT 35             /**< i64: nonzeros of the factor */
 #define VEBS_SOLVER_ASSEMBLED 36                 /**< i32: 1 when assembled and not stale */
+#define VEBS_SOLVER_ALIGN_SCALE 40               /**< f64: estimated scale s (target units per source unit) */
+#define VEBS_SOLVER_ALIGN_ANGLE 41               /**< f64: estimated rotation angle of R, degrees [0, 180] */
+#define VEBS_SOLVER_ALIGN_TX 42                  /**< f64: estimated translation t, x (target units) */
+#define VEBS_SOLVER_ALIGN_TY 43                  /**< f64: estimated translation t, y */
+#define VEBS_SOLVER_ALIGN_TZ 44                  /**< f64: estimated translation t, z */
 
 /**
  * Creates a solver for transferring deformations of `source_rest` onto `target_rest` through `corr`
  * (which must be made from these two meshes, or meshes equal to them). Keeps all three alive.
  * Target triangles whose rest area is at most 1e-12 times the mean (or whose only source partners
  * are such) are left out of the transfer term: see VEBS_SOLVER_DEGENERATE_TRIANGLE_COUNT.
- * Defaults: alpha 1, eps 1e-3, CLOSING_RELATIVE, no virtual edges, no pins.
+ * Defaults: alpha 1, eps 1e-3, CLOSING_RELATIVE, VEBS_ALIGN_AUTO, no virtual edges, no pins.
+ * Estimates the similarity x = s R p + t from every target vertex x and its corresponding source point
+ * p (vebs_similarity_estimate, all weights 1); with VEBS_ALIGN_AUTO the transfer is solved on the
+ * target mapped into the source's frame and every result (and given pin or gradient) is converted, so
+ * results are in the target's own frame and units. When the estimate fails (a mirrored target, points
+ * on a line) the solver is still made and vebs_solver_assemble reports the failure under
+ * VEBS_ALIGN_AUTO.
  */
 VEBS_API int32_t vebs_solver_create(vebs_context *ctx, const vebs_mesh *source_rest,
                                     const vebs_mesh *target_rest, const vebs_corr *corr,
@@ -614,12 +645,14 @@ VEBS_API int32_t vebs_solver_create(vebs_context *ctx, const vebs_mesh *source_r
 VEBS_API void vebs_solver_destroy(vebs_solver *solver);
 /** Sets a parameter; a [matrix] parameter set to a different value makes an assembled solver stale. */
 VEBS_API int32_t vebs_solver_set_f64(vebs_solver *solver, int32_t key, double value);
-/** Sets VEBS_SOLVER_VE_MODE (a VEBS_VE_MODE_*); the mode enters the right-hand side only, so an
- * assembled solver stays assembled. */
+/** Sets VEBS_SOLVER_VE_MODE (a VEBS_VE_MODE_*; the mode enters the right-hand side only, so an
+ * assembled solver stays assembled) or VEBS_SOLVER_ALIGN (a VEBS_ALIGN_*; a change makes the solver
+ * not assembled). */
 VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t value);
-/** Reads VEBS_SOLVER_ALPHA or VEBS_SOLVER_EPS into `*value`. */
+/** Reads VEBS_SOLVER_ALPHA, VEBS_SOLVER_EPS or an alignment query (VEBS_SOLVER_ALIGN_SCALE to
+ * VEBS_SOLVER_ALIGN_TZ: the estimate, whichever VEBS_SOLVER_ALIGN is) into `*value`. */
 VEBS_API int32_t vebs_solver_get_f64(const vebs_solver *solver, int32_t key, double *value);
-/** Reads VEBS_SOLVER_VE_MODE or the query VEBS_SOLVER_ASSEMBLED into `*value`. */
+/** Reads VEBS_SOLVER_VE_MODE, VEBS_SOLVER_ALIGN or the query VEBS_SOLVER_ASSEMBLED into `*value`. */
 VEBS_API int32_t vebs_solver_get_i32(const vebs_solver *solver, int32_t key, int32_t *value);
 /** Reads a count query (VEBS_SOLVER_DEGENERATE_TRIANGLE_COUNT .. VEBS_SOLVER_NONZERO_COUNT) into
  * `*value`; the system's counts are 0 before the first assembly. */
@@ -646,6 +679,31 @@ VEBS_API int32_t vebs_solver_set_pins(vebs_solver *solver, const uint32_t *verti
  * Reports progress in VEBS_STAGE_ASSEMBLE. On failure a previous assembly stays in force.
  */
 VEBS_API int32_t vebs_solver_assemble(vebs_solver *solver);
+/**
+ * Copies the similarity estimated at creation into `out` (`capacity` >= 13 doubles): the scale s, the
+ * rotation R (9, row-major) and the translation t (3), with target = s R source + t. Returns the
+ * estimate's failure (the identity is copied) when it had one.
+ */
+VEBS_API int32_t vebs_solver_copy_alignment(const vebs_solver *solver, double *out, uint32_t capacity);
+/**
+ * Copies the target rest in the frame the solver works in (the host's target mapped by the inverse of
+ * the alignment under VEBS_ALIGN_AUTO; the target as given under VEBS_ALIGN_NONE) into `out`
+ * (`capacity` vertices, `stride` bytes apart, `type`). Virtual edges detected on a mesh with these
+ * positions do not depend on the target's units and pose; vebs_solver_set_vedges takes them as they
+ * are (the topology is the target's).
+ */
+VEBS_API int32_t vebs_solver_copy_working_target(const vebs_solver *solver, void *out, uint32_t capacity,
+                                                 uint32_t stride, int32_t type);
+/**
+ * Estimates the similarity that maps `from` onto `to` best: scale s > 0, proper rotation R and
+ * translation t minimising sum_i w_i |to_i - (s R from_i + t)|^2 in closed form (Horn's quaternions,
+ * Umeyama's scale). `from` and `to` hold `count` packed xyz doubles each; `weights` holds `count`
+ * finite weights >= 0, or is NULL for all 1. Writes s, R (9, row-major) and t (3) to `out` (13 doubles).
+ * VEBS_ERROR_INVALID_ARGUMENT for fewer than 3 weighted points, points that coincide or lie on one
+ * line, and a mirror (the message names the axis of `to` to flip); VEBS_ERROR_NON_FINITE for NaN/Inf.
+ */
+VEBS_API int32_t vebs_similarity_estimate(const double *from, const double *to, const double *weights,
+                                          uint32_t count, double *out);
 /**
  * Copies one byte per target triangle (`capacity` bytes fit): 1 where the triangle is left out of the
  * transfer term (degenerate rest frame, or no valid source partner), else 0.

@@ -115,6 +115,14 @@ void vebs__corr_point(const vebs_corr *corr, const double *source_positions, uin
 
 /* Identity: triangle t of the source to triangle t of the target; target vertex v corresponds to
  * source vertex v with weight 1. */
+void vebs__corr_identity_points(uint32_t n, uint32_t *vertices, double *weights)
+{
+    for (uint32_t v = 0; v < n; v++) {
+        vertices[3 * (size_t)v] = vertices[3 * (size_t)v + 1] = vertices[3 * (size_t)v + 2] = v;
+        weights[3 * (size_t)v] = 1, weights[3 * (size_t)v + 1] = weights[3 * (size_t)v + 2] = 0;
+    }
+}
+
 VEBS_API int32_t vebs_corr_identity(vebs_context *ctx, const vebs_mesh *source_rest,
                                     const vebs_mesh *target_rest, vebs_corr **out)
 {
@@ -127,7 +135,8 @@ VEBS_API int32_t vebs_corr_identity(vebs_context *ctx, const vebs_mesh *source_r
     if (!vebs__same_topology(source_rest, target_rest))
         return vebs__fail(VEBS_ERROR_MISMATCH,
                           "vebs_corr_identity: the source (%u vertices, %u triangles) and the target (%u "
-                          "vertices, %u triangles) do not share one topology; use a marker correspondence",
+                          "vertices, %u triangles) do not share one topology; use vebs_corr_from_vertices for "
+                          "the same vertices triangulated otherwise, or a marker correspondence",
                           source_rest->topo->vertex_count, source_rest->topo->triangle_count,
                           target_rest->topo->vertex_count, target_rest->topo->triangle_count);
     uint32_t n = target_rest->topo->vertex_count, m = target_rest->topo->triangle_count;
@@ -140,10 +149,7 @@ VEBS_API int32_t vebs_corr_identity(vebs_context *ctx, const vebs_mesh *source_r
     } else {
         for (uint32_t t = 0; t < m; t++)
             pairs[2 * (size_t)t] = pairs[2 * (size_t)t + 1] = t;
-        for (uint32_t v = 0; v < n; v++) {
-            vertices[3 * (size_t)v] = vertices[3 * (size_t)v + 1] = vertices[3 * (size_t)v + 2] = v;
-            weights[3 * (size_t)v] = 1, weights[3 * (size_t)v + 1] = weights[3 * (size_t)v + 2] = 0;
-        }
+        vebs__corr_identity_points(n, vertices, weights);
         status = vebs__corr_build(ctx, source_rest, target_rest, pairs, m, vertices, weights, out);
     }
     vebs__free(ctx, pairs);

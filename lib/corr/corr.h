@@ -47,6 +47,10 @@ int32_t vebs__corr_build(vebs_context *ctx, const vebs_mesh *source, const vebs_
 /* The corresponding source point of target vertex v in `source_positions` (packed xyz). */
 void vebs__corr_point(const vebs_corr *corr, const double *source_positions, uint32_t v, double *xyz);
 
+/* Every target vertex v corresponds to source vertex v: the points of a same-vertex correspondence
+ * (3 slots per vertex). */
+void vebs__corr_identity_points(uint32_t n, uint32_t *vertices, double *weights);
+
 /* Frees the fit's record (NULL: nothing), as the correspondence does with its own. */
 void vebs__corr_fit_free(vebs_context *ctx, vebs__corr_fit *fit);
 

@@ -28,6 +28,7 @@
 #include "geometry/edge_triangles.h"
 #include "geometry/gradients.h"
 #include "geometry/normals.h"
+#include "geometry/similarity.h"
 #include "numeric/cholmod_factor.h"
 
 #include <math.h>
@@ -47,6 +48,7 @@ static const double DEFAULT_SCHEDULE[] = {1.0, 50.0, 500.0, 5000.0};
 struct vebs_corr_options {
     vebs_context *ctx;
     double w_smooth, w_identity, cutoff, threshold;
+    double align; /* VEBS_CORR_OPTION_ALIGN: 1 starts the fit from the source moved by the markers' similarity */
     uint32_t schedule_count;
     double schedule[MAX_SCHEDULE];
 };
@@ -95,6 +97,8 @@ static const vebs__param PARAMS[] = {
      0, NULL},
     {VEBS_CORR_OPTION_CENTROID_THRESHOLD, VEBS__PARAM_F64, "VEBS_CORR_OPTION_CENTROID_THRESHOLD", 0, 1e300,
      offsetof(vebs_corr_options, threshold), 0, NULL},
+    {VEBS_CORR_OPTION_ALIGN, VEBS__PARAM_F64, "VEBS_CORR_OPTION_ALIGN", 0, 1, offsetof(vebs_corr_options, align), 0,
+     NULL},
 };
 static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_corr_options", "options", PARAMS, VEBS__PARAM_F64);
 
@@ -723,6 +727,42 @@ static int32_t finish(fit_state *f, vebs_corr **out)
     return status;
 }
 
+/* The source rest moved onto the target's frame by the similarity that maps the source markers onto
+ * the target markers best (geometry/similarity.h), so that the fit starts in the target's units and
+ * pose: its identity and smoothness terms see only the shape difference, and a moved, turned or
+ * scaled target gives the moved, turned or scaled fit. NULL (no error) when no similarity follows
+ * from the markers (fewer than 3 valid ones, on a line, mirrored): the fit then starts from the
+ * source as it is, and the solver's own estimate reports the problem. */
+static vebs_mesh *aligned_source(const vebs_mesh *source, const vebs_mesh *target, const uint32_t *markers,
+                                 uint32_t count)
+{
+    vebs_context *ctx = source->base.ctx;
+    uint32_t ns = source->topo->vertex_count, nt = target->topo->vertex_count;
+    double *from = vebs__malloc_array(ctx, 3 * (size_t)(count ? count : 1), sizeof *from);
+    double *to = vebs__malloc_array(ctx, 3 * (size_t)(count ? count : 1), sizeof *to);
+    double *moved = vebs__malloc_array(ctx, 3 * (size_t)ns, sizeof *moved);
+    vebs_mesh *out = NULL;
+    uint32_t used = 0;
+    for (uint32_t i = 0; from && to && moved && i < count; i++) {
+        uint32_t a = markers[2 * (size_t)i], b = markers[2 * (size_t)i + 1];
+        if (a >= ns || b >= nt)
+            continue; /* setup() names it */
+        memcpy(from + 3 * (size_t)used, source->positions + 3 * (size_t)a, 3 * sizeof *from);
+        memcpy(to + 3 * (size_t)used, target->positions + 3 * (size_t)b, 3 * sizeof *to);
+        used++;
+    }
+    vebs__similarity T;
+    if (from && to && moved && vebs__similarity_estimate(from, to, NULL, used, "the markers", &T) == VEBS_OK) {
+        for (uint32_t v = 0; v < ns; v++)
+            vebs__similarity_apply(&T, source->positions + 3 * (size_t)v, moved + 3 * (size_t)v);
+        if (vebs__mesh_with_positions(source, moved, &out) != VEBS_OK)
+            out = NULL;
+    }
+    vebs__clear_error();
+    vebs__free(ctx, from), vebs__free(ctx, to), vebs__free(ctx, moved);
+    return out;
+}
+
 VEBS_API int32_t vebs_corr_from_markers(vebs_context *ctx, const vebs_mesh *source_rest, const vebs_mesh *target_rest,
                                         const uint32_t *markers, uint32_t marker_count,
                                         const vebs_corr_options *options, vebs_corr **out)
@@ -742,18 +782,23 @@ VEBS_API int32_t vebs_corr_from_markers(vebs_context *ctx, const vebs_mesh *sour
     fit_state f;
     memset(&f, 0, sizeof f);
     f.ctx = ctx;
-    f.source = source_rest;
+    vebs_mesh *aligned = options->align >= 0.5 ? aligned_source(source_rest, target_rest, markers, marker_count) : NULL;
+    f.source = aligned ? aligned : source_rest;
     f.target = target_rest;
     f.options = options;
     f.n = source_rest->topo->vertex_count;
     f.m = source_rest->topo->triangle_count;
-    f.h = source_rest->mean_edge_length;
-    if (!(f.h > 0))
+    f.h = f.source->mean_edge_length;
+    if (!(f.h > 0)) {
+        vebs_mesh_destroy(aligned);
         return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "vebs_corr_from_markers: the source rest mesh has no edge "
                                                        "of positive length");
-    if (f.m == 0 || target_rest->topo->triangle_count == 0)
+    }
+    if (f.m == 0 || target_rest->topo->triangle_count == 0) {
+        vebs_mesh_destroy(aligned);
         return vebs__fail(VEBS_ERROR_EMPTY, "vebs_corr_from_markers: the %s mesh has no triangles",
                           f.m == 0 ? "source" : "target");
+    }
     int32_t status = setup(&f, markers, marker_count);
     if (status == VEBS_OK)
         status = vebs__bvh_build(ctx, target_rest->topo->triangles, target_rest->topo->triangle_count,
@@ -772,6 +817,13 @@ VEBS_API int32_t vebs_corr_from_markers(vebs_context *ctx, const vebs_mesh *sour
     vebs__cholmod_destroy(factor);
     if (status == VEBS_OK)
         status = finish(&f, out);
+    if (status == VEBS_OK && aligned) {
+        /* The correspondence is of the host's source: its pairs and barycentric points do not
+         * depend on the frame the fit ran in (the fit's record stays in the target's). */
+        vebs__object_retain(&source_rest->base);
+        vebs_mesh_destroy((*out)->source);
+        (*out)->source = (vebs_mesh *)source_rest;
+    }
     if (status == VEBS_OK)
         status = vebs__progress(ctx, VEBS_STAGE_CORRESPOND, 1.0);
     if (status != VEBS_OK) {
@@ -779,5 +831,6 @@ VEBS_API int32_t vebs_corr_from_markers(vebs_context *ctx, const vebs_mesh *sour
         *out = NULL;
     }
     fit_free(&f);
+    vebs_mesh_destroy(aligned);
     return status;
 }

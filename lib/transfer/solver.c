@@ -21,26 +21,20 @@
 #define BATCH_CHUNK 32
 #define PARAMETER_MAX 1e9
 
+static void unprepare(vebs_solver *s);
+
 static void solver_free(vebs_solver *s)
 {
     vebs_context *ctx = s->base.ctx;
     vebs__system_free(ctx, s->system);
     vebs__free(ctx, s->pins);
     vebs__free(ctx, s->vedges);
-    vebs__free(ctx, s->source_inverse);
-    vebs__free(ctx, s->source_fourth);
-    vebs__free(ctx, s->source_degenerate);
-    vebs__free(ctx, s->target_operator);
-    vebs__free(ctx, s->target_weight);
-    vebs__free(ctx, s->pair_start);
-    vebs__free(ctx, s->pair_source);
-    vebs__free(ctx, s->pair_operator);
+    unprepare(s);
     vebs__free(ctx, s->rest_points);
-    vebs__free(ctx, s->corner_start);
-    vebs__free(ctx, s->corners);
     vebs_corr_destroy(s->corr);
     vebs_mesh_destroy(s->source);
     vebs_mesh_destroy(s->target);
+    vebs_mesh_destroy(s->rest_target);
     vebs__free(ctx, s);
     vebs__context_release(ctx);
 }
@@ -149,13 +143,98 @@ static int32_t prepare(vebs_solver *s)
         status = pair_operators(s);
     if (status != VEBS_OK)
         return status;
-    s->rest_points = vebs__malloc_array(ctx, 3 * (size_t)tt->vertex_count, sizeof *s->rest_points);
-    if (s->rest_points == NULL)
-        return vebs__out_of_memory("the corresponding source points");
-    for (uint32_t v = 0; v < tt->vertex_count; v++)
-        vebs__corr_point(s->corr, s->source->positions, v, s->rest_points + 3 * (size_t)v);
     return vebs__vertex_corners(ctx, tt->triangles, tt->triangle_count, tt->vertex_count, &s->corner_start,
                                 &s->corners);
+}
+
+/* Frees what prepare() made, so that it can run again on another working frame. */
+static void unprepare(vebs_solver *s)
+{
+    vebs_context *ctx = s->base.ctx;
+    vebs__free(ctx, s->source_inverse);
+    vebs__free(ctx, s->source_fourth);
+    vebs__free(ctx, s->source_degenerate);
+    vebs__free(ctx, s->target_operator);
+    vebs__free(ctx, s->target_weight);
+    vebs__free(ctx, s->pair_start);
+    vebs__free(ctx, s->pair_source);
+    vebs__free(ctx, s->pair_operator);
+    vebs__free(ctx, s->corner_start);
+    vebs__free(ctx, s->corners);
+    s->source_inverse = s->source_fourth = s->target_operator = s->target_weight = s->pair_operator = NULL;
+    s->source_degenerate = NULL;
+    s->pair_start = s->pair_source = s->corner_start = s->corners = NULL;
+}
+
+/* The alignment (docs/energy.md, "Units and pose"): the similarity T = (s, R, t) that maps the
+ * corresponding source points p_v onto the host's target vertices x_v best in the weighted least
+ * squares sense (every target vertex weighs 1). The transfer is solved on the working target
+ * T^-1(x): there the source's deformation gradients, its displacements (the anchor, the pins'
+ * defaults, the virtual-edge targets of every mode) and the mean edge h are all in the source's frame
+ * and units, so nothing else needs converting; a result y comes back as T(y) = s R y + t. For a
+ * moved, turned and scaled copy T'(x) of a target the estimate is T' T and the working target is the
+ * same, so the results are the unmoved ones mapped by T' (up to rounding). */
+static int32_t estimate_alignment(vebs_solver *s)
+{
+    vebs_context *ctx = s->base.ctx;
+    uint32_t n = s->rest_target->topo->vertex_count;
+    s->rest_points = vebs__malloc_array(ctx, 3 * (size_t)n, sizeof *s->rest_points);
+    if (s->rest_points == NULL)
+        return vebs__out_of_memory("the corresponding source points");
+    for (uint32_t v = 0; v < n; v++)
+        vebs__corr_point(s->corr, s->source->positions, v, s->rest_points + 3 * (size_t)v);
+    s->estimate_status = vebs__similarity_estimate(s->rest_points, s->rest_target->positions, NULL, n,
+                                                   "aligning the target to the source", &s->estimate);
+    /* Points that coincide with their partners need no alignment, even when no similarity follows
+     * from them (all on one line): the identity, exactly. */
+    if (s->estimate_status != VEBS_OK &&
+        memcmp(s->rest_points, s->rest_target->positions, 3 * (size_t)n * sizeof(double)) == 0)
+        s->estimate_status = VEBS_OK;
+    if (s->estimate_status != VEBS_OK) {
+        snprintf(s->estimate_message, sizeof s->estimate_message, "%s", vebs_last_error_message());
+        vebs__similarity_identity(&s->estimate);
+        vebs__clear_error();
+    }
+    /* A target already in the source's frame (the estimate is the identity up to rounding) is solved
+     * as given, so that its results are bit for bit those of VEBS_ALIGN_NONE. */
+    const vebs_mesh *t = s->rest_target;
+    double size = 0, off = fabs(s->estimate.scale - 1);
+    for (int c = 0; c < 3; c++)
+        size += (t->bounds_max[c] - t->bounds_min[c]) * (t->bounds_max[c] - t->bounds_min[c]);
+    size = sqrt(size) > 0 ? sqrt(size) : 1;
+    for (int c = 0; c < 3; c++)
+        off = fmax(off, fabs(s->estimate.translation[c]) / size);
+    for (int i = 0; i < 9; i++)
+        off = fmax(off, fabs(s->estimate.rotation[i] - (i % 4 == 0)));
+    if (off < 1e-12)
+        vebs__similarity_identity(&s->estimate);
+    return VEBS_OK;
+}
+
+/* Makes the working target for the current VEBS_SOLVER_ALIGN and everything prepared on it. */
+static int32_t set_frame(vebs_solver *s)
+{
+    vebs_context *ctx = s->base.ctx;
+    if (s->align == VEBS_ALIGN_AUTO)
+        s->frame = s->estimate;
+    else
+        vebs__similarity_identity(&s->frame);
+    uint32_t n = s->rest_target->topo->vertex_count;
+    double *working = vebs__malloc_array(ctx, 3 * (size_t)n, sizeof *working);
+    if (working == NULL)
+        return vebs__out_of_memory("the target in the source's frame");
+    for (uint32_t v = 0; v < n; v++)
+        vebs__similarity_unapply(&s->frame, s->rest_target->positions + 3 * (size_t)v, working + 3 * (size_t)v);
+    vebs_mesh *mesh = NULL;
+    int32_t status = vebs__mesh_with_positions(s->rest_target, working, &mesh);
+    vebs__free(ctx, working);
+    if (status != VEBS_OK)
+        return status;
+    vebs_mesh_destroy(s->target);
+    s->target = mesh;
+    s->mean_edge = mesh->mean_edge_length;
+    unprepare(s);
+    return prepare(s);
 }
 
 VEBS_API int32_t vebs_solver_create(vebs_context *ctx, const vebs_mesh *source_rest, const vebs_mesh *target_rest,
@@ -182,14 +261,16 @@ VEBS_API int32_t vebs_solver_create(vebs_context *ctx, const vebs_mesh *source_r
     vebs__object_retain(&target_rest->base);
     vebs__object_retain(&corr->base);
     s->source = (vebs_mesh *)source_rest;
-    s->target = (vebs_mesh *)target_rest;
+    s->rest_target = (vebs_mesh *)target_rest;
     s->corr = (vebs_corr *)corr;
     s->alpha = 1;
     s->eps = 1e-3;
     s->mode = VEBS_VE_MODE_CLOSING_RELATIVE;
-    s->mean_edge = target_rest->mean_edge_length;
+    s->align = VEBS_ALIGN_AUTO;
     s->state = VEBS__SOLVER_NOT_ASSEMBLED;
-    int32_t status = prepare(s);
+    int32_t status = estimate_alignment(s);
+    if (status == VEBS_OK)
+        status = set_frame(s);
     if (status != VEBS_OK) {
         solver_free(s);
         return status;
@@ -220,6 +301,8 @@ static const vebs__param PARAMS[] = {
     {VEBS_SOLVER_VE_MODE, VEBS__PARAM_I32, "VEBS_SOLVER_VE_MODE", VEBS_VE_MODE_GRADIENT, VEBS_VE_MODE_CLOSING_RELATIVE,
      offsetof(vebs_solver, mode), 0,
      "must be VEBS_VE_MODE_GRADIENT (1), _SOURCE_RELATIVE (2) or _CLOSING_RELATIVE (3)"},
+    {VEBS_SOLVER_ALIGN, VEBS__PARAM_I32, "VEBS_SOLVER_ALIGN", VEBS_ALIGN_NONE, VEBS_ALIGN_AUTO,
+     offsetof(vebs_solver, align), 1, "must be VEBS_ALIGN_NONE (0) or VEBS_ALIGN_AUTO (1)"},
 };
 static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_solver", "solver", PARAMS, VEBS__PARAM_F64);
 
@@ -239,7 +322,16 @@ VEBS_API int32_t vebs_solver_set_f64(vebs_solver *solver, int32_t key, double va
 
 VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t value)
 {
-    return vebs__param_set_i32(&TABLE, solver, key, value, NULL);
+    int changed = 0;
+    int32_t status = vebs__param_set_i32(&TABLE, solver, key, value, &changed);
+    if (status != VEBS_OK || !changed)
+        return status;
+    /* Only the alignment marks stale: the working target changes, and with it the whole matrix. */
+    status = set_frame(solver);
+    solver->state = VEBS__SOLVER_NOT_ASSEMBLED;
+    vebs__system_free(solver->base.ctx, solver->system);
+    solver->system = NULL;
+    return status;
 }
 
 VEBS_API int32_t vebs_solver_get_f64(const vebs_solver *solver, int32_t key, double *value)
@@ -247,9 +339,17 @@ VEBS_API int32_t vebs_solver_get_f64(const vebs_solver *solver, int32_t key, dou
     vebs__clear_error();
     VEBS__CHECK_NULL(solver);
     VEBS__CHECK_NULL(value);
-    if (!vebs__param_get_f64(&TABLE, solver, key, value))
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_get_f64: no real parameter with key %d", key);
-    return VEBS_OK;
+    if (vebs__param_get_f64(&TABLE, solver, key, value))
+        return VEBS_OK;
+    const vebs__similarity *T = &solver->estimate;
+    switch (key) {
+    case VEBS_SOLVER_ALIGN_SCALE: *value = T->scale; return VEBS_OK;
+    case VEBS_SOLVER_ALIGN_ANGLE: *value = vebs__similarity_angle(T); return VEBS_OK;
+    case VEBS_SOLVER_ALIGN_TX: *value = T->translation[0]; return VEBS_OK;
+    case VEBS_SOLVER_ALIGN_TY: *value = T->translation[1]; return VEBS_OK;
+    case VEBS_SOLVER_ALIGN_TZ: *value = T->translation[2]; return VEBS_OK;
+    default: return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_get_f64: no real parameter or query with key %d", key);
+    }
 }
 
 VEBS_API int32_t vebs_solver_get_i32(const vebs_solver *solver, int32_t key, int32_t *value)
@@ -281,6 +381,37 @@ VEBS_API int32_t vebs_solver_get_i64(const vebs_solver *solver, int32_t key, int
         return VEBS_OK;
     default: return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_get_i64: no query with key %d", key);
     }
+}
+
+VEBS_API int32_t vebs_solver_copy_alignment(const vebs_solver *solver, double *out, uint32_t capacity)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    VEBS__CHECK_NULL(out);
+    int32_t status = vebs__check_capacity(capacity, 13, "values (scale, rotation, translation)");
+    if (status != VEBS_OK)
+        return status;
+    out[0] = solver->estimate.scale;
+    memcpy(out + 1, solver->estimate.rotation, 9 * sizeof *out);
+    memcpy(out + 10, solver->estimate.translation, 3 * sizeof *out);
+    if (solver->estimate_status != VEBS_OK)
+        return vebs__fail(solver->estimate_status, "%s", solver->estimate_message);
+    return VEBS_OK;
+}
+
+VEBS_API int32_t vebs_solver_copy_working_target(const vebs_solver *solver, void *out, uint32_t capacity,
+                                                 uint32_t stride, int32_t type)
+{
+    vebs__clear_error();
+    VEBS__CHECK_NULL(solver);
+    VEBS__CHECK_NULL(out);
+    uint32_t n = solver->target->topo->vertex_count;
+    int32_t status = vebs__check_positions(out, capacity, stride, type, "out");
+    if (status == VEBS_OK)
+        status = vebs__check_capacity(capacity, n, "vertices");
+    if (status == VEBS_OK)
+        vebs__export_positions(solver->target->positions, n, out, stride, type);
+    return status;
 }
 
 VEBS_API int32_t vebs_solver_copy_triangle_flags(const vebs_solver *solver, uint8_t *out, uint32_t capacity)
@@ -381,6 +512,9 @@ VEBS_API int32_t vebs_solver_assemble(vebs_solver *solver)
                           "all %u target triangles have a degenerate rest frame (or only degenerate source "
                           "partners): nothing is left to transfer",
                           solver->excluded_count);
+    if (solver->align == VEBS_ALIGN_AUTO && solver->estimate_status != VEBS_OK)
+        return vebs__fail(solver->estimate_status, "%s (or set VEBS_SOLVER_ALIGN to VEBS_ALIGN_NONE)",
+                          solver->estimate_message);
     vebs__system *sys = NULL;
     int32_t status = vebs__assemble(solver, &sys);
     if (status != VEBS_OK)
@@ -451,6 +585,7 @@ static int32_t check_request(const vebs_solver *s, const solve_request *r, uint3
 typedef struct {
     double *source;       /* the shape's source positions (ns * 3) */
     double *displacement; /* the same minus the source rest */
+    double *gradients;    /* given gradients turned into the working frame (9 per target triangle), or NULL */
     vebs__rhs_scratch rhs;
 } shape_buffers;
 
@@ -472,6 +607,7 @@ static void free_buffers(const vebs_solver *s, solve_buffers *w)
     for (uint32_t k = 0; w->shape && k < w->workers; k++) {
         vebs__free(s->base.ctx, w->shape[k].source);
         vebs__free(s->base.ctx, w->shape[k].displacement);
+        vebs__free(s->base.ctx, w->shape[k].gradients);
         vebs__rhs_scratch_free(s, &w->shape[k].rhs);
     }
     vebs__free(s->base.ctx, w->shape);
@@ -484,7 +620,14 @@ static void free_buffers(const vebs_solver *s, solve_buffers *w)
     memset(w, 0, sizeof *w);
 }
 
-static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers *w)
+static int frame_turns(const vebs_solver *s)
+{
+    const double *R = s->frame.rotation;
+    return !(R[0] == 1 && R[4] == 1 && R[8] == 1 && R[1] == 0 && R[2] == 0 && R[3] == 0 && R[5] == 0 && R[6] == 0 &&
+             R[7] == 0);
+}
+
+static int32_t alloc_buffers(const vebs_solver *s, const solve_request *r, uint32_t chunk, solve_buffers *w)
 {
     const vebs__system *sys = s->system;
     vebs_context *ctx = s->base.ctx;
@@ -500,10 +643,13 @@ static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers
     int32_t status = VEBS_OK;
     if (!w->shape || !w->status || !w->b || !w->pins || !w->result || !w->position)
         status = vebs__out_of_memory("a solve's buffers");
+    int turned_gradients = r->gradients && frame_turns(s);
     for (uint32_t k = 0; status == VEBS_OK && k < w->workers; k++) {
         w->shape[k].source = vebs__malloc_array(ctx, ns3, sizeof(double));
         w->shape[k].displacement = vebs__malloc_array(ctx, ns3, sizeof(double));
-        if (!w->shape[k].source || !w->shape[k].displacement)
+        if (turned_gradients)
+            w->shape[k].gradients = vebs__malloc_array(ctx, 9 * (size_t)s->target->topo->triangle_count, sizeof(double));
+        if (!w->shape[k].source || !w->shape[k].displacement || (turned_gradients && !w->shape[k].gradients))
             status = vebs__out_of_memory("a solve's buffers");
         else
             status = vebs__rhs_scratch_alloc(s, sys, &w->shape[k].rhs);
@@ -546,6 +692,22 @@ static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t
             if (!isfinite(shape->gradients[i]))
                 return vebs__fail(VEBS_ERROR_NON_FINITE, "shape %u: the gradient of target triangle %zu is not finite",
                                   index, i / 9);
+    /* Given gradients act on the host's target; in the working frame x' = R^T (x - t) / s the same
+     * deformation is R^T G R (the scale cancels). */
+    if (shape->gradients && w->gradients) {
+        const double *R = s->frame.rotation;
+        for (size_t t = 0; t < m; t++) {
+            const double *g = shape->gradients + 9 * t;
+            double gr[9], *out = w->gradients + 9 * t;
+            for (int i = 0; i < 3; i++)
+                for (int j = 0; j < 3; j++)
+                    gr[3 * i + j] = g[3 * i] * R[j] + g[3 * i + 1] * R[3 + j] + g[3 * i + 2] * R[6 + j];
+            for (int i = 0; i < 3; i++)
+                for (int j = 0; j < 3; j++)
+                    out[3 * i + j] = R[i] * gr[j] + R[3 + i] * gr[3 + j] + R[6 + i] * gr[6 + j];
+        }
+        shape->gradients = w->gradients;
+    }
     for (uint32_t p = 0; p < s->pin_count; p++) {
         if (r->pins == NULL) {
             vebs__default_pin(s, w->displacement, s->pins[p], pins + 3 * (size_t)p);
@@ -558,32 +720,46 @@ static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t
                                   index, p, s->pins[p]);
             pins[3 * (size_t)p + c] = given[c];
         }
+        vebs__similarity_unapply(&s->frame, pins + 3 * (size_t)p, pins + 3 * (size_t)p);
     }
     return VEBS_OK;
 }
 
 /* Unknowns from the solution columns (x = x0 + u), pinned vertices from their values; every coordinate
- * must be finite (VEBS_ERROR_NUMERICAL otherwise, before anything of this shape is written). */
+ * must be finite (VEBS_ERROR_NUMERICAL otherwise, before anything of this shape is written). The
+ * solution is in the working frame: back in the host's frame T(x0' + u) = x0 + s R u (x0 the host's
+ * target rest, T(x0') = x0), written so that u = 0 gives the rest exactly. */
 static int32_t store_shape(const vebs_solver *s, const solve_request *r, uint32_t index, const double *x,
                            size_t column_stride, const uint32_t *position, const double *pins, double *result)
 {
     const vebs__system *sys = s->system;
     uint32_t nt = s->target->topo->vertex_count;
+    const double *x0 = s->rest_target->positions, *x0w = s->target->positions, *R = s->frame.rotation;
+    double scale = s->frame.scale;
     for (uint32_t v = 0; v < nt; v++) {
         uint32_t u = sys->unknown_of[v];
+        for (int c = 0; c < 3; c++)
+            result[3 * (size_t)v + c] = u != UINT32_MAX ? x[position[u] + c * column_stride] : 0;
+    }
+    for (uint32_t p = 0; p < s->pin_count; p++)
+        for (int c = 0; c < 3; c++)
+            result[3 * (size_t)s->pins[p] + c] = pins[3 * (size_t)p + c] - x0w[3 * (size_t)s->pins[p] + c];
+    for (uint32_t v = 0; v < nt; v++) {
+        double *d = result + 3 * (size_t)v, moved[3];
+        for (int c = 0; c < 3; c++)
+            moved[c] = x0[3 * (size_t)v + c] + scale * (R[3 * c] * d[0] + R[3 * c + 1] * d[1] + R[3 * c + 2] * d[2]);
         for (int c = 0; c < 3; c++) {
-            double value =
-                u != UINT32_MAX ? s->target->positions[3 * (size_t)v + c] + x[position[u] + c * column_stride] : 0;
-            result[3 * (size_t)v + c] = value;
-            if (!isfinite(value))
+            d[c] = moved[c];
+            if (!isfinite(moved[c]))
                 return vebs__fail(VEBS_ERROR_NUMERICAL,
                                   "shape %u: the solution at target vertex %u is not finite (are the source "
                                   "positions or gradients of extreme magnitude?)",
                                   index, v);
         }
     }
-    for (uint32_t p = 0; p < s->pin_count; p++)
-        memcpy(result + 3 * (size_t)s->pins[p], pins + 3 * (size_t)p, 3 * sizeof *result);
+    /* Given pin values are the host's, and land exactly (not through the round trip). */
+    for (uint32_t p = 0; r->pins && p < s->pin_count; p++)
+        memcpy(result + 3 * (size_t)s->pins[p], r->pins + 3 * ((size_t)index * s->pin_count + p), 3 * sizeof *result);
     vebs__export_positions(result, nt, r->out + index * r->out_shape_stride, r->out_stride, r->out_type);
     return VEBS_OK;
 }
@@ -672,7 +848,7 @@ static int32_t solve_shapes(const vebs_solver *s, const solve_request *r)
     vebs__solve_phases *ph = &t_phases;
     double mark = phase_clock();
     solve_buffers w;
-    int32_t status = alloc_buffers(s, chunk, &w);
+    int32_t status = alloc_buffers(s, r, chunk, &w);
     phase_end(&ph->alloc, &mark);
     for (uint32_t first = 0; status == VEBS_OK && first < r->shape_count; first += chunk) {
         uint32_t count = r->shape_count - first < chunk ? r->shape_count - first : chunk;

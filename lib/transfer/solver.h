@@ -5,6 +5,7 @@
 #define VEBS_SOLVER_H
 
 #include "corr/corr.h"
+#include "geometry/similarity.h"
 #include "numeric/cholmod_factor.h"
 
 #define VEBS__SOLVER_NOT_ASSEMBLED 0
@@ -36,11 +37,21 @@ typedef struct vebs__system {
 struct vebs_solver {
     vebs__object base; /* the count and the context */
     vebs_mesh *source;        /* retained: source rest */
-    vebs_mesh *target;        /* retained: target rest */
+    vebs_mesh *target;        /* the target rest in the working frame: the host's target mapped into the
+                                 source's frame by the inverse of `frame` (shares its topology) */
+    vebs_mesh *rest_target;   /* retained: the host's target rest */
     vebs_corr *corr;          /* retained */
     /* Settings. */
     double alpha, eps;
     int32_t mode;
+    int32_t align;            /* VEBS_ALIGN_* */
+    /* The similarity source frame -> host target frame estimated at creation (from every target
+     * vertex and its corresponding source point), its failure if any, and the one applied (the
+     * estimate with VEBS_ALIGN_AUTO, the identity with VEBS_ALIGN_NONE): solves run on `target` and
+     * every result is mapped back by `frame`. */
+    vebs__similarity estimate, frame;
+    int32_t estimate_status;
+    char estimate_message[320];
     uint32_t pin_count;
     uint32_t *pins;           /* target vertices, in the order given */
     uint32_t vedge_count;
@@ -57,7 +68,7 @@ struct vebs_solver {
     double *rest_points;      /* p_v: every target vertex's corresponding point on the source rest */
     uint32_t *corner_start;   /* target vertex -> triangle corners (geometry/incidence.h) */
     uint32_t *corners;
-    double mean_edge;         /* h: mean target rest edge length */
+    double mean_edge;         /* h: mean target rest edge length, in the working frame */
     uint32_t excluded_count;  /* target triangles left out of the transfer term */
     int32_t state;            /* VEBS__SOLVER_* */
     vebs__system *system;     /* when assembled (or stale) */
@@ -67,13 +78,13 @@ struct vebs_solver {
  * grouped by target triangle (pairs vebs__solver_pair_first(t) .. vebs__solver_pair_first(t + 1) - 1
  * are target triangle t's; pair_first(triangle count) is the number of pairs), each pair's source
  * triangle (or VEBS__CORR_IDENTITY_SOURCE), k_t (a target triangle's valid pairs; 0: left out of the
- * transfer term), the mean target rest edge h, and the assembly state (VEBS__SOLVER_*). */
+ * transfer term), the mean target rest edge h (of the host's target), and the assembly state (VEBS__SOLVER_*). */
 static inline const vebs_mesh *vebs__solver_source(const vebs_solver *s) { return s->source; }
-static inline const vebs_mesh *vebs__solver_target(const vebs_solver *s) { return s->target; }
+static inline const vebs_mesh *vebs__solver_target(const vebs_solver *s) { return s->rest_target; }
 static inline uint32_t vebs__solver_pair_first(const vebs_solver *s, uint32_t t) { return s->pair_start[t]; }
 static inline uint32_t vebs__solver_pair_source(const vebs_solver *s, uint32_t k) { return s->pair_source[k]; }
 static inline double vebs__solver_target_weight(const vebs_solver *s, uint32_t t) { return s->target_weight[t]; }
-static inline double vebs__solver_mean_edge(const vebs_solver *s) { return s->mean_edge; }
+static inline double vebs__solver_mean_edge(const vebs_solver *s) { return s->rest_target->mean_edge_length; }
 static inline int32_t vebs__solver_state(const vebs_solver *s) { return s->state; }
 
 /* Builds and factorizes the normal equations for the solver's current settings; on success the

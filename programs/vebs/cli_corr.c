@@ -11,7 +11,7 @@
 void cli_corr_defaults(cli_corr_options *o)
 {
     memset(o, 0, sizeof *o);
-    o->w_smooth = o->w_identity = o->cutoff = o->threshold = -1;
+    o->w_smooth = o->w_identity = o->cutoff = o->threshold = o->align = -1;
 }
 
 int cli_corr_cut(const char *command, const vebs_mesh *source, const cli_corr_options *o, cli_source *out)
@@ -109,7 +109,8 @@ int cli_corr_build(const char *command, vebs_context *ctx, const cli_source *sou
     } set[] = {{VEBS_CORR_OPTION_W_SMOOTH, o->w_smooth},
                {VEBS_CORR_OPTION_W_IDENTITY, o->w_identity},
                {VEBS_CORR_OPTION_CUTOFF, o->cutoff},
-               {VEBS_CORR_OPTION_CENTROID_THRESHOLD, o->threshold}};
+               {VEBS_CORR_OPTION_CENTROID_THRESHOLD, o->threshold},
+               {VEBS_CORR_OPTION_ALIGN, o->align}};
     for (size_t k = 0; k < sizeof set / sizeof set[0] && status == VEBS_OK; k++)
         if (set[k].value >= 0)
             status = vebs_corr_options_set_f64(options, set[k].key, set[k].value);

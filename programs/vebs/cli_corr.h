@@ -15,6 +15,7 @@ typedef struct {
     const char *source_ranges;  /* --source-vertices RANGES (NULL: the whole source) */
     const char *schedule;       /* --schedule W1,W2,... (NULL: the library's default) */
     double w_smooth, w_identity, cutoff, threshold; /* negative: the library's default */
+    double align; /* VEBS_CORR_OPTION_ALIGN (negative: the library's default, off) */
 } cli_corr_options;
 
 void cli_corr_defaults(cli_corr_options *o);

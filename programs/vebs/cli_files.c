@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/stat.h>
 
 static int compare_strings(const void *a, const void *b)
@@ -22,8 +23,14 @@ char **cli_list_obj(const char *dir)
     struct dirent *e;
     while (list && (e = readdir(d)) != NULL) {
         size_t n = strlen(e->d_name);
-        if (n < 5 || strcmp(e->d_name + n - 4, ".obj") != 0)
+        if (n < 5 || strcasecmp(e->d_name + n - 4, ".obj") != 0) /* .obj, .OBJ, .Obj ... */
             continue;
+        char *path = cli_join(dir, e->d_name);
+        struct stat st;
+        if (path && (stat(path, &st) != 0 || !S_ISREG(st.st_mode))) { /* a folder named x.obj */
+            free(path);
+            continue;
+        }
         if (count + 1 >= capacity) {
             char **grown = realloc(list, 2 * capacity * sizeof *list);
             if (grown == NULL) {
@@ -33,7 +40,7 @@ char **cli_list_obj(const char *dir)
             }
             list = grown, capacity *= 2;
         }
-        list[count++] = cli_join(dir, e->d_name);
+        list[count++] = path;
     }
     closedir(d);
     if (list == NULL) {
@@ -57,7 +64,7 @@ char *cli_stem(const char *path)
     const char *base = strrchr(path, '/');
     base = base ? base + 1 : path;
     size_t n = strlen(base);
-    if (n > 4 && strcmp(base + n - 4, ".obj") == 0)
+    if (n > 4 && strcasecmp(base + n - 4, ".obj") == 0)
         n -= 4;
     char *s = malloc(n + 1);
     if (s) {

@@ -7,7 +7,7 @@
 
 #include "vebs/vebs.h"
 
-/* The *.obj files of a folder, sorted by name; returns a NULL-terminated malloc'd list of malloc'd
+/* The regular *.obj files of a folder (the extension in any case), sorted by name; returns a NULL-terminated malloc'd list of malloc'd
  * full paths, or NULL (with errno set) when the folder cannot be read. */
 char **cli_list_obj(const char *dir);
 void cli_free_list(char **list);

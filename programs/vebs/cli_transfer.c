@@ -1,6 +1,7 @@
 #include "cli_transfer.h"
 #include "cli_messages.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -11,11 +12,12 @@ const cli_choice CLI_VE_MODES[] = {{"gradient", VEBS_VE_MODE_GRADIENT},
                                    {"source-relative", VEBS_VE_MODE_SOURCE_RELATIVE},
                                    {"closing-relative", VEBS_VE_MODE_CLOSING_RELATIVE},
                                    {NULL, 0}};
+const cli_choice CLI_ALIGN_MODES[] = {{"auto", VEBS_ALIGN_AUTO}, {"none", VEBS_ALIGN_NONE}, {NULL, 0}};
 
 void cli_transfer_defaults(cli_transfer_options *o)
 {
     memset(o, 0, sizeof *o);
-    o->ve = 1, o->mode = VEBS_VE_MODE_CLOSING_RELATIVE, o->alpha = 1, o->eps = 1e-3;
+    o->ve = 1, o->mode = VEBS_VE_MODE_CLOSING_RELATIVE, o->alpha = 1, o->eps = 1e-3, o->align = VEBS_ALIGN_AUTO;
     cli_detection_defaults(&o->detection);
     o->default_thin_edges = CLI_DEFAULT_THIN_EDGES;
 }
@@ -98,7 +100,8 @@ int cli_transfer_configure(const char *command, vebs_context *ctx, vebs_solver *
     int32_t status;
     const char *what = "--alpha";
     *pin_count = 0;
-    if ((status = vebs_solver_set_f64(solver, VEBS_SOLVER_ALPHA, o->alpha)) < 0 ||
+    if ((what = "--align", status = vebs_solver_set_i32(solver, VEBS_SOLVER_ALIGN, o->align)) < 0 ||
+        (what = "--alpha", status = vebs_solver_set_f64(solver, VEBS_SOLVER_ALPHA, o->alpha)) < 0 ||
         (what = "--eps", status = vebs_solver_set_f64(solver, VEBS_SOLVER_EPS, o->eps)) < 0 ||
         (what = "--ve-mode", status = vebs_solver_set_i32(solver, VEBS_SOLVER_VE_MODE, o->mode)) < 0 ||
         (what = "virtual edges", status = vebs_solver_set_vedges(solver, o->ve ? ve : NULL)) < 0)
@@ -116,4 +119,60 @@ int cli_transfer_context(const char *command, const cli_transfer_options *o, cli
     if (status == VEBS_OK)
         status = vebs_context_set_progress(*ctx, cli_progress_callback, bar);
     return status == VEBS_OK ? 0 : cli_fail(command, "context", status);
+}
+
+/* Unit ratios a target's scale is likely to come from: the target's unit, the template's. */
+static const struct {
+    double ratio;
+    const char *target, *template;
+} UNIT_RATIOS[] = {
+    {10, "millimetres", "centimetres"}, {0.1, "centimetres", "millimetres"}, {100, "centimetres", "metres"},
+    {0.01, "metres", "centimetres"},    {1000, "millimetres", "metres"},     {0.001, "metres", "millimetres"},
+    {2.54, "centimetres", "inches"},    {1 / 2.54, "inches", "centimetres"}, {25.4, "millimetres", "inches"},
+    {1 / 25.4, "inches", "millimetres"},
+};
+
+int cli_transfer_alignment(const char *command, const vebs_solver *solver, const cli_transfer_options *o,
+                           cli_alignment *a)
+{
+    memset(a, 0, sizeof *a);
+    double all[13];
+    if (vebs_solver_copy_alignment(solver, all, 13) < 0 && o->align == VEBS_ALIGN_AUTO) {
+        fprintf(stderr, "vebs %s: %s; or give --align none to transfer onto the target as it is\n", command,
+                vebs_last_error_message());
+        return 1;
+    }
+    vebs_solver_get_f64(solver, VEBS_SOLVER_ALIGN_SCALE, &a->scale);
+    vebs_solver_get_f64(solver, VEBS_SOLVER_ALIGN_ANGLE, &a->angle);
+    vebs_solver_get_f64(solver, VEBS_SOLVER_ALIGN_TX, &a->translation[0]);
+    vebs_solver_get_f64(solver, VEBS_SOLVER_ALIGN_TY, &a->translation[1]);
+    vebs_solver_get_f64(solver, VEBS_SOLVER_ALIGN_TZ, &a->translation[2]);
+    if (o->align != VEBS_ALIGN_AUTO || (a->scale >= 0.5 && a->scale <= 2))
+        return 0;
+    size_t best = 0;
+    for (size_t i = 1; i < sizeof UNIT_RATIOS / sizeof UNIT_RATIOS[0]; i++)
+        if (fabs(log(a->scale / UNIT_RATIOS[i].ratio)) < fabs(log(a->scale / UNIT_RATIOS[best].ratio)))
+            best = i;
+    double off = fabs(log(a->scale / UNIT_RATIOS[best].ratio));
+    fprintf(stderr,
+            "vebs %s: warning: the target is %.4g times the template's size: %s a unit mismatch (the target in "
+            "%s, the template in %s?). The results are aligned to the target and in its units (--align auto); "
+            "convert the target if its unit is not the one meant.\n",
+            command, a->scale, off < 0.2 ? "likely" : "perhaps", UNIT_RATIOS[best].target,
+            UNIT_RATIOS[best].template);
+    return 0;
+}
+
+int cli_transfer_working_mesh(const char *command, const vebs_solver *solver, const vebs_mesh *target,
+                              vebs_mesh **out)
+{
+    int64_t n = 0;
+    vebs_mesh_get_i64(target, VEBS_MESH_VERTEX_COUNT, &n);
+    double *p = malloc(3 * (size_t)(n ? n : 1) * sizeof *p);
+    int32_t status = p ? vebs_solver_copy_working_target(solver, p, (uint32_t)n, 24, VEBS_TYPE_FLOAT64)
+                       : VEBS_ERROR_OUT_OF_MEMORY;
+    if (status >= 0)
+        status = vebs_mesh_with_positions(target, p, (uint32_t)n, 24, VEBS_TYPE_FLOAT64, out);
+    free(p);
+    return status < 0 ? cli_fail(command, "the target in the template's frame", status) : 0;
 }

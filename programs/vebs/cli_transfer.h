@@ -19,6 +19,7 @@
 typedef struct {
     int32_t ve;                  /* --ve on|off (default on) */
     int32_t mode, threads;
+    int32_t align;               /* --align auto|none (VEBS_ALIGN_*, default auto) */
     double alpha, eps;
     cli_detection_options detection;
     double default_thin_edges;   /* the spacing without --thin, in mean target edge lengths (a command
@@ -28,8 +29,8 @@ typedef struct {
 
 void cli_transfer_defaults(cli_transfer_options *o);
 
-/* --ve on|off, --ve-mode. */
-extern const cli_choice CLI_VE_SWITCH[], CLI_VE_MODES[];
+/* --ve on|off, --ve-mode, --align. */
+extern const cli_choice CLI_VE_SWITCH[], CLI_VE_MODES[], CLI_ALIGN_MODES[];
 
 /* The rows of the options above, for a command's table, into the cli_transfer_options `field` of
  * `type`. */
@@ -46,6 +47,11 @@ extern const cli_choice CLI_VE_SWITCH[], CLI_VE_MODES[];
     {.kind = CLI_F64, .name = "--eps", .value = "E", .help = "anchor weight (default 1e-3)",             \
      .offset = offsetof(type, field.eps), .min = -INFINITY, .max = INFINITY,                             \
      .invalid = "--eps needs a number, not '%s'"},                                                       \
+    {.kind = CLI_CHOICE, .name = "--align", .value = "auto|none",                                        \
+     .help = "solve in the template's frame: the target's scale, rotation and position estimated from "  \
+             "the correspondence, results in the target's own (default auto)",                           \
+     .offset = offsetof(type, field.align), .choices = CLI_ALIGN_MODES,                                   \
+     .invalid = "--align is auto or none, not '%s'"},                                                    \
     CLI_DETECTION_OPTIONS(type, field.detection),                                                        \
     {.kind = CLI_TEXT, .name = "--ve-edges", .value = "FILE",                                            \
      .help = "use these edges (vebs detect's format) instead of detecting",                              \
@@ -76,6 +82,22 @@ int cli_transfer_vedges(const char *command, vebs_context *ctx, const vebs_mesh 
  * o->pins, whose count goes to *pin_count). Returns 0, or prints the error and returns an exit code. */
 int cli_transfer_configure(const char *command, vebs_context *ctx, vebs_solver *solver, const vebs_vedges *ve,
                            const cli_transfer_options *o, int64_t *pin_count);
+
+/* The alignment the solver estimated (docs/energy.md, "Units and pose"). */
+typedef struct {
+    double scale, angle, translation[3];
+} cli_alignment;
+
+/* Reads the solver's estimate into *a and, with --align auto, warns on stderr when the scale is
+ * outside [0.5, 2], naming the likely unit mismatch. Returns 0, or 1 after printing why no alignment
+ * follows (a mirrored target, points on a line) under --align auto. */
+int cli_transfer_alignment(const char *command, const vebs_solver *solver, const cli_transfer_options *o,
+                           cli_alignment *a);
+/* `target` with the positions the solver works on (in the template's frame with --align auto), for
+ * detecting virtual edges that do not depend on the target's units and pose. Returns 0, or prints the
+ * error and returns an exit code. */
+int cli_transfer_working_mesh(const char *command, const vebs_solver *solver, const vebs_mesh *target,
+                              vebs_mesh **out);
 
 /* Creates the context of a transfer-like command: o->threads worker threads and `bar` as its progress
  * hook, drawn when stderr is a terminal. Returns 0, or prints the error and returns an exit code. */

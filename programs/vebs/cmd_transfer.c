@@ -7,16 +7,21 @@
  * vebs_vedges_estimate_tau_d_auto, the detection's other defaults, thinning at 0.4 x the target's
  * mean edge length, CLOSING_RELATIVE mode, alpha 1, eps 1e-3.
  */
+#include "cli_check.h"    /* inputs readable, outputs writable, before anything is loaded */
 #include "cli_corr.h"     /* other topology: --markers, --source-vertices */
 #include "cli_files.h"
 #include "cli_gltf.h"
 #include "cli_json.h"
 #include "cli_messages.h"
 #include "cli_options.h"
+#include "cli_same_vertices.h"
+#include "cli_shapes.h"        /* --include, --exclude, --shapes */ /* the template's vertices, other triangles: --triangle-pairs */
 #include "cli_transfer.h" /* the transfer options, virtual edges, solver settings, context */
 #include "commands.h"
 
+#include <errno.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -37,7 +42,20 @@ typedef struct {
     const char *glb; /* --glb: the results as glTF morph targets (write_glb) */
     cli_gltf_options gltf; /* --unit, --no-normals, --lines, --sparse */
     cli_corr_options corr; /* other topology */
+    const char *triangle_pairs; /* --triangle-pairs: the template's vertices, other triangles */
+    cli_shape_options shapes;   /* --include, --exclude, --shapes: which shapes of --source-dir */
 } options;
+
+/* --include GLOB, --exclude GLOB: one more pattern on the shape names of --source-dir. */
+static int take_include(const char *command, const char *value, void *into)
+{
+    return cli_shapes_add(command, "--include", value, &((options *)into)->shapes);
+}
+
+static int take_exclude(const char *command, const char *value, void *into)
+{
+    return cli_shapes_add(command, "--exclude", value, &((options *)into)->shapes);
+}
 
 /* --source FILE: one more source shape. */
 static int take_source(const char *command, const char *value, void *into)
@@ -57,6 +75,16 @@ static const cli_option OPTIONS[] = {
      .offset = offsetof(options, source_dir)},
     {.kind = CLI_CUSTOM, .name = "--source", .value = "FILE", .flags = CLI_REQUIRED | CLI_OR | CLI_REPEAT,
      .help = "or one source shape (repeat for more)", .take = take_source},
+    {.kind = CLI_CUSTOM, .name = "--include", .value = "GLOB", .flags = CLI_REPEAT,
+     .help = "of --source-dir, only the shapes whose name (file name without .obj) matches (repeat for more)",
+     .take = take_include},
+    {.kind = CLI_CUSTOM, .name = "--exclude", .value = "GLOB", .flags = CLI_REPEAT,
+     .help = "of --source-dir, not the shapes whose name matches (repeat for more); identity components "
+             "(identity000...) are left out unless --include names them",
+     .take = take_exclude},
+    {.kind = CLI_TEXT, .name = "--shapes", .value = "FILE",
+     .help = "of --source-dir, the shapes named in FILE (one name a line, '#' comments)",
+     .offset = offsetof(options, shapes.shapes_file)},
     {.kind = CLI_TEXT, .name = "--target", .value = "T.obj", .flags = CLI_REQUIRED,
      .help = "the target's neutral", .offset = offsetof(options, target)},
     {.kind = CLI_TEXT, .name = "--out", .value = "DIR", .flags = CLI_REQUIRED,
@@ -81,6 +109,10 @@ static const cli_option OPTIONS[] = {
     {.kind = CLI_HEADING, .value = "other-topology options",
      .help = "a target of another topology (docs/correspondence.md):"},
     CLI_CORR_INPUT_OPTIONS(options, corr, 0),
+    {.kind = CLI_TEXT, .name = "--triangle-pairs", .value = "PAIRS.txt",
+     .help = "a target with the template's vertices and other triangles: use these (source triangle, target "
+             "triangle) pairs (the pairs file of vebs correspond) instead of retriangulating the template",
+     .offset = offsetof(options, triangle_pairs)},
     CLI_CORR_FIT_OPTIONS(options, corr),
 };
 
@@ -90,6 +122,7 @@ static int parse(int argc, char **argv, options *o)
     cli_transfer_defaults(&o->t);
     cli_corr_defaults(&o->corr);
     cli_gltf_defaults(&o->gltf);
+    o->corr.align = 1; /* the marker fit starts from the template moved onto the target (--align) */
     int code = cli_parse(&cmd_transfer, argc, argv, o);
     if (code != 0)
         return code;
@@ -97,6 +130,12 @@ static int parse(int argc, char **argv, options *o)
         return cli_usage_error("transfer", "--source-rest, --target and --out are required (see --help)");
     if (!o->source_dir == !o->source_count)
         return cli_usage_error("transfer", "give either --source-dir DIR or one or more --source FILE");
+    if (!o->source_dir && cli_shapes_given(&o->shapes))
+        return cli_usage_error("transfer", "--include, --exclude and --shapes choose among --source-dir's shapes");
+    if (o->t.align == VEBS_ALIGN_NONE)
+        o->corr.align = 0;
+    if (o->triangle_pairs && o->corr.markers_path)
+        return cli_usage_error("transfer", "--triangle-pairs and --markers are two correspondences: give one");
     return cli_transfer_check("transfer", &o->t);
 }
 
@@ -125,7 +164,10 @@ typedef struct {
     int32_t *labels;
     shape_result *results;
     int64_t detected, used_edges, unknowns, nonzeros, degenerate, pin_count;
+    int retriangulated; /* the template was retriangulated like the target */
+    uint32_t identity_skipped; /* identity components of --source-dir left out */
     double tau_d, thin;
+    cli_alignment alignment;
     struct {
         double load, detect, thin, create, assemble, solve, write, measure, total;
     } seconds;
@@ -154,6 +196,46 @@ static void run_free(run *r)
     free(r->labels);
 }
 
+/* The source shapes to read: --source files, or --source-dir's chosen with --include, --exclude and
+ * --shapes (before anything is loaded). */
+static int select_sources(run *r)
+{
+    const options *o = &r->o;
+    if (o->source_dir) {
+        r->listed = cli_list_obj(o->source_dir);
+        if (r->listed == NULL) {
+            fprintf(stderr, "vebs transfer: --source-dir %s: %s\n", o->source_dir, strerror(errno));
+            return 1;
+        }
+        return cli_shapes_select("transfer", o->source_dir, r->listed, o->source_rest, &o->shapes, &r->paths,
+                                 &r->shape_count, &r->identity_skipped);
+    }
+    r->paths = malloc((size_t)o->source_count * sizeof *r->paths);
+    if (r->paths == NULL)
+        return cli_usage_error("transfer", "out of memory listing the source shapes");
+    for (int i = 0; i < o->source_count; i++)
+        r->paths[r->shape_count++] = o->sources[i];
+    return 0;
+}
+
+/* Before anything is loaded: every input can be read and every output written, so that a wrong path
+ * fails at once, naming its flag. */
+static int check_first(const run *r)
+{
+    const options *o = &r->o;
+    int bad = cli_check_readable("transfer", "--source-rest", o->source_rest) ||
+              cli_check_readable("transfer", "--target", o->target) ||
+              cli_check_readable("transfer", "--markers", o->corr.markers_path) ||
+              cli_check_readable("transfer", "--triangle-pairs", o->triangle_pairs) ||
+              cli_check_readable("transfer", "--parts", o->parts) || cli_check_readable("transfer", "--pins", o->t.pins) ||
+              cli_check_readable("transfer", "--ve-edges", o->t.ve_edges);
+    for (uint32_t s = 0; !bad && s < r->shape_count; s++)
+        bad = cli_check_readable("transfer", o->source_dir ? "--source-dir" : "--source", r->paths[s]);
+    return bad || cli_check_writable_dir("transfer", "--out", o->out) ||
+           cli_check_writable_file("transfer", "--report", o->report) ||
+           cli_check_writable_file("transfer", "--glb", o->glb);
+}
+
 static int load(run *r)
 {
     const options *o = &r->o;
@@ -170,28 +252,6 @@ static int load(run *r)
     if (code != 0)
         return code;
     r->ns = r->cut.vertex_count, r->nt = (uint32_t)nt;
-    if (o->source_dir) {
-        r->listed = cli_list_obj(o->source_dir);
-        if (r->listed == NULL) {
-            perror(o->source_dir);
-            return 1;
-        }
-        size_t count = 0;
-        while (r->listed[count])
-            count++;
-        r->paths = malloc((count + 1) * sizeof *r->paths);
-        for (size_t i = 0; r->paths && i < count; i++)
-            if (!cli_same_file(r->listed[i], o->source_rest))
-                r->paths[r->shape_count++] = r->listed[i];
-    } else {
-        r->paths = malloc((size_t)o->source_count * sizeof *r->paths);
-        for (int i = 0; r->paths && i < o->source_count; i++)
-            r->paths[r->shape_count++] = o->sources[i];
-    }
-    if (r->paths == NULL)
-        return cli_usage_error("transfer", "out of memory listing the source shapes");
-    if (r->shape_count == 0)
-        return cli_usage_error("transfer", "no source shapes (*.obj) in %s", o->source_dir);
     size_t shape_size = 3 * (size_t)r->ns;
     r->source = malloc(shape_size * r->shape_count * sizeof *r->source);
     r->out = malloc(3 * (size_t)r->nt * r->shape_count * sizeof *r->out);
@@ -240,11 +300,18 @@ static int load(run *r)
     return 0;
 }
 
-/* Virtual edges: read, or detected with the automatic tau_d and thinned. */
+/* Virtual edges: read, or detected with the automatic tau_d and thinned, on the target in the frame the
+ * solver works in (so that they do not depend on the target's units and pose). */
 static int virtual_edges(run *r)
 {
     cli_vedges_info info;
-    int code = cli_transfer_vedges("transfer", r->ctx, r->target, &r->o.t, &r->ve, &info);
+    vebs_mesh *working = NULL;
+    if (vebs_solver_set_i32(r->solver, VEBS_SOLVER_ALIGN, r->o.t.align) < 0)
+        return cli_fail("transfer", "--align", VEBS_ERROR_INVALID_ARGUMENT);
+    if (cli_transfer_working_mesh("transfer", r->solver, r->target, &working) != 0)
+        return 1;
+    int code = cli_transfer_vedges("transfer", r->ctx, working, &r->o.t, &r->ve, &info);
+    vebs_mesh_destroy(working);
     r->detected = info.detected, r->tau_d = info.tau_d, r->thin = info.thin;
     r->seconds.detect = info.detect_seconds, r->seconds.thin = info.thin_seconds;
     return code;
@@ -259,13 +326,19 @@ static int transfer(run *r)
     /* Other topology: the marker correspondence when --markers is given. */
     if (o->corr.markers_path && cli_corr_build("transfer", r->ctx, &r->cut, r->target, &o->corr, &r->corr) != 0)
         return 1;
-    if ((!r->corr && (status = vebs_corr_identity(r->ctx, r->cut.mesh, r->target, &r->corr)) < 0) ||
-        (what = "solver", status = vebs_solver_create(r->ctx, r->cut.mesh, r->target, r->corr, &r->solver)) < 0)
+    if (!r->corr && cli_corr_same_vertices("transfer", r->ctx, &r->cut, r->target, o->triangle_pairs, &r->corr,
+                                           &r->retriangulated) != 0)
+        return 1;
+    if ((what = "solver", status = vebs_solver_create(r->ctx, r->cut.mesh, r->target, r->corr, &r->solver)) < 0)
         return cli_fail("transfer", what, status);
+    if (cli_transfer_alignment("transfer", r->solver, &o->t, &r->alignment) != 0)
+        return 1;
+    if (o->t.ve && virtual_edges(r) != 0)
+        return 1;
     if (cli_transfer_configure("transfer", r->ctx, r->solver, r->ve, &o->t, &r->pin_count) != 0)
         return 1;
     double t1 = cli_now();
-    r->seconds.create = t1 - t0;
+    r->seconds.create = t1 - t0 - r->seconds.detect - r->seconds.thin;
     if ((status = vebs_solver_assemble(r->solver)) < 0)
         return cli_fail("transfer", "assembly", status);
     if (status == VEBS_WARNING_DEGENERATE)
@@ -441,6 +514,7 @@ static int write_report(const run *r)
     cli_json_string(&j, "ve_mode", cli_ve_mode_name(o->t.mode));
     cli_json_number(&j, "alpha", o->t.alpha);
     cli_json_number(&j, "eps", o->t.eps);
+    cli_json_string(&j, "align", o->t.align == VEBS_ALIGN_AUTO ? "auto" : "none");
     if (o->t.ve_edges)
         cli_json_string(&j, "ve_edges", o->t.ve_edges);
     else {
@@ -453,6 +527,15 @@ static int write_report(const run *r)
     int32_t threads = 0;
     vebs_context_get_i32(r->ctx, VEBS_CONTEXT_THREADS, &threads);
     cli_json_integer(&j, "threads", threads);
+    cli_json_end_object(&j);
+    cli_json_object(&j, "alignment");
+    cli_json_number(&j, "scale", r->alignment.scale);
+    cli_json_number(&j, "rotation_degrees", r->alignment.angle);
+    cli_json_array(&j, "translation");
+    for (int c = 0; c < 3; c++)
+        cli_json_number(&j, NULL, r->alignment.translation[c]);
+    cli_json_end_array(&j);
+    cli_json_string(&j, "applied", o->t.align == VEBS_ALIGN_AUTO ? "yes" : "no");
     cli_json_end_object(&j);
     cli_json_object(&j, "counts");
     cli_json_integer(&j, "virtual_edges_detected", r->detected);
@@ -528,11 +611,11 @@ static int run_command(int argc, char **argv)
     double start = cli_now();
     if ((code = cli_transfer_context("transfer", &r.o.t, &r.bar, &r.ctx)) != 0)
         goto done;
-    if ((code = load(&r)) != 0)
+    if ((code = select_sources(&r)) != 0 || (code = check_first(&r)) != 0 || (code = load(&r)) != 0)
         goto done;
     r.seconds.load = cli_now() - start;
     double after_load = cli_now();
-    if ((r.o.t.ve && (code = virtual_edges(&r)) != 0) || (code = transfer(&r)) != 0 || (code = write_results(&r)) != 0)
+    if ((code = transfer(&r)) != 0 || (code = write_results(&r)) != 0)
         goto done;
     if (r.o.glb && (code = write_glb(&r)) != 0)
         goto done;
@@ -541,9 +624,23 @@ static int run_command(int argc, char **argv)
         goto done;
     r.seconds.total = cli_now() - start;
     printf("%-24s %u shapes, %u target vertices\n", "transferred", r.shape_count, r.nt);
+    if (r.identity_skipped)
+        printf("%-24s %u identity components of %s left out (--include 'identity*' takes them)\n", "skipped",
+               r.identity_skipped, r.o.source_dir);
+    if (r.retriangulated)
+        printf("%-24s the target's own: the template retriangulated like it (same vertices)\n", "triangles");
+    else if (r.o.triangle_pairs)
+        printf("%-24s pairs from %s\n", "triangles", r.o.triangle_pairs);
     if (r.o.t.ve)
         printf("%-24s %lld %s, %lld used (%s, alpha %g)\n", "virtual edges", (long long)r.detected,
                r.o.t.ve_edges ? "read" : "detected", (long long)r.used_edges, cli_ve_mode_name(r.o.t.mode), r.o.t.alpha);
+    if (r.o.t.align == VEBS_ALIGN_AUTO)
+        printf("%-24s scale %.6g, rotation %.4g degrees, translation (%.6g, %.6g, %.6g)\n", "alignment",
+               r.alignment.scale, r.alignment.angle, r.alignment.translation[0], r.alignment.translation[1],
+               r.alignment.translation[2]);
+    else
+        printf("%-24s none (--align none; estimated scale %.6g, rotation %.4g degrees)\n", "alignment",
+               r.alignment.scale, r.alignment.angle);
     printf("%-24s %lld unknowns, %lld factor nonzeros\n", "system", (long long)r.unknowns, (long long)r.nonzeros);
     printf("%-24s detect %.3f s, assemble %.3f s, solve %.3f s (%.2f ms a shape), write %.3f s\n", "time",
            r.seconds.detect + r.seconds.thin, r.seconds.assemble, r.seconds.solve,

@@ -40,7 +40,8 @@ def test_parameters_and_queries(demo):
 
 
 def test_onto_itself_and_translation(demo):
-    """Transferring onto the source itself reproduces the pose; a translated pose translates the target."""
+    """Transferring onto the source itself reproduces the pose; a translated pose translates the target
+    (by the translation seen in the target's frame: scale * R @ shift of the alignment)."""
     src, tgt = demo["source_rest"], demo["target"]
     pose = demo["shapes"]["jawOpen"]
     own = vebs.Solver(src, src)
@@ -49,6 +50,10 @@ def test_onto_itself_and_translation(demo):
     s = vebs.Solver(src, tgt)
     s.assemble()
     shift = np.array([0.5, -1.25, 2.0])
+    scale, R, _ = s.alignment
+    np.testing.assert_allclose(s.solve(src.positions + shift), tgt.positions + scale * R @ shift, rtol=0, atol=1e-9)
+    s.align = "none"
+    s.assemble()
     np.testing.assert_allclose(s.solve(src.positions + shift), tgt.positions + shift, rtol=0, atol=1e-9)
 
 

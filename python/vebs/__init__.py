@@ -16,7 +16,7 @@ from ._handles import Context
 from .mesh import Mesh, read_labels
 from .vedges import VirtualEdges, estimate_tau_d, estimate_tau_d_auto
 from .corr import Correspondence, read_markers
-from .solver import Solver
+from .solver import Solver, similarity_estimate
 from .measures import Intersector, deviation, gap, separation
 from .gltf import Gltf, export_glb
 from .retarget import Retarget, blend_shapes

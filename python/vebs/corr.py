@@ -20,6 +20,7 @@ _PROTOTYPES = {
     "vebs_corr_options_set_f64": (c_int32, [c_void_p, c_int32, c_double]),
     "vebs_corr_options_set_schedule": (c_int32, [c_void_p, c_void_p, c_uint32]),
     "vebs_corr_from_markers": (c_int32, [c_void_p, c_void_p, c_void_p, c_void_p, c_uint32, c_void_p, P(c_void_p)]),
+    "vebs_corr_from_vertices": (c_int32, [c_void_p, c_void_p, c_void_p, P(c_void_p)]),
     "vebs_corr_from_pairs": (c_int32, [c_void_p, c_void_p, c_void_p, c_void_p, c_uint32, P(c_void_p)]),
     "vebs_markers_read": (c_int32, [c_void_p, c_char_p, c_void_p, c_uint32, P(c_uint32)]),
     "vebs_corr_get_f64": (c_int32, [c_void_p, c_int32, P(c_double)]),
@@ -30,7 +31,7 @@ n.declare(_PROTOTYPES)
 
 PAIR_COUNT = 1
 #: Marker options (pinned keys of vebs.h).
-MARKER_OPTIONS = {"w_smooth": 1, "w_identity": 2, "cutoff": 3, "centroid_threshold": 4}
+MARKER_OPTIONS = {"w_smooth": 1, "w_identity": 2, "cutoff": 3, "centroid_threshold": 4, "align": 5}
 I64_QUERIES = {"identity_pair_count": 2, "matched_vertex_count": 32, "step_count": 33, "factorization_count": 34}
 F64_QUERIES = {"fit_mean_distance": 40, "fit_rms_distance": 41, "fit_max_distance": 42,
                "target_mean_distance": 43, "target_max_distance": 44, "centroid_threshold": 45}
@@ -82,9 +83,17 @@ class Correspondence(Handle):
                                       target_rest))._set_counts(target_rest)
 
     @classmethod
+    def from_vertices(cls, source_rest, target_rest, ctx=None):
+        """The source's vertices with the target's own triangles (quads split otherwise, corner lists
+        started elsewhere): every target triangle paired with the source triangles covering it."""
+        return cls._wrap(n.new_handle("vebs_corr_from_vertices", context_arg(ctx), source_rest,
+                                      target_rest))._set_counts(target_rest)
+
+    @classmethod
     def from_markers(cls, source_rest, target_rest, markers, ctx=None, schedule=None, **options):
         """Marker correspondence: `markers` (m, 2) pairs (source vertex, target vertex), or a marker
-        file's path. Options: w_smooth, w_identity, cutoff, centroid_threshold (0: derived), and
+        file's path. Options: w_smooth, w_identity, cutoff, centroid_threshold (0: derived), align (1: start
+        the fit from the source moved by the markers' similarity; default 0), and
         `schedule`, the closeness weights w_C after the first solve (default 1, 50, 500, 5000)."""
         if isinstance(markers, (str, bytes)) or hasattr(markers, "__fspath__"):
             markers = read_markers(markers, ctx)

@@ -110,6 +110,19 @@ class Generator:
         self.part_pairs = dict(PART_PAIRS if part_pairs is None else part_pairs)
         seconds = {"load": time.perf_counter() - t0}
 
+        if o["corr"] is not None:
+            corr = o["corr"]
+        elif o["markers"] is not None:
+            # As vebs transfer: the fit starts from the template moved by the markers' similarity.
+            marker_options = dict({"align": 1}, **(o["marker_options"] or {}))
+            corr = self._own(Correspondence.from_markers(self.source_rest, self.target, self._markers(o["markers"]),
+                                                         self.ctx, **marker_options))
+        else:
+            corr = self._own(Correspondence.identity(self.source_rest, self.target, self.ctx))
+        self.corr = corr
+        self.solver = self._own(Solver(self.source_rest, self.target, corr, ctx=self.ctx, alpha=o["alpha"],
+                                       eps=o["eps"], mode=o["ve_mode"], pins=o["pins"]))
+
         t = time.perf_counter()
         self.vedges = None
         if isinstance(o["vedges"], VirtualEdges):
@@ -117,22 +130,16 @@ class Generator:
         elif o["vedges"] is not None:
             self.vedges = self._own(VirtualEdges.from_pairs(self.target, o["vedges"], self.ctx))
         elif o["ve"]:
+            # Detected on the target in the solver's frame, as vebs transfer does: the edges do not depend
+            # on the target's units and pose.
+            working = self._own(self.target.with_positions(self.solver.working_target))
             params = {k: o[k] for k in ("tau_f", "per_vertex", "cross_components") if o[k] is not None}
-            thin = DEFAULT_THIN_EDGES * self.target.mean_edge_length if o["thin"] is None else o["thin"]
-            self.vedges = self._own(VirtualEdges.detect(self.target, ctx=self.ctx, tau_d=o["tau_d"], thin=thin,
+            thin = DEFAULT_THIN_EDGES * working.mean_edge_length if o["thin"] is None else o["thin"]
+            self.vedges = self._own(VirtualEdges.detect(working, ctx=self.ctx, tau_d=o["tau_d"], thin=thin,
                                                         mask=o["mask"], ranges=o["ranges"], **params))
         seconds["detect"] = time.perf_counter() - t
-
-        if o["corr"] is not None:
-            corr = o["corr"]
-        elif o["markers"] is not None:
-            corr = self._own(Correspondence.from_markers(self.source_rest, self.target, self._markers(o["markers"]),
-                                                         self.ctx, **(o["marker_options"] or {})))
-        else:
-            corr = self._own(Correspondence.identity(self.source_rest, self.target, self.ctx))
-        self.corr = corr
-        self.solver = self._own(Solver(self.source_rest, self.target, corr, ctx=self.ctx, alpha=o["alpha"],
-                                       eps=o["eps"], mode=o["ve_mode"], vedges=self.vedges, pins=o["pins"]))
+        if self.vedges is not None:
+            self.solver.set_vedges(self.vedges)
         t = time.perf_counter()
         status = self.solver.assemble()
         seconds["assemble"] = time.perf_counter() - t

@@ -23,6 +23,9 @@ _PROTOTYPES = {
     "vebs_solver_set_pins": (c_int32, [c_void_p, c_void_p, c_uint32]),
     "vebs_solver_assemble": (c_int32, [c_void_p]),
     "vebs_solver_copy_triangle_flags": (c_int32, [c_void_p, c_void_p, c_uint32]),
+    "vebs_solver_copy_alignment": (c_int32, [c_void_p, c_void_p, c_uint32]),
+    "vebs_solver_copy_working_target": (c_int32, [c_void_p, c_void_p, c_uint32, c_uint32, c_int32]),
+    "vebs_similarity_estimate": (c_int32, [c_void_p, c_void_p, c_void_p, c_uint32, c_void_p]),
     "vebs_solver_solve": (c_int32, [c_void_p, c_void_p, c_uint32, c_uint32, c_int32, c_void_p, c_void_p, c_uint32,
                                     c_uint32, c_int32]),
     "vebs_solver_solve_batch": (c_int32, [c_void_p, c_uint32, c_void_p, c_uint32, c_uint64, c_uint32, c_int32,
@@ -35,7 +38,9 @@ n.declare(_PROTOTYPES)
 
 #: Virtual-edge target modes (pinned numbers of vebs.h).
 MODES = {"gradient": 1, "source_relative": 2, "closing_relative": 3}
-ALPHA, EPS, VE_MODE = 1, 2, 3
+ALPHA, EPS, VE_MODE, ALIGN = 1, 2, 3, 4
+#: Alignment modes (pinned numbers of vebs.h).
+ALIGNS = {"none": 0, "auto": 1}
 QUERIES = {"degenerate_triangle_count": 32, "vedge_count": 33, "unknown_count": 34, "nonzero_count": 35}
 ASSEMBLED = 36
 
@@ -99,6 +104,26 @@ class Solver(Handle):
 
     mode = enum_property("vebs_solver_get_i32", "vebs_solver_set_i32", VE_MODE, MODES, "virtual-edge mode",
                          "The virtual-edge target mode as its name.")
+
+    align = enum_property("vebs_solver_get_i32", "vebs_solver_set_i32", ALIGN, ALIGNS, "alignment",
+                          "'auto' (default): solve on the target mapped into the source's frame by the "
+                          "estimated similarity, results back in the target's; 'none': on the target as given.")
+
+    @property
+    def alignment(self):
+        """The similarity estimated at creation, target = scale * rotation @ source + translation:
+        (scale, rotation (3, 3), translation (3,)). Raises Error when no similarity follows (a mirror,
+        points on a line)."""
+        out = np.empty(13)
+        n.call("vebs_solver_copy_alignment", self, out.ctypes.data, 13)
+        return float(out[0]), out[1:10].reshape(3, 3).copy(), out[10:13].copy()
+
+    @property
+    def working_target(self):
+        """The target rest in the frame the solver works in, (n, 3) float64."""
+        out = np.empty((self._target_count, 3))
+        n.call("vebs_solver_copy_working_target", self, out.ctypes.data, self._target_count, 24, 2)
+        return out
 
     def set_vedges(self, vedges):
         """Uses the current edges of a VirtualEdges (copied now), or none for None."""
@@ -174,3 +199,19 @@ class Solver(Handle):
         n.call("vebs_solver_solve_gradients", self, shapes, g.ctypes.data, self._triangle_count, ptr, count,
                shape_stride, stride, kind, pptr, optr, cap, oshape, ostride, okind)
         return out
+
+
+def similarity_estimate(source, target, weights=None):
+    """The similarity mapping `source` points onto `target` points best (weighted least squares,
+    closed form): (scale, rotation (3, 3), translation (3,)) with target ~ scale * rotation @ p +
+    translation. Raises Error for a mirror (naming the axis to flip), points on a line, or fewer than 3."""
+    a, b = double_array(source).reshape(-1, 3), double_array(target).reshape(-1, 3)
+    if a.shape != b.shape:
+        raise ValueError("similarity_estimate: %d source points, %d target points" % (len(a), len(b)))
+    w = None if weights is None else double_array(weights).ravel()
+    if w is not None and w.size != len(a):
+        raise ValueError("similarity_estimate: %d weights for %d points" % (w.size, len(a)))
+    out = np.empty(13)
+    n.call("vebs_similarity_estimate", a.ctypes.data, b.ctypes.data, None if w is None else w.ctypes.data, len(a),
+           out.ctypes.data)
+    return float(out[0]), out[1:10].reshape(3, 3).copy(), out[10:13].copy()

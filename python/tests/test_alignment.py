@@ -1,0 +1,49 @@
+"""The similarity alignment through the Python package: the estimate of a known similarity, a mirror
+refused naming the axis, and a solver on a scaled, turned, moved copy of the source that transfers a
+pose to its map (analytic: in the working frame target and source coincide)."""
+import numpy as np
+import pytest
+
+import vebs
+
+
+def _rotation(seed):
+    q = np.random.default_rng(seed).normal(size=4)
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def test_estimate_and_mirror():
+    rng = np.random.default_rng(1)
+    p = rng.uniform(-1, 1, size=(30, 3))
+    R, t = _rotation(2), np.array([1000.0, -3.0, 7.0])
+    q = 10 * p @ R.T + t
+    s, R2, t2 = vebs.similarity_estimate(p, q)
+    assert abs(s - 10) < 1e-12 and np.abs(R2 - R).max() < 1e-12 and np.abs(t2 - t).max() < 1e-9
+    with pytest.raises(vebs.Error, match="flip the y axis"):
+        vebs.similarity_estimate(p, p * [1, -1, 1])
+
+
+def test_solver_on_moved_copy():
+    nx, ny = 8, 6
+    x, y = np.meshgrid(np.arange(nx + 1, dtype=float), np.arange(ny + 1, dtype=float))
+    p = np.stack([x.ravel(), y.ravel(), 0.3 * np.sin(x.ravel()) * np.cos(0.7 * y.ravel())], axis=1)
+    tris = []
+    for j in range(ny):
+        for i in range(nx):
+            a = j * (nx + 1) + i
+            tris += [[a, a + 1, a + nx + 2], [a, a + nx + 2, a + nx + 1]]
+    source = vebs.Mesh(p, np.array(tris))
+    R, t = _rotation(5), np.array([0.0, 600.0, -800.0])
+    target = vebs.Mesh(0.01 * p @ R.T + t, np.array(tris))
+    solver = vebs.Solver(source, target)
+    assert solver.align == "auto"
+    s, R2, t2 = solver.alignment
+    assert abs(s - 0.01) < 1e-14 and np.abs(R2 - R).max() < 1e-12
+    assert np.abs(solver.working_target - p).max() < 1e-9
+    solver.assemble()
+    pose = p + np.stack([0.2 * np.sin(p[:, 1]), 0.1 * p[:, 0] * p[:, 2], 0 * p[:, 0]], axis=1)
+    out = solver.solve(pose)
+    assert np.abs(out - (0.01 * pose @ R.T + t)).max() < 1e-9
