@@ -228,6 +228,7 @@ PINS = {
     ("solver", "ALIGNS"): "VEBS_ALIGN_{}",
     ("solver", "QUERIES"): "VEBS_SOLVER_{}",
     ("solver", "ASSEMBLED"): "VEBS_SOLVER_ASSEMBLED",
+    ("solver", "ALIGNED"): "VEBS_SOLVER_ALIGNED",
     ("vedges", "PARAMETERS"): "VEBS_VE_{}",
     ("vedges", "EDGE_COUNT"): "VEBS_VE_EDGE_COUNT",
     ("vedges", "CANDIDATE_COUNT"): "VEBS_VE_CANDIDATE_COUNT",

@@ -66,9 +66,14 @@ move "$target" "$work/mm.obj" 10
 expect 0 "likely a unit mismatch (the target in millimetres, the template in centimetres?)" \
   "$cli" transfer --source-rest "$rest" --source "$ict/FaceXModel/jawOpen.obj" --target "$work/mm.obj" \
   --out "$work/mm" --opening 5533 5517 --report "$work/mm.json"
-grep -q "^alignment  *scale 9.9" "$work/out" || fail "the summary lacks the alignment: $(cat "$work/out")"
+grep -q "^alignment  *applied (--align auto, clearly away from the identity): estimated scale 9.9" "$work/out" ||
+  fail "the summary lacks the alignment: $(cat "$work/out")"
+# The cm target as shipped is within --align auto's dead zone (solved as given); the same frame as the
+# mm target's is --align always.
+expect 0 "not applied (--align auto, near the identity)" "$cli" transfer --source-rest "$rest" \
+  --source "$ict/FaceXModel/jawOpen.obj" --target "$target" --out "$work/cm" --opening 5533 5517
 expect 0 "alignment" "$cli" transfer --source-rest "$rest" --source "$ict/FaceXModel/jawOpen.obj" \
-  --target "$target" --out "$work/cm" --opening 5533 5517 --report "$work/cm.json"
+  --target "$target" --out "$work/cm" --opening 5533 5517 --report "$work/cm.json" --align always
 mm=$(awk -F': ' '/"opening"/ { gsub(",", "", $2); print $2 }' "$work/mm.json")
 cm=$(awk -F': ' '/"opening"/ { gsub(",", "", $2); print $2 }' "$work/cm.json")
 echo "jawOpen lip opening: $cm cm on the cm target, $mm mm on the mm target"

@@ -4,7 +4,8 @@
  * in the working frame target and source coincide); and on the ICT head, thin_cheek_a scaled by 10
  * and by 0.01, turned by a random rotation and moved by 1000 units gives, for plain transfer and
  * each virtual-edge mode, the unmoved results mapped by the same similarity within 1e-6 of the
- * bounding-box diagonal. */
+ * bounding-box diagonal (the default aligns the moved copies; thin_cheek_a as shipped is within its
+ * dead zone, so the unmoved reference is solved with VEBS_ALIGN_ALWAYS, in the same frame). */
 #include "common.h"
 #include "test_rand.h"
 
@@ -214,9 +215,11 @@ static const char *const NAMES[SHAPES] = {"jawOpen", "mouthPucker", "mouthFunnel
 
 
 /* Results of plain transfer (slot 0) and the three virtual-edge modes (slots 1..3) for SHAPES shapes,
- * with the virtual edges `pairs` (detected on the unmoved target). */
+ * with the virtual edges `pairs` (detected on the unmoved target), under VEBS_SOLVER_ALIGN `align`;
+ * `expect_aligned` is the expected VEBS_SOLVER_ALIGNED. */
 static void transfer_all(vebs_context *ctx, const vebs_mesh *rest, const vebs_mesh *target, const double *shapes,
-                         uint32_t n, double *out, double *scale, int64_t *edge_count, uint32_t **pairs)
+                         uint32_t n, int32_t align, int32_t expect_aligned, double *out, double *scale, int64_t *edge_count,
+                         uint32_t **pairs)
 {
     uint64_t bytes = 24 * (uint64_t)n;
     vebs_corr *corr = NULL;
@@ -224,6 +227,10 @@ static void transfer_all(vebs_context *ctx, const vebs_mesh *rest, const vebs_me
     vebs_vedges *ve = NULL;
     CHECK_OK(vebs_corr_identity(ctx, rest, target, &corr));
     CHECK_OK(vebs_solver_create(ctx, rest, target, corr, &solver));
+    CHECK_OK(vebs_solver_set_i32(solver, VEBS_SOLVER_ALIGN, align));
+    int32_t applied = -1;
+    CHECK_OK(vebs_solver_get_i32(solver, VEBS_SOLVER_ALIGNED, &applied));
+    assert_int_equal(applied, expect_aligned);
     /* Virtual edges detected in the working frame, as `vebs transfer` does. */
     double *working = malloc(3 * (size_t)n * sizeof *working);
     vebs_mesh *aligned = NULL;
@@ -286,7 +293,18 @@ static void test_ict_moved(void **state)
     double base_scale = 0, moved_scale = 0;
     int64_t edges = 0, moved_edges = 0;
     uint32_t *pairs = NULL;
-    transfer_all(ctx, rest, target, shapes, n, base, &base_scale, &edges, &pairs);
+    /* As shipped, thin_cheek_a (another person of the template's model) is within VEBS_ALIGN_AUTO's
+     * dead zone: the default solves it as given. The moved copies are clearly away, so the default
+     * aligns them; the unmoved reference is solved in the same frame (VEBS_ALIGN_ALWAYS). */
+    vebs_corr *corr = NULL;
+    vebs_solver *solver = NULL;
+    int32_t applied = -1;
+    CHECK_OK(vebs_corr_identity(ctx, rest, target, &corr));
+    CHECK_OK(vebs_solver_create(ctx, rest, target, corr, &solver));
+    CHECK_OK(vebs_solver_get_i32(solver, VEBS_SOLVER_ALIGNED, &applied));
+    assert_int_equal(applied, 0);
+    vebs_solver_destroy(solver), vebs_corr_destroy(corr);
+    transfer_all(ctx, rest, target, shapes, n, VEBS_ALIGN_ALWAYS, 1, base, &base_scale, &edges, &pairs);
     print_message("thin_cheek_a as shipped: estimated scale %.6f\n", base_scale);
     assert_true(fabs(base_scale - 1) < 0.05);
     const double scales[2] = {10, 0.01};
@@ -296,7 +314,7 @@ static void test_ict_moved(void **state)
         vebs_mesh *mt = NULL;
         CHECK_OK(vebs_mesh_with_positions(target, moved, n, 24, VEBS_TYPE_FLOAT64, &mt));
         moved_edges = edges;
-        transfer_all(ctx, rest, mt, shapes, n, moved_out, &moved_scale, &moved_edges, &pairs);
+        transfer_all(ctx, rest, mt, shapes, n, VEBS_ALIGN_AUTO, 1, moved_out, &moved_scale, &moved_edges, &pairs);
         assert_true(fabs(moved_scale / base_scale - scales[k]) <= 1e-9 * scales[k]);
         double size = diagonal(moved, n), worst = 0;
         for (int slot = 0; slot < 4; slot++)

@@ -607,10 +607,15 @@ typedef struct vebs_solver vebs_solver;
 #define VEBS_SOLVER_EPS 2     /**< f64 [matrix]: anchor weight (>= 0; default 1e-3) */
 #define VEBS_SOLVER_VE_MODE 3 /**< i32: VEBS_VE_MODE_* (default CLOSING_RELATIVE) */
 #define VEBS_SOLVER_ALIGN 4   /**< i32 [matrix]: VEBS_ALIGN_* (default AUTO): solve in the source's frame */
-/** Alignment modes (pinned): NONE solves on the target as given; AUTO maps the target into the source's
- * frame by the similarity estimated at creation, solves there, and maps every result back. */
+/** Alignment modes (pinned): NONE solves on the target as given; ALWAYS maps the target into the
+ * source's frame by the similarity estimated at creation, solves there, and maps every result back;
+ * AUTO does as ALWAYS when the estimate is clearly away from the identity (a scale outside
+ * 1 +- 0.05, a rotation above 5 degrees, or the points' centroid moved by more than 5% of the
+ * target's bounding-box diagonal) and as NONE otherwise (a different person of the template's model
+ * in its pose and units): see VEBS_SOLVER_ALIGNED and docs/energy.md, "Units and pose". */
 #define VEBS_ALIGN_NONE 0
 #define VEBS_ALIGN_AUTO 1
+#define VEBS_ALIGN_ALWAYS 2
 /** Solver queries (pinned). */
 #define VEBS_SOLVER_DEGENERATE_TRIANGLE_COUNT 32 /**< i64: target triangles left out of the transfer term */
 #define VEBS_SOLVER_VEDGE_COUNT 33               /**< i64: virtual edges in the system (as given, before
@@ -618,6 +623,8 @@ typedef struct vebs_solver vebs_solver;
 #define VEBS_SOLVER_UNKNOWN_COUNT 34             /**< i64: rows of the factorized matrix */
 #define VEBS_SOLVER_NONZERO_COUNT 35             /**< i64: nonzeros of the factor */
 #define VEBS_SOLVER_ASSEMBLED 36                 /**< i32: 1 when assembled and not stale */
+#define VEBS_SOLVER_ALIGNED 37                   /**< i32: 1 when the solver works in the source's frame
+                                                      (the estimate applied), 0 on the target as given */
 #define VEBS_SOLVER_ALIGN_SCALE 40               /**< f64: estimated scale s (target units per source unit) */
 #define VEBS_SOLVER_ALIGN_ANGLE 41               /**< f64: estimated rotation angle of R, degrees [0, 180] */
 #define VEBS_SOLVER_ALIGN_TX 42                  /**< f64: estimated translation t, x (target units) */
@@ -631,11 +638,12 @@ typedef struct vebs_solver vebs_solver;
  * are such) are left out of the transfer term: see VEBS_SOLVER_DEGENERATE_TRIANGLE_COUNT.
  * Defaults: alpha 1, eps 1e-3, CLOSING_RELATIVE, VEBS_ALIGN_AUTO, no virtual edges, no pins.
  * Estimates the similarity x = s R p + t from every target vertex x and its corresponding source point
- * p (vebs_similarity_estimate, all weights 1); with VEBS_ALIGN_AUTO the transfer is solved on the
+ * p (vebs_similarity_estimate, all weights 1); when it is applied (VEBS_ALIGN_ALWAYS, or VEBS_ALIGN_AUTO
+ * with an estimate clearly away from the identity: VEBS_SOLVER_ALIGNED) the transfer is solved on the
  * target mapped into the source's frame and every result (and given pin or gradient) is converted, so
  * results are in the target's own frame and units. When the estimate fails (a mirrored target, points
- * on a line) the solver is still made and vebs_solver_assemble reports the failure under
- * VEBS_ALIGN_AUTO.
+ * on a line) the solver is still made and vebs_solver_assemble reports the failure unless
+ * VEBS_ALIGN_NONE.
  */
 VEBS_API int32_t vebs_solver_create(vebs_context *ctx, const vebs_mesh *source_rest,
                                     const vebs_mesh *target_rest, const vebs_corr *corr,
@@ -652,7 +660,8 @@ VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t v
 /** Reads VEBS_SOLVER_ALPHA, VEBS_SOLVER_EPS or an alignment query (VEBS_SOLVER_ALIGN_SCALE to
  * VEBS_SOLVER_ALIGN_TZ: the estimate, whichever VEBS_SOLVER_ALIGN is) into `*value`. */
 VEBS_API int32_t vebs_solver_get_f64(const vebs_solver *solver, int32_t key, double *value);
-/** Reads VEBS_SOLVER_VE_MODE, VEBS_SOLVER_ALIGN or the query VEBS_SOLVER_ASSEMBLED into `*value`. */
+/** Reads VEBS_SOLVER_VE_MODE, VEBS_SOLVER_ALIGN or the query VEBS_SOLVER_ASSEMBLED or
+ * VEBS_SOLVER_ALIGNED into `*value`. */
 VEBS_API int32_t vebs_solver_get_i32(const vebs_solver *solver, int32_t key, int32_t *value);
 /** Reads a count query (VEBS_SOLVER_DEGENERATE_TRIANGLE_COUNT .. VEBS_SOLVER_NONZERO_COUNT) into
  * `*value`; the system's counts are 0 before the first assembly. */
@@ -687,7 +696,7 @@ VEBS_API int32_t vebs_solver_assemble(vebs_solver *solver);
 VEBS_API int32_t vebs_solver_copy_alignment(const vebs_solver *solver, double *out, uint32_t capacity);
 /**
  * Copies the target rest in the frame the solver works in (the host's target mapped by the inverse of
- * the alignment under VEBS_ALIGN_AUTO; the target as given under VEBS_ALIGN_NONE) into `out`
+ * the alignment when VEBS_SOLVER_ALIGNED; the target as given otherwise) into `out`
  * (`capacity` vertices, `stride` bytes apart, `type`). Virtual edges detected on a mesh with these
  * positions do not depend on the target's units and pose; vebs_solver_set_vedges takes them as they
  * are (the topology is the target's).

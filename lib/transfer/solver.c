@@ -174,6 +174,29 @@ static void unprepare(vebs_solver *s)
  * and units, so nothing else needs converting; a result y comes back as T(y) = s R y + t. For a
  * moved, turned and scaled copy T'(x) of a target the estimate is T' T and the working target is the
  * same, so the results are the unmoved ones mapped by T' (up to rounding). */
+/* VEBS_ALIGN_AUTO's dead zone: a different person of the template's model gives an estimate near,
+ * not at, the identity (thin_cheek_a: scale 0.996, 2 degrees), and solving in that frame changes
+ * near-contacts of the mouth for no gain. The estimate is applied only when it is clearly away from
+ * the identity: |s - 1| > ALIGN_SCALE_OFF, a rotation angle above ALIGN_ANGLE_OFF degrees, or the
+ * centroid c of the corresponding source points moved by |s R c + t - c| > ALIGN_SHIFT_OFF times the
+ * target's bounding-box diagonal. */
+#define ALIGN_SCALE_OFF 0.05
+#define ALIGN_ANGLE_OFF 5.0
+#define ALIGN_SHIFT_OFF 0.05
+
+static int alignment_is_clear(const vebs__similarity *T, const double *points, uint32_t n, double diagonal)
+{
+    double c[3] = {0, 0, 0}, moved[3], shift = 0;
+    for (uint32_t v = 0; v < n; v++)
+        for (int k = 0; k < 3; k++)
+            c[k] += points[3 * (size_t)v + k] / n;
+    vebs__similarity_apply(T, c, moved);
+    for (int k = 0; k < 3; k++)
+        shift += (moved[k] - c[k]) * (moved[k] - c[k]);
+    return fabs(T->scale - 1) > ALIGN_SCALE_OFF || vebs__similarity_angle(T) > ALIGN_ANGLE_OFF ||
+           sqrt(shift) > ALIGN_SHIFT_OFF * diagonal;
+}
+
 static int32_t estimate_alignment(vebs_solver *s)
 {
     vebs_context *ctx = s->base.ctx;
@@ -208,6 +231,7 @@ static int32_t estimate_alignment(vebs_solver *s)
         off = fmax(off, fabs(s->estimate.rotation[i] - (i % 4 == 0)));
     if (off < 1e-12)
         vebs__similarity_identity(&s->estimate);
+    s->estimate_clear = alignment_is_clear(&s->estimate, s->rest_points, n, size);
     return VEBS_OK;
 }
 
@@ -215,7 +239,7 @@ static int32_t estimate_alignment(vebs_solver *s)
 static int32_t set_frame(vebs_solver *s)
 {
     vebs_context *ctx = s->base.ctx;
-    if (s->align == VEBS_ALIGN_AUTO)
+    if (s->align == VEBS_ALIGN_ALWAYS || (s->align == VEBS_ALIGN_AUTO && s->estimate_clear))
         s->frame = s->estimate;
     else
         vebs__similarity_identity(&s->frame);
@@ -301,8 +325,8 @@ static const vebs__param PARAMS[] = {
     {VEBS_SOLVER_VE_MODE, VEBS__PARAM_I32, "VEBS_SOLVER_VE_MODE", VEBS_VE_MODE_GRADIENT, VEBS_VE_MODE_CLOSING_RELATIVE,
      offsetof(vebs_solver, mode), 0,
      "must be VEBS_VE_MODE_GRADIENT (1), _SOURCE_RELATIVE (2) or _CLOSING_RELATIVE (3)"},
-    {VEBS_SOLVER_ALIGN, VEBS__PARAM_I32, "VEBS_SOLVER_ALIGN", VEBS_ALIGN_NONE, VEBS_ALIGN_AUTO,
-     offsetof(vebs_solver, align), 1, "must be VEBS_ALIGN_NONE (0) or VEBS_ALIGN_AUTO (1)"},
+    {VEBS_SOLVER_ALIGN, VEBS__PARAM_I32, "VEBS_SOLVER_ALIGN", VEBS_ALIGN_NONE, VEBS_ALIGN_ALWAYS,
+     offsetof(vebs_solver, align), 1, "must be VEBS_ALIGN_NONE (0), VEBS_ALIGN_AUTO (1) or VEBS_ALIGN_ALWAYS (2)"},
 };
 static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_solver", "solver", PARAMS, VEBS__PARAM_F64);
 
@@ -359,6 +383,10 @@ VEBS_API int32_t vebs_solver_get_i32(const vebs_solver *solver, int32_t key, int
     VEBS__CHECK_NULL(value);
     if (vebs__param_get_i32(&TABLE, solver, key, value))
         return VEBS_OK;
+    if (key == VEBS_SOLVER_ALIGNED) {
+        *value = solver->align == VEBS_ALIGN_ALWAYS || (solver->align == VEBS_ALIGN_AUTO && solver->estimate_clear);
+        return VEBS_OK;
+    }
     if (key != VEBS_SOLVER_ASSEMBLED)
         return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_get_i32: no integer parameter or query with key %d",
                           key);
@@ -512,7 +540,7 @@ VEBS_API int32_t vebs_solver_assemble(vebs_solver *solver)
                           "all %u target triangles have a degenerate rest frame (or only degenerate source "
                           "partners): nothing is left to transfer",
                           solver->excluded_count);
-    if (solver->align == VEBS_ALIGN_AUTO && solver->estimate_status != VEBS_OK)
+    if (solver->align != VEBS_ALIGN_NONE && solver->estimate_status != VEBS_OK)
         return vebs__fail(solver->estimate_status, "%s (or set VEBS_SOLVER_ALIGN to VEBS_ALIGN_NONE)",
                           solver->estimate_message);
     vebs__system *sys = NULL;

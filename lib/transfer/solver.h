@@ -47,10 +47,12 @@ struct vebs_solver {
     int32_t align;            /* VEBS_ALIGN_* */
     /* The similarity source frame -> host target frame estimated at creation (from every target
      * vertex and its corresponding source point), its failure if any, and the one applied (the
-     * estimate with VEBS_ALIGN_AUTO, the identity with VEBS_ALIGN_NONE): solves run on `target` and
+     * estimate with VEBS_ALIGN_ALWAYS, and with VEBS_ALIGN_AUTO when it is clearly away from the identity;
+     * the identity otherwise): solves run on `target` and
      * every result is mapped back by `frame`. */
     vebs__similarity estimate, frame;
     int32_t estimate_status;
+    int estimate_clear;       /* the estimate is outside VEBS_ALIGN_AUTO's dead zone (solver.c) */
     char estimate_message[320];
     uint32_t pin_count;
     uint32_t *pins;           /* target vertices, in the order given */

@@ -12,7 +12,16 @@ const cli_choice CLI_VE_MODES[] = {{"gradient", VEBS_VE_MODE_GRADIENT},
                                    {"source-relative", VEBS_VE_MODE_SOURCE_RELATIVE},
                                    {"closing-relative", VEBS_VE_MODE_CLOSING_RELATIVE},
                                    {NULL, 0}};
-const cli_choice CLI_ALIGN_MODES[] = {{"auto", VEBS_ALIGN_AUTO}, {"none", VEBS_ALIGN_NONE}, {NULL, 0}};
+const cli_choice CLI_ALIGN_MODES[] = {
+    {"auto", VEBS_ALIGN_AUTO}, {"none", VEBS_ALIGN_NONE}, {"always", VEBS_ALIGN_ALWAYS}, {NULL, 0}};
+
+const char *cli_align_mode_name(int32_t align)
+{
+    for (const cli_choice *c = CLI_ALIGN_MODES; c->word; c++)
+        if (c->number == align)
+            return c->word;
+    return "?";
+}
 
 void cli_transfer_defaults(cli_transfer_options *o)
 {
@@ -137,7 +146,7 @@ int cli_transfer_alignment(const char *command, const vebs_solver *solver, const
 {
     memset(a, 0, sizeof *a);
     double all[13];
-    if (vebs_solver_copy_alignment(solver, all, 13) < 0 && o->align == VEBS_ALIGN_AUTO) {
+    if (vebs_solver_copy_alignment(solver, all, 13) < 0 && o->align != VEBS_ALIGN_NONE) {
         fprintf(stderr, "vebs %s: %s; or give --align none to transfer onto the target as it is\n", command,
                 vebs_last_error_message());
         return 1;
@@ -147,7 +156,8 @@ int cli_transfer_alignment(const char *command, const vebs_solver *solver, const
     vebs_solver_get_f64(solver, VEBS_SOLVER_ALIGN_TX, &a->translation[0]);
     vebs_solver_get_f64(solver, VEBS_SOLVER_ALIGN_TY, &a->translation[1]);
     vebs_solver_get_f64(solver, VEBS_SOLVER_ALIGN_TZ, &a->translation[2]);
-    if (o->align != VEBS_ALIGN_AUTO || (a->scale >= 0.5 && a->scale <= 2))
+    vebs_solver_get_i32(solver, VEBS_SOLVER_ALIGNED, &a->applied);
+    if (o->align == VEBS_ALIGN_NONE || (a->scale >= 0.5 && a->scale <= 2))
         return 0;
     size_t best = 0;
     for (size_t i = 1; i < sizeof UNIT_RATIOS / sizeof UNIT_RATIOS[0]; i++)
@@ -156,10 +166,10 @@ int cli_transfer_alignment(const char *command, const vebs_solver *solver, const
     double off = fabs(log(a->scale / UNIT_RATIOS[best].ratio));
     fprintf(stderr,
             "vebs %s: warning: the target is %.4g times the template's size: %s a unit mismatch (the target in "
-            "%s, the template in %s?). The results are aligned to the target and in its units (--align auto); "
+            "%s, the template in %s?). The results are aligned to the target and in its units (--align %s); "
             "convert the target if its unit is not the one meant.\n",
             command, a->scale, off < 0.2 ? "likely" : "perhaps", UNIT_RATIOS[best].target,
-            UNIT_RATIOS[best].template);
+            UNIT_RATIOS[best].template, cli_align_mode_name(o->align));
     return 0;
 }
 

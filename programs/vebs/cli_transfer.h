@@ -31,6 +31,8 @@ void cli_transfer_defaults(cli_transfer_options *o);
 
 /* --ve on|off, --ve-mode, --align. */
 extern const cli_choice CLI_VE_SWITCH[], CLI_VE_MODES[], CLI_ALIGN_MODES[];
+/* "auto", "none" or "always" for a VEBS_ALIGN_*. */
+const char *cli_align_mode_name(int32_t align);
 
 /* The rows of the options above, for a command's table, into the cli_transfer_options `field` of
  * `type`. */
@@ -47,11 +49,13 @@ extern const cli_choice CLI_VE_SWITCH[], CLI_VE_MODES[], CLI_ALIGN_MODES[];
     {.kind = CLI_F64, .name = "--eps", .value = "E", .help = "anchor weight (default 1e-3)",             \
      .offset = offsetof(type, field.eps), .min = -INFINITY, .max = INFINITY,                             \
      .invalid = "--eps needs a number, not '%s'"},                                                       \
-    {.kind = CLI_CHOICE, .name = "--align", .value = "auto|none",                                        \
+    {.kind = CLI_CHOICE, .name = "--align", .value = "auto|none|always",                                 \
      .help = "solve in the template's frame: the target's scale, rotation and position estimated from "  \
-             "the correspondence, results in the target's own (default auto)",                           \
+             "the correspondence, results in the target's own; auto (the default) only when the "        \
+             "estimate is clearly away from the identity (scale off 1 by 5%, 5 degrees, or moved by 5% " \
+             "of the size)",                                                                             \
      .offset = offsetof(type, field.align), .choices = CLI_ALIGN_MODES,                                   \
-     .invalid = "--align is auto or none, not '%s'"},                                                    \
+     .invalid = "--align is auto, none or always, not '%s'"},                                            \
     CLI_DETECTION_OPTIONS(type, field.detection),                                                        \
     {.kind = CLI_TEXT, .name = "--ve-edges", .value = "FILE",                                            \
      .help = "use these edges (vebs detect's format) instead of detecting",                              \
@@ -86,6 +90,7 @@ int cli_transfer_configure(const char *command, vebs_context *ctx, vebs_solver *
 /* The alignment the solver estimated (docs/energy.md, "Units and pose"). */
 typedef struct {
     double scale, angle, translation[3];
+    int32_t applied; /* the solver works in the template's frame (VEBS_SOLVER_ALIGNED) */
 } cli_alignment;
 
 /* Reads the solver's estimate into *a and, with --align auto, warns on stderr when the scale is

@@ -306,8 +306,6 @@ static int virtual_edges(run *r)
 {
     cli_vedges_info info;
     vebs_mesh *working = NULL;
-    if (vebs_solver_set_i32(r->solver, VEBS_SOLVER_ALIGN, r->o.t.align) < 0)
-        return cli_fail("transfer", "--align", VEBS_ERROR_INVALID_ARGUMENT);
     if (cli_transfer_working_mesh("transfer", r->solver, r->target, &working) != 0)
         return 1;
     int code = cli_transfer_vedges("transfer", r->ctx, working, &r->o.t, &r->ve, &info);
@@ -331,6 +329,8 @@ static int transfer(run *r)
         return 1;
     if ((what = "solver", status = vebs_solver_create(r->ctx, r->cut.mesh, r->target, r->corr, &r->solver)) < 0)
         return cli_fail("transfer", what, status);
+    if (vebs_solver_set_i32(r->solver, VEBS_SOLVER_ALIGN, o->t.align) < 0)
+        return cli_fail("transfer", "--align", VEBS_ERROR_INVALID_ARGUMENT);
     if (cli_transfer_alignment("transfer", r->solver, &o->t, &r->alignment) != 0)
         return 1;
     if (o->t.ve && virtual_edges(r) != 0)
@@ -514,7 +514,7 @@ static int write_report(const run *r)
     cli_json_string(&j, "ve_mode", cli_ve_mode_name(o->t.mode));
     cli_json_number(&j, "alpha", o->t.alpha);
     cli_json_number(&j, "eps", o->t.eps);
-    cli_json_string(&j, "align", o->t.align == VEBS_ALIGN_AUTO ? "auto" : "none");
+    cli_json_string(&j, "align", cli_align_mode_name(o->t.align));
     if (o->t.ve_edges)
         cli_json_string(&j, "ve_edges", o->t.ve_edges);
     else {
@@ -535,7 +535,7 @@ static int write_report(const run *r)
     for (int c = 0; c < 3; c++)
         cli_json_number(&j, NULL, r->alignment.translation[c]);
     cli_json_end_array(&j);
-    cli_json_string(&j, "applied", o->t.align == VEBS_ALIGN_AUTO ? "yes" : "no");
+    cli_json_string(&j, "applied", r->alignment.applied ? "yes" : "no");
     cli_json_end_object(&j);
     cli_json_object(&j, "counts");
     cli_json_integer(&j, "virtual_edges_detected", r->detected);
@@ -634,13 +634,14 @@ static int run_command(int argc, char **argv)
     if (r.o.t.ve)
         printf("%-24s %lld %s, %lld used (%s, alpha %g)\n", "virtual edges", (long long)r.detected,
                r.o.t.ve_edges ? "read" : "detected", (long long)r.used_edges, cli_ve_mode_name(r.o.t.mode), r.o.t.alpha);
-    if (r.o.t.align == VEBS_ALIGN_AUTO)
-        printf("%-24s scale %.6g, rotation %.4g degrees, translation (%.6g, %.6g, %.6g)\n", "alignment",
-               r.alignment.scale, r.alignment.angle, r.alignment.translation[0], r.alignment.translation[1],
-               r.alignment.translation[2]);
-    else
-        printf("%-24s none (--align none; estimated scale %.6g, rotation %.4g degrees)\n", "alignment",
-               r.alignment.scale, r.alignment.angle);
+    printf("%-24s %s (--align %s%s): estimated scale %.6g, rotation %.4g degrees, translation (%.6g, %.6g, "
+           "%.6g)\n",
+           "alignment", r.alignment.applied ? "applied" : "not applied", cli_align_mode_name(r.o.t.align),
+           r.o.t.align == VEBS_ALIGN_AUTO ? (r.alignment.applied ? ", clearly away from the identity"
+                                                                 : ", near the identity")
+                                          : "",
+           r.alignment.scale, r.alignment.angle, r.alignment.translation[0], r.alignment.translation[1],
+           r.alignment.translation[2]);
     printf("%-24s %lld unknowns, %lld factor nonzeros\n", "system", (long long)r.unknowns, (long long)r.nonzeros);
     printf("%-24s detect %.3f s, assemble %.3f s, solve %.3f s (%.2f ms a shape), write %.3f s\n", "time",
            r.seconds.detect + r.seconds.thin, r.seconds.assemble, r.seconds.solve,

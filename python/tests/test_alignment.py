@@ -39,7 +39,7 @@ def test_solver_on_moved_copy():
     R, t = _rotation(5), np.array([0.0, 600.0, -800.0])
     target = vebs.Mesh(0.01 * p @ R.T + t, np.array(tris))
     solver = vebs.Solver(source, target)
-    assert solver.align == "auto"
+    assert solver.align == "auto" and solver.aligned
     s, R2, t2 = solver.alignment
     assert abs(s - 0.01) < 1e-14 and np.abs(R2 - R).max() < 1e-12
     assert np.abs(solver.working_target - p).max() < 1e-9
@@ -47,3 +47,21 @@ def test_solver_on_moved_copy():
     pose = p + np.stack([0.2 * np.sin(p[:, 1]), 0.1 * p[:, 0] * p[:, 2], 0 * p[:, 0]], axis=1)
     out = solver.solve(pose)
     assert np.abs(out - (0.01 * pose @ R.T + t)).max() < 1e-9
+
+
+def test_auto_dead_zone():
+    """'auto' leaves a target near the identity as given (1.02 times, turned by 2 degrees) and aligns
+    one clearly away (turned by 6 degrees); 'always' aligns both."""
+    rng = np.random.default_rng(3)
+    p = rng.uniform(-1, 1, size=(40, 3))
+    tris = np.array([[i, i + 1, i + 2] for i in range(38)])
+    source = vebs.Mesh(p, tris)
+    for degrees, expected in ((2, False), (6, True)):
+        a = np.radians(degrees)
+        R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+        solver = vebs.Solver(source, vebs.Mesh(1.02 * p @ R.T, tris))
+        assert abs(solver.alignment[0] - 1.02) < 1e-12
+        assert solver.aligned == expected
+        solver.align = "always"
+        assert solver.aligned
+        assert np.abs(solver.working_target - p).max() < 1e-12

@@ -41,13 +41,14 @@ def test_parameters_and_queries(demo):
 
 def test_onto_itself_and_translation(demo):
     """Transferring onto the source itself reproduces the pose; a translated pose translates the target
-    (by the translation seen in the target's frame: scale * R @ shift of the alignment)."""
+    (aligned: by the translation seen in the target's frame, scale * R @ shift; as given: by the shift)."""
     src, tgt = demo["source_rest"], demo["target"]
     pose = demo["shapes"]["jawOpen"]
     own = vebs.Solver(src, src)
     own.assemble()
     np.testing.assert_allclose(own.solve(pose), pose, rtol=0, atol=1e-9)
     s = vebs.Solver(src, tgt)
+    s.align = "always"
     s.assemble()
     shift = np.array([0.5, -1.25, 2.0])
     scale, R, _ = s.alignment

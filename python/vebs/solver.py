@@ -40,9 +40,9 @@ n.declare(_PROTOTYPES)
 MODES = {"gradient": 1, "source_relative": 2, "closing_relative": 3}
 ALPHA, EPS, VE_MODE, ALIGN = 1, 2, 3, 4
 #: Alignment modes (pinned numbers of vebs.h).
-ALIGNS = {"none": 0, "auto": 1}
+ALIGNS = {"none": 0, "auto": 1, "always": 2}
 QUERIES = {"degenerate_triangle_count": 32, "vedge_count": 33, "unknown_count": 34, "nonzero_count": 35}
-ASSEMBLED = 36
+ASSEMBLED, ALIGNED = 36, 37
 
 
 def parameter_bounds(name):
@@ -106,8 +106,11 @@ class Solver(Handle):
                          "The virtual-edge target mode as its name.")
 
     align = enum_property("vebs_solver_get_i32", "vebs_solver_set_i32", ALIGN, ALIGNS, "alignment",
-                          "'auto' (default): solve on the target mapped into the source's frame by the "
-                          "estimated similarity, results back in the target's; 'none': on the target as given.")
+                          "'always': solve on the target mapped into the source's frame by the estimated "
+                          "similarity, results back in the target's; 'auto' (default): as 'always' when the "
+                          "estimate is clearly away from the identity (scale off 1 by 5%, 5 degrees, the "
+                          "centroid moved by 5% of the bounding-box diagonal), else as 'none': on the target "
+                          "as given. See aligned.")
 
     @property
     def alignment(self):
@@ -144,6 +147,11 @@ class Solver(Handle):
     def assembled(self):
         """True when assembled and not stale."""
         return bool(self._query("vebs_solver_get_i32", ASSEMBLED, c_int32))
+
+    @property
+    def aligned(self):
+        """True when the solver works in the source's frame (the estimated similarity applied)."""
+        return bool(self._query("vebs_solver_get_i32", ALIGNED, c_int32))
 
     def __getattr__(self, name):
         if name in QUERIES:
