@@ -9,7 +9,9 @@
 #   (about 10) and the warning names the unit mismatch; its lip opening is the cm target's x scale;
 # - remeshed_c (markers) moved the same way is within 0.005 cm RMS of the unmoved result;
 # - a mirrored target fails before solving, naming the axis to flip and --align none, and writes
-#   no result.
+#   no result; so do a target of another vertex count without markers (naming --markers) and markers
+#   on one line (naming --markers, before the fit); a target 1e-6 times the template's size warns and
+#   gets 1e-6 times the cm target's lip opening.
 set -euo pipefail
 src=$1 build=$2
 cli=${VEBS_CLI:-$build/vebs}
@@ -103,4 +105,27 @@ expect 1 "mirrored" "$cli" transfer --source-rest "$rest" --source "$ict/FaceXMo
 grep -q -- "--align none" "$work/err" || fail "the mirror's message does not name --align none"
 grep -q "flip the . axis" "$work/err" || fail "the mirror's message does not name an axis"
 [ -e "$work/mirror/jawOpen.obj" ] && fail "a refused target wrote a result"
+# Bad inputs, each caught before anything is written:
+# another vertex count without markers names --markers;
+expect 1 "needs --markers FILE" "$cli" transfer --source-rest "$rest" --source "$ict/FaceXModel/jawOpen.obj" \
+  --target "$ict/targets/remeshed_c.obj" --out "$work/other"
+[ -e "$work/other" ] && fail "a target of another vertex count without markers wrote results"
+# markers on one line (three target vertices moved onto a line) name --markers, before the fit;
+awk 'BEGIN { p[774] = "0 0 0"; p[779] = "1 1 1"; p[321] = "2 2 2" }
+     /^v / { k++; if (k in p) { print "v " p[k]; next } } { print }' "$ict/targets/remeshed_c.obj" > "$work/line.obj"
+printf '1225 773\n1888 778\n1052 320\n' > "$work/line.txt"
+expect 1 "^vebs transfer: --markers $work/line.txt: the markers give no alignment: .*one line" \
+  "$cli" transfer --source-rest "$rest" --source "$ict/FaceXModel/jawOpen.obj" --target "$work/line.obj" \
+  --markers "$work/line.txt" --source-vertices 0-14061 --out "$work/line"
+[ -e "$work/line" ] && fail "markers on a line wrote results"
+# a target 1e-6 times the template's size is solved in its frame, with the warning.
+awk '/^v / { printf "v %.12g %.12g %.12g\n", 1e-6 * $2, 1e-6 * $3, 1e-6 * $4; next } { print }' "$target" \
+  > "$work/tiny.obj"
+expect 0 "warning: the target is 9.96e-07 times the template's size" "$cli" transfer --source-rest "$rest" \
+  --source "$ict/FaceXModel/jawOpen.obj" --target "$work/tiny.obj" --out "$work/tiny" --opening 5533 5517 \
+  --report "$work/tiny.json"
+tiny=$(awk -F': ' '/"opening"/ { gsub(",", "", $2); print $2 }' "$work/tiny.json")
+echo "jawOpen lip opening on the 1e-6 target: $tiny (the cm target's, --align always: $cm cm)"
+awk -v a="$tiny" -v b="$cm" 'BEGIN { r = a / (1e-6 * b); exit !(r > 0.999 && r < 1.001) }' ||
+  fail "the 1e-6 target's opening $tiny is not 1e-6 x the cm target's $cm"
 echo "OK"

@@ -2,6 +2,7 @@
 #include "cli_messages.h"
 #include "cli_options.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -70,6 +71,47 @@ static uint32_t *inverse_index(const cli_source *s)
     return map;
 }
 
+/* With the alignment on, the markers must fix a similarity (at least 3, not all on one line, not
+ * mirrored): checked here, before the fit, so that the mistake is named in the terms of --markers.
+ * Markers naming a target vertex past the target's count are left to the fit's own check. */
+static int check_marker_frame(const char *command, const char *path, const vebs_mesh *source,
+                              const vebs_mesh *target, const uint32_t *markers, uint32_t count)
+{
+    int64_t ns = 0, nt = 0;
+    vebs_mesh_get_i64(source, VEBS_MESH_VERTEX_COUNT, &ns);
+    vebs_mesh_get_i64(target, VEBS_MESH_VERTEX_COUNT, &nt);
+    for (uint32_t i = 0; i < count; i++)
+        if (markers[2 * i + 1] >= nt)
+            return 0;
+    double *sp = malloc(3 * (size_t)ns * sizeof *sp), *tp = malloc(3 * (size_t)nt * sizeof *tp);
+    double *from = malloc(3 * (size_t)(count ? count : 1) * sizeof *from);
+    double *to = malloc(3 * (size_t)(count ? count : 1) * sizeof *to), frame[13];
+    int32_t status = sp && tp && from && to ? VEBS_OK : VEBS_ERROR_OUT_OF_MEMORY;
+    if (status == VEBS_OK)
+        status = vebs_mesh_copy_positions(source, sp, (uint32_t)ns, 24, VEBS_TYPE_FLOAT64);
+    if (status == VEBS_OK)
+        status = vebs_mesh_copy_positions(target, tp, (uint32_t)nt, 24, VEBS_TYPE_FLOAT64);
+    for (uint32_t i = 0; status == VEBS_OK && i < count; i++)
+        for (int c = 0; c < 3; c++) {
+            from[3 * i + c] = sp[3 * (size_t)markers[2 * i] + c];
+            to[3 * i + c] = tp[3 * (size_t)markers[2 * i + 1] + c];
+        }
+    if (status == VEBS_OK)
+        status = vebs_similarity_estimate(from, to, NULL, count, frame);
+    int code = 0;
+    if (status == VEBS_ERROR_OUT_OF_MEMORY)
+        code = cli_fail(command, "the markers' alignment", status);
+    else if (status < 0) {
+        fprintf(stderr,
+                "vebs %s: --markers %s: the markers give no alignment: %s; give at least 3 markers not on one "
+                "line, or --align none to fit the template as it is\n",
+                command, path, vebs_last_error_message());
+        code = 1;
+    }
+    free(sp), free(tp), free(from), free(to);
+    return code;
+}
+
 int cli_corr_build(const char *command, vebs_context *ctx, const cli_source *source, const vebs_mesh *target,
                    const cli_corr_options *o, vebs_corr **out)
 {
@@ -101,6 +143,8 @@ int cli_corr_build(const char *command, vebs_context *ctx, const cli_source *sou
         }
         markers[2 * i] = map[v];
     }
+    if (o->align >= 0.5 && (code = check_marker_frame(command, o->markers_path, source->mesh, target, markers, count)) != 0)
+        goto done;
     const char *what = "options";
     status = vebs_corr_options_create(ctx, &options);
     const struct {
