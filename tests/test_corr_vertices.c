@@ -175,7 +175,7 @@ static void test_ict_retriangulated(void **state)
                               way ? "template retriangulated" : "vebs_corr_from_vertices",
                               with_vedges ? "virtual edges" : "plain", NAMES[s], rms);
                 /* With virtual edges each triangulation has its own detected set (a few edges differ):
-                 * 0.0100 cm measured on jawOpen, so 0.0125 there. */
+                 * 0.0102 cm measured on jawOpen, so 0.0125 there. */
                 assert_true(rms <= (way ? (with_vedges ? 0.0125 : 0.01) : 0.025));
                 if (with_vedges) {
                     uint64_t source_pairs = skin_mouth_pairs(rest, parts, shapes + 3 * (size_t)n * s, n);
