@@ -229,6 +229,7 @@ PINS = {
     ("solver", "QUERIES"): "VEBS_SOLVER_{}",
     ("solver", "ASSEMBLED"): "VEBS_SOLVER_ASSEMBLED",
     ("solver", "ALIGNED"): "VEBS_SOLVER_ALIGNED",
+    ("solver", "ALIGN_ANGLE"): "VEBS_SOLVER_ALIGN_ANGLE",
     ("vedges", "PARAMETERS"): "VEBS_VE_{}",
     ("vedges", "EDGE_COUNT"): "VEBS_VE_EDGE_COUNT",
     ("vedges", "CANDIDATE_COUNT"): "VEBS_VE_CANDIDATE_COUNT",

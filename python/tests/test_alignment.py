@@ -65,3 +65,21 @@ def test_auto_dead_zone():
         solver.align = "always"
         assert solver.aligned
         assert np.abs(solver.working_target - p).max() < 1e-12
+
+
+def test_pipeline_alignment(demo):
+    """generate_blendshapes takes vebs transfer's alignment: the demo target is near the identity, so
+    the default solves it as given (the same numbers as align="none"), and align="always" applies the
+    estimate; the report says which, beside the estimate."""
+    shapes = {"jawOpen": demo["shapes"]["jawOpen"]}
+    auto, r_auto = vebs.generate_blendshapes(demo["source_rest"], shapes, demo["target"], thin=0)
+    none, r_none = vebs.generate_blendshapes(demo["source_rest"], shapes, demo["target"], thin=0, align="none")
+    always, r_always = vebs.generate_blendshapes(demo["source_rest"], shapes, demo["target"], thin=0,
+                                                 align="always")
+    assert r_auto["parameters"]["align"] == "auto" and not r_auto["alignment"]["applied"]
+    assert r_always["alignment"]["applied"] and r_always["parameters"]["align"] == "always"
+    assert r_auto["alignment"]["estimate"] == r_always["alignment"]["estimate"]
+    s = r_auto["alignment"]["estimate"]["scale"]
+    assert s != 1 and abs(s - 1) <= 0.05 and r_auto["alignment"]["estimate"]["rotation_degrees"] <= 5
+    np.testing.assert_array_equal(auto["jawOpen"], none["jawOpen"])
+    assert np.abs(always["jawOpen"] - auto["jawOpen"]).max() > 0

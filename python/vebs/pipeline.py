@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 from . import _handles
+from ._native import Error
 from .corr import Correspondence, read_markers
 from .measures import Intersector
 from .mesh import Mesh, as_mesh, read_labels
@@ -31,7 +32,7 @@ DEFAULT_THIN_EDGES = 0.4
 OPTIONS = {"ve": True, "ve_mode": None, "alpha": None, "eps": None, "tau_d": None, "tau_f": None,
            "per_vertex": None, "cross_components": None, "thin": None, "mask": None, "ranges": None,
            "vedges": None, "pins": None, "corr": None, "markers": None, "marker_options": None,
-           "source_ranges": None}
+           "source_ranges": None, "align": None}
 
 
 def _name_of(path):
@@ -114,7 +115,7 @@ class Generator:
             corr = o["corr"]
         elif o["markers"] is not None:
             # As vebs transfer: the fit starts from the template moved by the markers' similarity.
-            marker_options = dict({"align": 1}, **(o["marker_options"] or {}))
+            marker_options = dict({"align": 0 if o["align"] == "none" else 1}, **(o["marker_options"] or {}))
             corr = self._own(Correspondence.from_markers(self.source_rest, self.target, self._markers(o["markers"]),
                                                          self.ctx, **marker_options))
         else:
@@ -122,6 +123,8 @@ class Generator:
         self.corr = corr
         self.solver = self._own(Solver(self.source_rest, self.target, corr, ctx=self.ctx, alpha=o["alpha"],
                                        eps=o["eps"], mode=o["ve_mode"], pins=o["pins"]))
+        if o["align"] is not None:
+            self.solver.align = o["align"]
 
         t = time.perf_counter()
         self.vedges = None
@@ -145,7 +148,7 @@ class Generator:
         seconds["assemble"] = time.perf_counter() - t
 
         parameters = {"ve": self.vedges is not None, "alpha": self.solver.alpha, "eps": self.solver.eps,
-                      "ve_mode": self.solver.mode}
+                      "ve_mode": self.solver.mode, "align": self.solver.align}
         if self.vedges is not None:
             parameters.update(tau_d=self.vedges.tau_d, tau_f=self.vedges.tau_f, per_vertex=self.vedges.per_vertex,
                               cross_components=self.vedges.cross_components, thin=self.vedges.thin_radius)
@@ -155,10 +158,23 @@ class Generator:
             "parameters": parameters,
             "solver": {"unknowns": self.solver.unknown_count, "nonzeros": self.solver.nonzero_count,
                        "degenerate_triangles": self.solver.degenerate_triangle_count, "assemble_status": status},
+            "alignment": self._alignment(),
             "seconds": seconds,
         }
         self._source_isect = self._target_isect = None
         self._measure_lock = threading.Lock()  # intersectors are one-thread objects; solves are not
+
+    def _alignment(self):
+        """The solver's estimate (target = scale * rotation @ source + translation) and whether the
+        solver applied it; the estimate is None when no similarity follows (a mirror, points on a line)
+        and the alignment is off."""
+        try:
+            scale, _, translation = self.solver.alignment
+            estimate = {"scale": scale, "rotation_degrees": self.solver.alignment_angle,
+                        "translation": translation.tolist()}
+        except Error:
+            estimate = None
+        return {"estimate": estimate, "applied": self.solver.aligned}
 
     def _own(self, handle):
         self._owned.append(handle)
@@ -253,11 +269,12 @@ def generate_blendshapes(source_rest, source_shapes, target, batch=False, dtype=
     `source_rest` and `target` are Mesh objects or OBJ paths; `source_shapes` a dict name -> Mesh,
     array or OBJ path, or a list of OBJ paths (named by file). Options are Generator's (ve, ve_mode,
     alpha, eps, tau_d, tau_f, per_vertex, cross_components, thin, mask, ranges, vedges, pins, corr,
-    markers, marker_options, source_ranges, labels, source_labels, part_pairs, threads, ctx) and
+    markers, marker_options, source_ranges, align, labels, source_labels, part_pairs, threads, ctx) and
     `batch` is Generator.solve's (vebs transfer solves in one batch: batch=True gives its numbers).
     The report holds the counts, the parameters in force, the solver's size, timings in seconds
-    (load, detect, assemble, solve, measure, total), and per shape, with labels, the new intersecting
-    pairs of skin against the sockets in source and result."""
+    (load, detect, assemble, solve, measure, total), the alignment (the estimate and whether it was
+    applied, as vebs transfer's report), and per shape, with labels, the new intersecting pairs of skin
+    against the sockets in source and result."""
     t0 = time.perf_counter()
     with Generator(source_rest, target, **options) as g:
         results, info = g.solve(source_shapes, batch=batch, dtype=dtype)

@@ -42,7 +42,7 @@ ALPHA, EPS, VE_MODE, ALIGN = 1, 2, 3, 4
 #: Alignment modes (pinned numbers of vebs.h).
 ALIGNS = {"none": 0, "auto": 1, "always": 2}
 QUERIES = {"degenerate_triangle_count": 32, "vedge_count": 33, "unknown_count": 34, "nonzero_count": 35}
-ASSEMBLED, ALIGNED = 36, 37
+ASSEMBLED, ALIGNED, ALIGN_ANGLE = 36, 37, 41
 
 
 def parameter_bounds(name):
@@ -120,6 +120,11 @@ class Solver(Handle):
         out = np.empty(13)
         n.call("vebs_solver_copy_alignment", self, out.ctypes.data, 13)
         return float(out[0]), out[1:10].reshape(3, 3).copy(), out[10:13].copy()
+
+    @property
+    def alignment_angle(self):
+        """The rotation angle of the estimated similarity, degrees in [0, 180]."""
+        return self._query("vebs_solver_get_f64", ALIGN_ANGLE, c_double)
 
     @property
     def working_target(self):
