@@ -45,10 +45,24 @@ expect 1 "^vebs transfer: --source $work/none.obj: cannot be read" \
 [ -e "$work/o" ] && fail "a failed check left $work/o behind"
 
 # Shape choice (--ve off: the choice is what is checked).
+start=$(date +%s.%N)
 expect 0 "57 shapes" "$cli" transfer --source-rest "$rest" --source-dir "$ict/FaceXModel" --target "$target" \
   --out "$work/all" --ve off
+wall=$(echo "$(date +%s.%N) - $start" | bc)
+cp "$work/out" "$work/all.out"
 grep -q "20 identity components" "$work/out" || fail "the identity components are not reported as left out"
 [ -e "$work/all/identity000.obj" ] && fail "identity000 was transferred without being asked for"
+# The summary's stage times (load to write) add up to the wall time of the process as the shell sees
+# it, within 5%, on these 57 shapes (the process's start and end are outside them).
+line=$(grep "^time .*load .* s: .* s of .* s wall" "$work/all.out") ||
+  fail "the summary lacks the stage times: $(cat "$work/all.out")"
+echo "$line (the process: $wall s)"
+echo "$line" | awk -v wall="$wall" '{ for (i = 1; i <= NF; i++) if ($i == "load" || $i == "correspond" ||
+      $i == "detect" || $i == "assemble" || $i == "solve" || $i == "write" || $i == "measure") sum += $(i + 1)
+      n = split($0, w, " "); stages = w[n - 5]; total = w[n - 2] }
+    END { exit !(sum >= 0.999 * stages - 0.002 && sum <= 1.001 * stages + 0.002 && stages >= 0.95 * wall &&
+                 stages <= 1.05 * wall && total <= wall) }' ||
+  fail "the stage times do not add up to the wall time within 5%"
 expect 0 "3 shapes" "$cli" transfer --source-rest "$rest" --source-dir "$ict/FaceXModel" --target "$target" \
   --out "$work/some" --ve off --include 'identity00[01]' --include jawOpen
 printf 'jawOpen\n# a comment\nmouthPucker.obj\n' > "$work/shapes.txt"

@@ -617,8 +617,10 @@ static int run_command(int argc, char **argv)
     double after_load = cli_now();
     if ((code = transfer(&r)) != 0 || (code = write_results(&r)) != 0)
         goto done;
+    double glb_start = cli_now();
     if (r.o.glb && (code = write_glb(&r)) != 0)
         goto done;
+    r.seconds.write += cli_now() - glb_start;
     double transfer_seconds = cli_now() - after_load;
     if ((r.o.report || r.o.parts || r.o.have_opening) && (code = measure(&r)) != 0)
         goto done;
@@ -643,9 +645,15 @@ static int run_command(int argc, char **argv)
            r.alignment.scale, r.alignment.angle, r.alignment.translation[0], r.alignment.translation[1],
            r.alignment.translation[2]);
     printf("%-24s %lld unknowns, %lld factor nonzeros\n", "system", (long long)r.unknowns, (long long)r.nonzeros);
-    printf("%-24s detect %.3f s, assemble %.3f s, solve %.3f s (%.2f ms a shape), write %.3f s\n", "time",
-           r.seconds.detect + r.seconds.thin, r.seconds.assemble, r.seconds.solve,
-           1e3 * r.seconds.solve / r.shape_count, r.seconds.write);
+    /* The stages cover the run from the context's creation to the last measure: their sum is the wall
+     * time but for the few statements between them. */
+    double stages = r.seconds.load + r.seconds.create + r.seconds.detect + r.seconds.thin + r.seconds.assemble +
+                    r.seconds.solve + r.seconds.write + r.seconds.measure;
+    printf("%-24s load %.3f s, correspond %.3f s, detect %.3f s, assemble %.3f s, solve %.3f s (%.2f ms a "
+           "shape), write %.3f s, measure %.3f s: %.3f s of %.3f s wall\n",
+           "time", r.seconds.load, r.seconds.create, r.seconds.detect + r.seconds.thin, r.seconds.assemble,
+           r.seconds.solve, 1e3 * r.seconds.solve / r.shape_count, r.seconds.write, r.seconds.measure, stages,
+           r.seconds.total);
     printf("%-24s %.3f s after loading\n", "transfer total", transfer_seconds);
     if (r.isect) {
         uint64_t total = 0;
