@@ -11,7 +11,9 @@
 # - a mirrored target fails before solving, naming the axis to flip and --align none, and writes
 #   no result; so do a target of another vertex count without markers (naming --markers) and markers
 #   on one line (naming --markers, before the fit); a target 1e-6 times the template's size warns and
-#   gets 1e-6 times the cm target's lip opening.
+#   gets 1e-6 times the cm target's lip opening;
+# - progress: one line per stage on stderr when it is not a terminal, none with --quiet; the
+#   summary's stage times add up to the wall time within 5%.
 set -euo pipefail
 src=$1 build=$2
 cli=${VEBS_CLI:-$build/vebs}
@@ -84,10 +86,16 @@ expect 0 "likely a unit mismatch (the target in millimetres, the template in cen
   --out "$work/mm" --opening 5533 5517 --report "$work/mm.json"
 grep -q "^alignment  *applied (--align auto, clearly away from the identity): estimated scale 9.9" "$work/out" ||
   fail "the summary lacks the alignment: $(cat "$work/out")"
+# Progress: stderr is not a terminal here, so one line per stage, in order.
+stages=$(sed -n 's/^vebs transfer: \(loading\|detecting\|thinning\|factorizing\|solving\|writing\|measuring\)$/\1/p' "$work/err" |
+         tr '\n' ' ')
+[ "$stages" = "loading detecting thinning factorizing solving writing measuring " ] ||
+  fail "the progress lines are '$stages': $(cat "$work/err")"
 # The cm target as shipped is within --align auto's dead zone (solved as given); the same frame as the
 # mm target's is --align always.
 expect 0 "not applied (--align auto, near the identity)" "$cli" transfer --source-rest "$rest" \
-  --source "$ict/FaceXModel/jawOpen.obj" --target "$target" --out "$work/cm" --opening 5533 5517
+  --source "$ict/FaceXModel/jawOpen.obj" --target "$target" --out "$work/cm" --opening 5533 5517 --quiet
+[ -s "$work/err" ] && fail "--quiet wrote to stderr: $(cat "$work/err")"
 expect 0 "alignment" "$cli" transfer --source-rest "$rest" --source "$ict/FaceXModel/jawOpen.obj" \
   --target "$target" --out "$work/cm" --opening 5533 5517 --report "$work/cm.json" --align always
 mm=$(awk -F': ' '/"opening"/ { gsub(",", "", $2); print $2 }' "$work/mm.json")

@@ -34,6 +34,10 @@ int32_t cli_progress_callback(void *user, int32_t stage, double fraction)
 {
     cli_progress_bar *b = user;
     int step = (int)(fraction * 100);
+    if (b->lines && stage != b->stage) {
+        b->stage = stage;
+        cli_progress_stage(b, stage_name(stage));
+    }
     if (b->enabled && (stage != b->stage || step != b->last)) {
         if (stage != b->stage && b->stage != 0 && b->last < 100)
             fputs("\n", stderr);
@@ -41,6 +45,14 @@ int32_t cli_progress_callback(void *user, int32_t stage, double fraction)
         cli_progress_draw(stage_name(stage), fraction);
     }
     return 0;
+}
+
+void cli_progress_stage(const cli_progress_bar *b, const char *what)
+{
+    if (b->lines) {
+        fprintf(stderr, "vebs %s: %s\n", b->command, what);
+        fflush(stderr);
+    }
 }
 
 double cli_now(void)

@@ -44,6 +44,7 @@ typedef struct {
     cli_corr_options corr; /* other topology */
     const char *triangle_pairs; /* --triangle-pairs: the template's vertices, other triangles */
     cli_shape_options shapes;   /* --include, --exclude, --shapes: which shapes of --source-dir */
+    int quiet;                  /* --quiet: no progress on stderr */
 } options;
 
 /* --include GLOB, --exclude GLOB: one more pattern on the shape names of --source-dir. */
@@ -92,6 +93,9 @@ static const cli_option OPTIONS[] = {
     CLI_TRANSFER_OPTIONS(options, t),
     {.kind = CLI_TEXT, .name = "--report", .value = "REPORT.json",
      .help = "JSON report: counts, timings, per-shape measures", .offset = offsetof(options, report)},
+    {.kind = CLI_FLAG, .name = "--quiet",
+     .help = "no progress on stderr (by default a bar on a terminal, otherwise one line per stage)",
+     .offset = offsetof(options, quiet)},
     {.kind = CLI_TEXT, .name = "--parts", .value = "PARTS.txt",
      .help = "one part label per target vertex: new intersecting triangle pairs (absent from the source "
              "shape) by part pair in the report",
@@ -360,6 +364,7 @@ static int transfer(run *r)
 static int write_results(run *r)
 {
     double t0 = cli_now();
+    cli_progress_stage(&r->bar, "writing");
     if (cli_make_dir(r->o.out) != 0) {
         perror(r->o.out);
         return 1;
@@ -429,6 +434,8 @@ static int measure(run *r)
     const options *o = &r->o;
     int32_t status;
     double t0 = cli_now();
+    cli_progress_stage(&r->bar, "measuring");
+    r->bar.stage = VEBS_STAGE_INTERSECT; /* the library's intersection stage is this one */
     if (o->parts) {
         uint32_t count = 0;
         r->labels = malloc((size_t)r->nt * sizeof *r->labels);
@@ -611,6 +618,11 @@ static int run_command(int argc, char **argv)
     double start = cli_now();
     if ((code = cli_transfer_context("transfer", &r.o.t, &r.bar, &r.ctx)) != 0)
         goto done;
+    r.bar.command = "transfer";
+    r.bar.lines = !r.bar.enabled && !r.o.quiet;
+    if (r.o.quiet)
+        r.bar.enabled = 0;
+    cli_progress_stage(&r.bar, "loading");
     if ((code = select_sources(&r)) != 0 || (code = check_first(&r)) != 0 || (code = load(&r)) != 0)
         goto done;
     r.seconds.load = cli_now() - start;
