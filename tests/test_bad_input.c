@@ -703,6 +703,13 @@ static void test_thresholds(void **state)
     EXPECT(vebs_vedges_set_f64(ve, VEBS_VE_TAU_D, -1), VEBS_ERROR_INVALID_ARGUMENT, "TAU_D");
     EXPECT(vebs_vedges_thin(ve, -0.5), VEBS_ERROR_INVALID_ARGUMENT, NULL);
     EXPECT(vebs_vedges_set_f64(ve, 999, 1), VEBS_ERROR_UNKNOWN_KEY, "999");
+    /* A get call names the call that has the key, or the key it lacks; a NULL argument by name. */
+    int32_t i32 = 0;
+    EXPECT(vebs_vedges_get_i32(ve, VEBS_VE_TAU_D, &i32), VEBS_ERROR_UNKNOWN_KEY, "use vebs_vedges_get_f64");
+    EXPECT(vebs_vedges_get_f64(ve, 999, &v), VEBS_ERROR_UNKNOWN_KEY,
+           "vebs_vedges_get_f64: no real parameter or query");
+    EXPECT(vebs_vedges_get_f64(ve, VEBS_VE_TAU_D, NULL), VEBS_ERROR_INVALID_ARGUMENT, "'value'");
+    EXPECT(vebs_vedges_get_f64(NULL, VEBS_VE_TAU_D, &v), VEBS_ERROR_INVALID_ARGUMENT, "'ve'");
     EXPECT(vebs_vedges_estimate_tau_d(m, 0, GN, &v), VEBS_ERROR_OUT_OF_RANGE, NULL);
     vebs_vedges_destroy(ve);
     vebs_mesh_destroy(m);

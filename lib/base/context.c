@@ -196,12 +196,7 @@ VEBS_API int32_t vebs_context_set_i32(vebs_context *ctx, int32_t key, int32_t va
 
 VEBS_API int32_t vebs_context_get_i32(const vebs_context *ctx, int32_t key, int32_t *value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(ctx);
-    VEBS__CHECK_NULL(value);
-    if (!vebs__param_get_i32(&TABLE, ctx, key, value))
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_context_get_i32: no parameter with key %d", key);
-    return VEBS_OK;
+    return vebs__param_get_i32(&TABLE, ctx, key, value, NULL);
 }
 
 VEBS_API void vebs_context_destroy(vebs_context *ctx)

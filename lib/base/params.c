@@ -37,8 +37,8 @@ const vebs__param *vebs__param_check(const vebs__param_table *table, int32_t key
     else if (p->rule)
         *status = vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s %s, got %g", p->name, p->rule, value);
     else
-        *status = vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s must be in [%g, %g], got %g", p->name, p->min, p->max,
-                             value);
+        *status =
+            vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s must be in [%g, %g], got %g", p->name, p->min, p->max, value);
     return NULL;
 }
 
@@ -74,22 +74,57 @@ int32_t vebs__param_set_i32(const vebs__param_table *table, void *object, int32_
     return VEBS_OK;
 }
 
-int vebs__param_get_f64(const vebs__param_table *table, const void *object, int32_t key, double *value)
+/* What the get calls share: the checks, and the parameter of `type` with `key` (NULL when the table
+ * has none: *status is then VEBS_OK and the caller asks its query, or reports the key unknown). */
+static const vebs__param *get_check(const vebs__param_table *table, const void *object, int32_t key, int32_t type,
+                                    const void *value, int32_t *status)
 {
+    vebs__clear_error();
+    *status = VEBS_OK;
+    if (object == NULL || value == NULL) {
+        *status = vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s_get_%s: argument '%s' is NULL", table->call,
+                             type_suffix(type), object == NULL ? table->handle : "value");
+        return NULL;
+    }
     const vebs__param *p = find(table, key);
-    if (p == NULL || p->type != VEBS__PARAM_F64)
-        return 0;
-    *value = *(const double *)((const char *)object + p->offset);
-    return 1;
+    return p != NULL && p->type == type ? p : NULL;
 }
 
-int vebs__param_get_i32(const vebs__param_table *table, const void *object, int32_t key, int32_t *value)
+/* The failure of a get call whose key neither the table (in `type`) nor the handle's query has. */
+static int32_t get_unknown(const vebs__param_table *table, int32_t key, int32_t type, int has_query)
 {
     const vebs__param *p = find(table, key);
-    if (p == NULL || p->type != VEBS__PARAM_I32)
-        return 0;
+    if (p != NULL)
+        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "key %d is %s parameter: use %s_get_%s", key,
+                          p->type == VEBS__PARAM_F64 ? "a real" : "an integer", table->call, type_suffix(p->type));
+    return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "%s_get_%s: no %s parameter%s with key %d", table->call,
+                      type_suffix(type), type_word(type), has_query ? " or query" : "", key);
+}
+
+int32_t vebs__param_get_f64(const vebs__param_table *table, const void *object, int32_t key, double *value,
+                            vebs__query_f64 query)
+{
+    int32_t status;
+    const vebs__param *p = get_check(table, object, key, VEBS__PARAM_F64, value, &status);
+    if (status != VEBS_OK || (query && query(object, key, value)))
+        return status;
+    if (p == NULL)
+        return get_unknown(table, key, VEBS__PARAM_F64, query != NULL);
+    *value = *(const double *)((const char *)object + p->offset);
+    return VEBS_OK;
+}
+
+int32_t vebs__param_get_i32(const vebs__param_table *table, const void *object, int32_t key, int32_t *value,
+                            vebs__query_i32 query)
+{
+    int32_t status;
+    const vebs__param *p = get_check(table, object, key, VEBS__PARAM_I32, value, &status);
+    if (status != VEBS_OK || (query && query(object, key, value)))
+        return status;
+    if (p == NULL)
+        return get_unknown(table, key, VEBS__PARAM_I32, query != NULL);
     *value = *(const int32_t *)((const char *)object + p->offset);
-    return 1;
+    return VEBS_OK;
 }
 
 int32_t vebs__param_bounds(const vebs__param_table *table, int32_t key, double *min_value, double *max_value)

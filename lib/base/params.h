@@ -21,15 +21,17 @@ typedef struct vebs__param {
 } vebs__param;
 
 typedef struct vebs__param_table {
-    const char *call;         /* the public calls' prefix ("vebs_vedges"), for messages */
-    const char *handle;       /* the name of their handle argument ("ve"), for messages */
+    const char *call;   /* the public calls' prefix ("vebs_vedges"), for messages */
+    const char *handle; /* the name of their handle argument ("ve"), for messages */
     const vebs__param *params;
     size_t count;
-    int32_t bounds_types;     /* the types the handle's bounds call answers for */
+    int32_t bounds_types; /* the types the handle's bounds call answers for */
 } vebs__param_table;
 
 #define VEBS__PARAM_TABLE(call, handle, params, bounds_types)                                                          \
-    {call, handle, params, sizeof params / sizeof params[0], bounds_types}
+    {                                                                                                                  \
+        call, handle, params, sizeof params / sizeof params[0], bounds_types                                           \
+    }
 
 /* The parameter `key` of `type` when `value` is acceptable for it; else NULL, the failure reported
  * (VEBS_ERROR_UNKNOWN_KEY, VEBS_ERROR_NON_FINITE, VEBS_ERROR_INVALID_ARGUMENT) into *status. */
@@ -40,10 +42,19 @@ const vebs__param *vebs__param_check(const vebs__param_table *table, int32_t key
  * when the value changed and the parameter marks the handle stale, else 0. */
 int32_t vebs__param_set_f64(const vebs__param_table *table, void *object, int32_t key, double value, int *stale);
 int32_t vebs__param_set_i32(const vebs__param_table *table, void *object, int32_t key, int32_t value, int *stale);
-/* Reads parameter `key` of the type into *value and returns 1; 0 when the table has no such
- * parameter (the handle then answers its queries, or fails). */
-int vebs__param_get_f64(const vebs__param_table *table, const void *object, int32_t key, double *value);
-int vebs__param_get_i32(const vebs__param_table *table, const void *object, int32_t key, int32_t *value);
+/* A handle's read-only values of one type that are not parameters (counts, results of its last
+ * run): writes the value of `key` into *value and returns 1, or returns 0 when it has no such query. */
+typedef int (*vebs__query_f64)(const void *object, int32_t key, double *value);
+typedef int (*vebs__query_i32)(const void *object, int32_t key, int32_t *value);
+/* The whole of a handle's get call (clearing the error, checking `object` and `value` are not NULL):
+ * answers `key` from `query` (NULL when the handle has no queries of the type; a query comes first,
+ * so it may answer a parameter the handle keeps in its own way), else reads parameter `key` of the
+ * type into *value; VEBS_ERROR_UNKNOWN_KEY, naming the call to use for a parameter of the
+ * other type, when neither has it. */
+int32_t vebs__param_get_f64(const vebs__param_table *table, const void *object, int32_t key, double *value,
+                            vebs__query_f64 query);
+int32_t vebs__param_get_i32(const vebs__param_table *table, const void *object, int32_t key, int32_t *value,
+                            vebs__query_i32 query);
 /* The whole of a handle's bounds call: the inclusive bounds of parameter `key` (of a type the
  * table's bounds call answers for), exactly the values its setter accepts; VEBS_ERROR_UNKNOWN_KEY
  * otherwise. */

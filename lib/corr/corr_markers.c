@@ -110,12 +110,7 @@ VEBS_API int32_t vebs_corr_options_set_f64(vebs_corr_options *options, int32_t k
 
 VEBS_API int32_t vebs_corr_options_get_f64(const vebs_corr_options *options, int32_t key, double *value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(options);
-    VEBS__CHECK_NULL(value);
-    if (!vebs__param_get_f64(&TABLE, options, key, value))
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_corr_options: no real parameter with key %d", key);
-    return VEBS_OK;
+    return vebs__param_get_f64(&TABLE, options, key, value, NULL);
 }
 
 VEBS_API int32_t vebs_corr_options_set_schedule(vebs_corr_options *options, const double *weights, uint32_t count)

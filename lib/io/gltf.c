@@ -225,20 +225,25 @@ VEBS_API int32_t vebs_gltf_set_i32(vebs_gltf *g, int32_t key, int32_t value)
     return VEBS_OK;
 }
 
-VEBS_API int32_t vebs_gltf_get_i32(const vebs_gltf *g, int32_t key, int32_t *value)
+/* The writer's integer queries: what it holds (VEBS_GLTF_NORMALS is a parameter kept as whether the
+ * base normals exist). */
+static int gltf_query_i32(const void *object, int32_t key, int32_t *value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(g);
-    VEBS__CHECK_NULL(value);
+    const vebs_gltf *g = object;
     if (key == VEBS_GLTF_NORMALS)
         *value = g->base_normals != NULL;
     else if (key == VEBS_GLTF_MORPH_COUNT)
         *value = (int32_t)g->morph_count;
     else if (key == VEBS_GLTF_VERTEX_COUNT)
         *value = (int32_t)vebs__gltf_out_count(g);
-    else if (!vebs__param_get_i32(&TABLE, g, key, value))
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_gltf_get_i32: no glTF parameter or query has key %d", key);
-    return VEBS_OK;
+    else
+        return 0;
+    return 1;
+}
+
+VEBS_API int32_t vebs_gltf_get_i32(const vebs_gltf *g, int32_t key, int32_t *value)
+{
+    return vebs__param_get_i32(&TABLE, g, key, value, gltf_query_i32);
 }
 
 VEBS_API int32_t vebs_gltf_set_f64(vebs_gltf *g, int32_t key, double value)
@@ -256,12 +261,7 @@ VEBS_API int32_t vebs_gltf_set_f64(vebs_gltf *g, int32_t key, double value)
 
 VEBS_API int32_t vebs_gltf_get_f64(const vebs_gltf *g, int32_t key, double *value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(g);
-    VEBS__CHECK_NULL(value);
-    if (!vebs__param_get_f64(&TABLE, g, key, value))
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_gltf_get_f64: no glTF f64 parameter has key %d", key);
-    return VEBS_OK;
+    return vebs__param_get_f64(&TABLE, g, key, value, NULL);
 }
 
 /* Float deltas of `shape` from `base` (3 * n values), each difference taken in double and rounded

@@ -189,12 +189,7 @@ VEBS_API int32_t vebs_retarget_set_f64(vebs_retarget *rt, int32_t key, double va
 
 VEBS_API int32_t vebs_retarget_get_f64(const vebs_retarget *rt, int32_t key, double *value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(rt);
-    VEBS__CHECK_NULL(value);
-    if (!vebs__param_get_f64(&TABLE, rt, key, value))
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "retargeting has no f64 parameter or query %d", key);
-    return VEBS_OK;
+    return vebs__param_get_f64(&TABLE, rt, key, value, NULL);
 }
 
 VEBS_API int32_t vebs_retarget_get_i64(const vebs_retarget *rt, int32_t key, int64_t *value)

@@ -245,29 +245,27 @@ VEBS_API int32_t vebs_rig_set_i32(vebs_rig *rig, int32_t key, int32_t value)
     return vebs__param_set_i32(&TABLE, rig, key, value, NULL);
 }
 
+/* The rig's real queries: its last run's results. */
+static int rig_query_f64(const void *object, int32_t key, double *value)
+{
+    const vebs_rig *rig = object;
+    if (key == VEBS_RIG_CHANGE)
+        *value = rig->change;
+    else if (key == VEBS_RIG_RESIDUAL_RMS)
+        *value = rig->residual_rms;
+    else
+        return 0;
+    return 1;
+}
+
 VEBS_API int32_t vebs_rig_get_f64(const vebs_rig *rig, int32_t key, double *value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(rig);
-    VEBS__CHECK_NULL(value);
-    if (vebs__param_get_f64(&TABLE, rig, key, value))
-        return VEBS_OK;
-    switch (key) {
-    case VEBS_RIG_CHANGE: *value = rig->change; return VEBS_OK;
-    case VEBS_RIG_RESIDUAL_RMS: *value = rig->residual_rms; return VEBS_OK;
-    default:
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_rig_get_f64: no real parameter or query with key %d", key);
-    }
+    return vebs__param_get_f64(&TABLE, rig, key, value, rig_query_f64);
 }
 
 VEBS_API int32_t vebs_rig_get_i32(const vebs_rig *rig, int32_t key, int32_t *value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(rig);
-    VEBS__CHECK_NULL(value);
-    if (!vebs__param_get_i32(&TABLE, rig, key, value))
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_rig_get_i32: no integer parameter with key %d", key);
-    return VEBS_OK;
+    return vebs__param_get_i32(&TABLE, rig, key, value, NULL);
 }
 
 VEBS_API int32_t vebs_rig_get_i64(const vebs_rig *rig, int32_t key, int64_t *value)

@@ -244,26 +244,21 @@ VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t v
 
 VEBS_API int32_t vebs_solver_get_f64(const vebs_solver *solver, int32_t key, double *value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(solver);
-    VEBS__CHECK_NULL(value);
-    if (!vebs__param_get_f64(&TABLE, solver, key, value))
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_get_f64: no real parameter with key %d", key);
-    return VEBS_OK;
+    return vebs__param_get_f64(&TABLE, solver, key, value, NULL);
+}
+
+/* The solver's integer query: whether its system is assembled. */
+static int solver_query_i32(const void *object, int32_t key, int32_t *value)
+{
+    if (key != VEBS_SOLVER_ASSEMBLED)
+        return 0;
+    *value = ((const vebs_solver *)object)->state == VEBS__SOLVER_ASSEMBLED;
+    return 1;
 }
 
 VEBS_API int32_t vebs_solver_get_i32(const vebs_solver *solver, int32_t key, int32_t *value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(solver);
-    VEBS__CHECK_NULL(value);
-    if (vebs__param_get_i32(&TABLE, solver, key, value))
-        return VEBS_OK;
-    if (key != VEBS_SOLVER_ASSEMBLED)
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_get_i32: no integer parameter or query with key %d",
-                          key);
-    *value = solver->state == VEBS__SOLVER_ASSEMBLED;
-    return VEBS_OK;
+    return vebs__param_get_i32(&TABLE, solver, key, value, solver_query_i32);
 }
 
 VEBS_API int32_t vebs_solver_get_i64(const vebs_solver *solver, int32_t key, int64_t *value)

@@ -270,27 +270,23 @@ VEBS_API int32_t vebs_vedges_set_i32(vebs_vedges *ve, int32_t key, int32_t value
     return vebs__param_set_i32(&TABLE, ve, key, value, NULL);
 }
 
+/* The edge set's real query: the spacing its last thinning used. */
+static int vedges_query_f64(const void *object, int32_t key, double *value)
+{
+    if (key != VEBS_VE_THIN_RADIUS)
+        return 0;
+    *value = ((const vebs_vedges *)object)->thin_radius;
+    return 1;
+}
+
 VEBS_API int32_t vebs_vedges_get_f64(const vebs_vedges *ve, int32_t key, double *value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(ve);
-    VEBS__CHECK_NULL(value);
-    if (vebs__param_get_f64(&TABLE, ve, key, value))
-        return VEBS_OK;
-    if (key != VEBS_VE_THIN_RADIUS)
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_vedges_get_f64: no real key %d", key);
-    *value = ve->thin_radius;
-    return VEBS_OK;
+    return vebs__param_get_f64(&TABLE, ve, key, value, vedges_query_f64);
 }
 
 VEBS_API int32_t vebs_vedges_get_i32(const vebs_vedges *ve, int32_t key, int32_t *value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(ve);
-    VEBS__CHECK_NULL(value);
-    if (!vebs__param_get_i32(&TABLE, ve, key, value))
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_vedges_get_i32: no 32-bit integer key %d", key);
-    return VEBS_OK;
+    return vebs__param_get_i32(&TABLE, ve, key, value, NULL);
 }
 
 /* Vertices that are an endpoint of a current edge, marked in `flags` (vertex_count bytes). */
