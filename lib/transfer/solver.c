@@ -358,40 +358,42 @@ VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t v
     return status;
 }
 
+/* The solver's real queries: the similarity estimated at creation. */
+static int solver_query_f64(const void *object, int32_t key, double *value)
+{
+    const vebs__similarity *T = &((const vebs_solver *)object)->estimate;
+    switch (key) {
+    case VEBS_SOLVER_ALIGN_SCALE: *value = T->scale; return 1;
+    case VEBS_SOLVER_ALIGN_ANGLE: *value = vebs__similarity_angle(T); return 1;
+    case VEBS_SOLVER_ALIGN_TX: *value = T->translation[0]; return 1;
+    case VEBS_SOLVER_ALIGN_TY: *value = T->translation[1]; return 1;
+    case VEBS_SOLVER_ALIGN_TZ: *value = T->translation[2]; return 1;
+    default: return 0;
+    }
+}
+
 VEBS_API int32_t vebs_solver_get_f64(const vebs_solver *solver, int32_t key, double *value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(solver);
-    VEBS__CHECK_NULL(value);
-    if (vebs__param_get_f64(&TABLE, solver, key, value))
-        return VEBS_OK;
-    const vebs__similarity *T = &solver->estimate;
-    switch (key) {
-    case VEBS_SOLVER_ALIGN_SCALE: *value = T->scale; return VEBS_OK;
-    case VEBS_SOLVER_ALIGN_ANGLE: *value = vebs__similarity_angle(T); return VEBS_OK;
-    case VEBS_SOLVER_ALIGN_TX: *value = T->translation[0]; return VEBS_OK;
-    case VEBS_SOLVER_ALIGN_TY: *value = T->translation[1]; return VEBS_OK;
-    case VEBS_SOLVER_ALIGN_TZ: *value = T->translation[2]; return VEBS_OK;
-    default: return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_get_f64: no real parameter or query with key %d", key);
-    }
+    return vebs__param_get_f64(&TABLE, solver, key, value, solver_query_f64);
+}
+
+/* The solver's integer queries: whether its system is assembled, whether it works in the aligned
+ * frame. */
+static int solver_query_i32(const void *object, int32_t key, int32_t *value)
+{
+    const vebs_solver *solver = object;
+    if (key == VEBS_SOLVER_ALIGNED)
+        *value = solver->align == VEBS_ALIGN_ALWAYS || (solver->align == VEBS_ALIGN_AUTO && solver->estimate_clear);
+    else if (key == VEBS_SOLVER_ASSEMBLED)
+        *value = solver->state == VEBS__SOLVER_ASSEMBLED;
+    else
+        return 0;
+    return 1;
 }
 
 VEBS_API int32_t vebs_solver_get_i32(const vebs_solver *solver, int32_t key, int32_t *value)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(solver);
-    VEBS__CHECK_NULL(value);
-    if (vebs__param_get_i32(&TABLE, solver, key, value))
-        return VEBS_OK;
-    if (key == VEBS_SOLVER_ALIGNED) {
-        *value = solver->align == VEBS_ALIGN_ALWAYS || (solver->align == VEBS_ALIGN_AUTO && solver->estimate_clear);
-        return VEBS_OK;
-    }
-    if (key != VEBS_SOLVER_ASSEMBLED)
-        return vebs__fail(VEBS_ERROR_UNKNOWN_KEY, "vebs_solver_get_i32: no integer parameter or query with key %d",
-                          key);
-    *value = solver->state == VEBS__SOLVER_ASSEMBLED;
-    return VEBS_OK;
+    return vebs__param_get_i32(&TABLE, solver, key, value, solver_query_i32);
 }
 
 VEBS_API int32_t vebs_solver_get_i64(const vebs_solver *solver, int32_t key, int64_t *value)
