@@ -799,10 +799,14 @@ static void test_cli(void **state)
     CHECK_OK(vebs_intersector_count(isect, 0, 5, 0, &between));
     CHECK_OK(vebs_intersector_count(isect, 0, 5, 1, &between_new));
     char *json = read_text(report);
-    assert_int_equal(json_integer(json, "total"), (long long)total);
-    assert_int_equal(json_integer(json, "new"), (long long)fresh);
-    assert_int_equal(json_integer(json, "between"), (long long)between);
-    assert_int_equal(json_integer(json, "between_new"), (long long)between_new);
+    assert_int_equal(json_integer(json, "intersecting_pairs"), (long long)total); /* "counts" comes first */
+    assert_int_equal(json_integer(json, "new_intersecting_pairs"), (long long)fresh);
+    const char *between_object = strstr(json, "\"between\": {");
+    assert_non_null(between_object);
+    assert_int_equal(json_integer(between_object, "part_a"), 0);
+    assert_int_equal(json_integer(between_object, "part_b"), 5);
+    assert_int_equal(json_integer(between_object, "intersecting_pairs"), (long long)between);
+    assert_int_equal(json_integer(between_object, "new_intersecting_pairs"), (long long)between_new);
     print_message("vebs check mouthFunnel vs neutral: total %llu, new %llu, skin x teeth %llu (new %llu)\n",
                   (unsigned long long)total, (unsigned long long)fresh, (unsigned long long)between,
                   (unsigned long long)between_new);
@@ -812,8 +816,8 @@ static void test_cli(void **state)
     snprintf(command, sizeof command, "'%s' check '%s' --report '%s' >/dev/null", cli, pose_path, report);
     assert_int_equal(run(command), 0);
     json = read_text(report);
-    assert_int_equal(json_integer(json, "total"), (long long)total);
-    assert_int_equal(json_integer(json, "new"), -1);
+    assert_int_equal(json_integer(json, "intersecting_pairs"), (long long)total);
+    assert_int_equal(json_integer(json, "new_intersecting_pairs"), -1);
     free(json);
 
     /* malformed input: clear message (on stderr), non-zero exit */

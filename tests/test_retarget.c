@@ -922,8 +922,9 @@ static void test_cli(void **state)
     assert_non_null(strstr(text, "\"penetrating_frames\": 1"));
     char *f1 = strstr(text, "\"name\": \"f1\"");
     assert_non_null(f1);
-    assert_non_null(strstr(f1, "\"source_new_pairs\": 0"));
-    long target_pairs = strtol(strstr(f1, "\"target_new_pairs\": ") + 20, NULL, 10);
+    assert_non_null(strstr(f1, "\"source_new_intersecting_pairs\": 0"));
+    const char *target_key = "\"new_intersecting_pairs\": ";
+    long target_pairs = strtol(strstr(f1, target_key) + strlen(target_key), NULL, 10);
     assert_true(target_pairs > 0);
     assert_true(strstr(f1, "\"penetrates\": 1") < strstr(f1, "\"name\": \"f2\""));
     text = read_text(glb);

@@ -280,7 +280,7 @@ static void test_cli(void **state)
     fclose(f);
     text[size] = '\0';
     const char *keys[] = {"\"virtual_edges_used\"", "\"factor_nonzeros\"", "\"assemble_factorize\"", "\"solve_batch\"",
-                          "\"new_intersecting_pairs\"", "\"pairs_by_part\"", "\"opening\"", "\"jawOpen.obj\"",
+                          "\"new_intersecting_pairs\"", "\"part_pairs\"", "\"opening\"", "\"jawOpen.obj\"",
                           "\"mouthPucker.obj\"", "\"closing-relative\"", "\"shapes\": 2"};
     for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++)
         if (strstr(text, keys[i]) == NULL)

@@ -1,5 +1,8 @@
 #include "cli_json.h"
 
+#include "vebs/vebs.h"
+
+#include <errno.h>
 #include <math.h>
 #include <string.h>
 
@@ -81,4 +84,38 @@ void cli_json_string(cli_json *j, const char *key, const char *value)
 {
     json_key(j, key);
     write_escaped(j->file, value);
+}
+
+int cli_report_open(cli_json *j, const char *command, const char *path)
+{
+    FILE *f = fopen(path, "w");
+    if (f == NULL) {
+        fprintf(stderr, "vebs %s: cannot write the report %s: %s\n", command, path, strerror(errno));
+        return 1;
+    }
+    cli_json_begin(j, f);
+    cli_json_object(j, NULL);
+    cli_json_string(j, "schema", CLI_REPORT_SCHEMA);
+    cli_json_integer(j, "version", CLI_REPORT_VERSION);
+    cli_json_string(j, "command", command);
+    cli_json_integer(j, "library_version", vebs_version_number());
+    return 0;
+}
+
+int cli_report_close(cli_json *j, const char *command, const char *path)
+{
+    cli_json_end_object(j);
+    int failed = ferror(j->file);
+    if (fclose(j->file) != 0 || failed) {
+        fprintf(stderr, "vebs %s: writing the report %s failed\n", command, path);
+        return 1;
+    }
+    return 0;
+}
+
+void cli_report_part_pair(cli_json *j, const char *key, int64_t a, int64_t b)
+{
+    cli_json_object(j, key);
+    cli_json_integer(j, "part_a", a);
+    cli_json_integer(j, "part_b", b);
 }

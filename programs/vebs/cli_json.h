@@ -1,4 +1,5 @@
-/* A small JSON writer with automatic commas, for the commands' reports. */
+/* A small JSON writer with automatic commas, for the commands' reports, and the frame every report
+ * shares (docs/reports.md, the key lists in docs/report-keys.json). */
 #ifndef VEBS_CLI_JSON_H
 #define VEBS_CLI_JSON_H
 
@@ -18,5 +19,22 @@ void cli_json_end_array(cli_json *j);
 void cli_json_number(cli_json *j, const char *key, double value);
 void cli_json_integer(cli_json *j, const char *key, int64_t value);
 void cli_json_string(cli_json *j, const char *key, const char *value);
+
+/* The report schema's name and version, the first two keys of every report. */
+#define CLI_REPORT_SCHEMA "vebs-report"
+#define CLI_REPORT_VERSION 1
+
+/* Opens `path` for `vebs <command>`'s report and begins the top-level object with the keys every
+ * report has: "schema", "version", "command", "library_version". 0, or 1 after a message naming the
+ * command and the path. */
+int cli_report_open(cli_json *j, const char *command, const char *path);
+
+/* Ends the top-level object and closes the file: 0, or 1 after "vebs <command>: writing PATH failed"
+ * (a write error or a failed close, e.g. a full disk). */
+int cli_report_close(cli_json *j, const char *command, const char *path);
+
+/* Begins one entry of a "part_pairs" array (or the object `key` when not NULL): "part_a" and
+ * "part_b", a <= b; the caller adds the counts and ends the object. */
+void cli_report_part_pair(cli_json *j, const char *key, int64_t a, int64_t b);
 
 #endif

@@ -3,6 +3,7 @@
 #include "cli_json.h"
 #include "cli_messages.h"
 #include "cli_options.h"
+#include "cli_progress.h"
 #include "cli_shared_options.h"
 #include "commands.h"
 #include "vebs/vebs.h"
@@ -185,59 +186,56 @@ static void print_counts(const options *o, const counts *c, int64_t vertices, in
     printf("  %-24s %llu\n", "with a triangle in no part", (unsigned long long)(c->total - listed));
 }
 
-static int write_report(const options *o, const counts *c, int64_t vertices, int64_t triangles)
+/* The report (docs/reports.md): part pairs as "part_pairs" entries, every count of intersecting
+ * triangle pairs named intersecting_pairs, those absent from the reference new_intersecting_pairs. */
+static int write_report(const options *o, const counts *c, int64_t vertices, int64_t triangles, double seconds)
 {
-    FILE *f = fopen(o->report_path, "w");
-    if (f == NULL) {
-        fprintf(stderr, "vebs check: cannot write %s: %s\n", o->report_path, strerror(errno));
-        return 1;
-    }
     cli_json j;
-    cli_json_begin(&j, f);
-    cli_json_object(&j, NULL);
+    if (cli_report_open(&j, "check", o->report_path) != 0)
+        return 1;
+    cli_json_object(&j, "inputs");
     cli_json_string(&j, "mesh", o->mesh_path);
-    cli_json_integer(&j, "vertices", vertices);
-    cli_json_integer(&j, "triangles", triangles);
-    cli_json_integer(&j, "total", (int64_t)c->total);
-    if (o->reference_path) {
+    if (o->reference_path)
         cli_json_string(&j, "reference", o->reference_path);
-        cli_json_integer(&j, "new", (int64_t)c->fresh);
-    }
     if (o->parts_path)
         cli_json_string(&j, "parts", o->parts_path);
+    cli_json_end_object(&j);
+    cli_json_object(&j, "options");
+    cli_json_integer(&j, "threads", o->threads);
+    cli_json_end_object(&j);
+    cli_json_object(&j, "counts");
+    cli_json_integer(&j, "vertices", vertices);
+    cli_json_integer(&j, "triangles", triangles);
+    cli_json_integer(&j, "intersecting_pairs", (int64_t)c->total);
+    if (o->reference_path)
+        cli_json_integer(&j, "new_intersecting_pairs", (int64_t)c->fresh);
+    cli_json_end_object(&j);
     if (o->between) {
-        cli_json_array(&j, "between_parts");
-        cli_json_integer(&j, NULL, o->part[0]);
-        cli_json_integer(&j, NULL, o->part[1]);
-        cli_json_end_array(&j);
-        cli_json_integer(&j, "between", (int64_t)c->between);
+        cli_report_part_pair(&j, "between", o->part[0], o->part[1]);
+        cli_json_integer(&j, "intersecting_pairs", (int64_t)c->between);
         if (o->reference_path)
-            cli_json_integer(&j, "between_new", (int64_t)c->between_fresh);
+            cli_json_integer(&j, "new_intersecting_pairs", (int64_t)c->between_fresh);
+        cli_json_end_object(&j);
     }
     if (c->parts > 0) {
-        cli_json_array(&j, "by_part");
+        cli_json_array(&j, "part_pairs");
         for (int32_t a = 0; a < c->parts; a++)
             for (int32_t b = a; b < c->parts; b++) {
                 uint64_t n = c->table[(size_t)a * c->parts + b];
                 if (n == 0)
                     continue;
-                cli_json_object(&j, NULL);
-                cli_json_integer(&j, "p", a);
-                cli_json_integer(&j, "q", b);
-                cli_json_integer(&j, "pairs", (int64_t)n);
+                cli_report_part_pair(&j, NULL, a, b);
+                cli_json_integer(&j, "intersecting_pairs", (int64_t)n);
                 if (o->reference_path)
-                    cli_json_integer(&j, "new", (int64_t)c->fresh_table[(size_t)a * c->parts + b]);
+                    cli_json_integer(&j, "new_intersecting_pairs", (int64_t)c->fresh_table[(size_t)a * c->parts + b]);
                 cli_json_end_object(&j);
             }
         cli_json_end_array(&j);
     }
+    cli_json_object(&j, "seconds");
+    cli_json_number(&j, "total", seconds);
     cli_json_end_object(&j);
-    int failed = ferror(f);
-    if (fclose(f) != 0 || failed) {
-        fprintf(stderr, "vebs check: writing %s failed\n", o->report_path);
-        return 1;
-    }
-    return 0;
+    return cli_report_close(&j, "check", o->report_path);
 }
 
 static int run_command(int argc, char **argv)
@@ -246,6 +244,7 @@ static int run_command(int argc, char **argv)
     int code = parse(argc, argv, &o);
     if (code != 0)
         return code;
+    double start = cli_now();
     vebs_context *ctx = NULL;
     vebs_mesh *mesh = NULL, *reference = NULL;
     vebs_intersector *isect = NULL;
@@ -294,7 +293,7 @@ static int run_command(int argc, char **argv)
         goto done;
     print_counts(&o, &c, vertices, triangles, labels != NULL);
     if (o.report_path)
-        code = write_report(&o, &c, vertices, triangles);
+        code = write_report(&o, &c, vertices, triangles, cli_now() - start);
 done:
     free(c.table);
     free(c.fresh_table);

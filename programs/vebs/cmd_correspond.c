@@ -117,19 +117,22 @@ static int write_points(const char *path, const vebs_corr *corr, const cli_sourc
 }
 
 static int write_report(const char *path, const options *o, const vebs_corr *corr, const cli_source *source,
-                        const vebs_mesh *target, double load_seconds, double fit_seconds)
+                        const vebs_mesh *target, double load_seconds, double fit_seconds,
+                        double total_seconds)
 {
-    FILE *f = open_text(path);
-    if (f == NULL)
-        return 1;
     cli_json j;
-    cli_json_begin(&j, f);
-    cli_json_object(&j, NULL);
+    if (cli_report_open(&j, "correspond", path) != 0)
+        return 1;
+    cli_json_object(&j, "inputs");
     cli_json_string(&j, "source", o->source_path);
     cli_json_string(&j, "target", o->target_path);
     cli_json_string(&j, "markers", o->corr.markers_path);
     if (o->corr.source_ranges)
-        cli_json_string(&j, "source_vertices", o->corr.source_ranges);
+        cli_json_string(&j, "source_vertex_ranges", o->corr.source_ranges);
+    cli_json_end_object(&j);
+    cli_json_object(&j, "options");
+    cli_json_integer(&j, "threads", o->threads);
+    cli_json_end_object(&j);
     int64_t v = 0;
     cli_json_object(&j, "counts");
     cli_json_integer(&j, "source_vertices", source->vertex_count);
@@ -168,10 +171,9 @@ static int write_report(const char *path, const options *o, const vebs_corr *cor
     cli_json_object(&j, "seconds");
     cli_json_number(&j, "load", load_seconds);
     cli_json_number(&j, "correspond", fit_seconds);
+    cli_json_number(&j, "total", total_seconds);
     cli_json_end_object(&j);
-    cli_json_end_object(&j);
-    fputc('\n', f);
-    return close_text(f, path);
+    return cli_report_close(&j, "correspond", path);
 }
 
 static int run_command(int argc, char **argv)
@@ -234,7 +236,7 @@ static int run_command(int argc, char **argv)
         if (code == 0 && o.points_path)
             code = write_points(o.points_path, corr, &cut, (uint32_t)nt);
         if (code == 0 && o.report_path)
-            code = write_report(o.report_path, &o, corr, &cut, target, t1 - t0, t2 - t1);
+            code = write_report(o.report_path, &o, corr, &cut, target, t1 - t0, t2 - t1, cli_now() - t0);
     }
     vebs_corr_destroy(corr);
     cli_source_free(&cut);

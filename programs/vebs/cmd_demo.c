@@ -11,6 +11,7 @@
 #include "cli_json.h"
 #include "cli_messages.h"
 #include "cli_options.h"
+#include "cli_shared_options.h"
 #include "cli_progress.h"
 #include "commands.h"
 #include "vebs/vebs.h"
@@ -67,10 +68,7 @@ typedef struct {
 static const cli_option OPTIONS[] = {
     {.kind = CLI_TEXT, .name = "--out", .value = "DIR", .help = "the folder written (default ./vebs-demo)",
      .offset = offsetof(options, out_dir)},
-    {.kind = CLI_I32, .name = "--threads", .value = "N",
-     .help = "worker threads (0 = all cores; default 1); results do not depend on it",
-     .offset = offsetof(options, threads), .min = 0, .max = INT32_MAX,
-     .invalid = "--threads needs a count >= 0, got '%s'"},
+    CLI_THREADS_OPTION(options, threads),
 };
 
 /* Writes positions on the target's topology as DIR/sub/name.obj (shortest round-trip digits). */
@@ -104,28 +102,30 @@ static int32_t count_pairs(vebs_intersector *is, const double *p, uint32_t n, ui
     return status;
 }
 
-static void write_report(FILE *f, const demo_state *s, int32_t shapes, uint32_t n, int64_t triangles,
-                         int64_t edges, const double *params, const double *times, int32_t threads)
+/* The report (docs/reports.md): per shape, the skin against mouth socket (parts 0, 2) and skin
+ * against eye sockets (0, 3) pairs absent from the rest pose, of the source shape, plain transfer and
+ * the result with virtual edges. */
+static int write_report(const char *path, const demo_state *s, int32_t shapes, uint32_t n, int64_t triangles,
+                        int64_t edges, const double *params, const double *times, int32_t threads)
 {
     cli_json j;
-    cli_json_begin(&j, f);
-    cli_json_object(&j, NULL);
-    cli_json_string(&j, "command", "demo");
-    cli_json_integer(&j, "library_version", vebs_version_number());
-    cli_json_integer(&j, "threads", threads);
+    if (cli_report_open(&j, "demo", path) != 0)
+        return 1;
     cli_json_object(&j, "counts");
     cli_json_integer(&j, "vertices", n);
     cli_json_integer(&j, "triangles", triangles);
     cli_json_integer(&j, "shapes", shapes);
     cli_json_integer(&j, "virtual_edges", edges);
     cli_json_end_object(&j);
-    cli_json_object(&j, "parameters");
+    cli_json_object(&j, "options");
     cli_json_number(&j, "tau_d", params[0]);
     cli_json_number(&j, "tau_f", params[1]);
     cli_json_integer(&j, "per_vertex", (int64_t)params[2]);
     cli_json_number(&j, "alpha", params[3]);
     cli_json_number(&j, "eps", params[4]);
-    cli_json_string(&j, "ve_mode", "CLOSING_RELATIVE");
+    cli_json_string(&j, "ve_mode", "closing-relative"); /* as vebs transfer --ve-mode names it */
+    cli_json_number(&j, "thin", 0);                       /* every detected edge kept */
+    cli_json_integer(&j, "threads", threads);
     cli_json_end_object(&j);
     cli_json_object(&j, "seconds");
     cli_json_number(&j, "build", times[0]);
@@ -142,16 +142,18 @@ static void write_report(FILE *f, const demo_state *s, int32_t shapes, uint32_t 
         const shape_row *r = &s->rows[k];
         cli_json_object(&j, NULL);
         cli_json_string(&j, "name", r->name);
-        cli_json_object(&j, "skin_mouth_socket_new_pairs");
-        cli_json_integer(&j, "source", (int64_t)r->source_pairs);
-        cli_json_integer(&j, "plain", (int64_t)r->plain_pairs);
-        cli_json_integer(&j, "ve", (int64_t)r->ve_pairs);
+        cli_json_array(&j, "part_pairs");
+        cli_report_part_pair(&j, NULL, 0, 2);
+        cli_json_integer(&j, "source_new_intersecting_pairs", (int64_t)r->source_pairs);
+        cli_json_integer(&j, "plain_new_intersecting_pairs", (int64_t)r->plain_pairs);
+        cli_json_integer(&j, "new_intersecting_pairs", (int64_t)r->ve_pairs);
         cli_json_end_object(&j);
-        cli_json_object(&j, "skin_eye_socket_new_pairs");
-        cli_json_integer(&j, "source", (int64_t)r->source_eye_pairs);
-        cli_json_integer(&j, "plain", (int64_t)r->plain_eye_pairs);
-        cli_json_integer(&j, "ve", (int64_t)r->ve_eye_pairs);
+        cli_report_part_pair(&j, NULL, 0, 3);
+        cli_json_integer(&j, "source_new_intersecting_pairs", (int64_t)r->source_eye_pairs);
+        cli_json_integer(&j, "plain_new_intersecting_pairs", (int64_t)r->plain_eye_pairs);
+        cli_json_integer(&j, "new_intersecting_pairs", (int64_t)r->ve_eye_pairs);
         cli_json_end_object(&j);
+        cli_json_end_array(&j);
         cli_json_object(&j, "lip_opening");
         cli_json_number(&j, "source", r->source_opening);
         cli_json_number(&j, "plain", r->plain_opening);
@@ -170,7 +172,7 @@ static void write_report(FILE *f, const demo_state *s, int32_t shapes, uint32_t 
         cli_json_end_object(&j);
     }
     cli_json_end_array(&j);
-    cli_json_end_object(&j);
+    return cli_report_close(&j, "demo", path);
 }
 
 static int run(demo_state *s, const char *out_dir, int32_t threads)
@@ -346,19 +348,14 @@ static int run(demo_state *s, const char *out_dir, int32_t threads)
     fprintf(f, "# part of each vertex: 0 skin, 1 head and neck, 2 mouth socket, 3 eye sockets\n");
     for (uint32_t v = 0; v < n; v++)
         fprintf(f, "%d\n", s->labels[v]);
-    int bad = fclose(f) != 0;
-    snprintf(path, sizeof path, "%s/report.json", out_dir);
-    f = bad ? NULL : fopen(path, "w");
-    if (f == NULL) {
-        fprintf(stderr, "vebs demo: cannot write %s\n", path);
-        return 1;
-    }
-    times[7] = cli_now() - t_start;
-    write_report(f, s, shapes, n, triangles, edges, params, times, threads);
     if (fclose(f) != 0) {
         fprintf(stderr, "vebs demo: cannot write %s\n", path);
         return 1;
     }
+    snprintf(path, sizeof path, "%s/report.json", out_dir);
+    times[7] = cli_now() - t_start;
+    if (write_report(path, s, shapes, n, triangles, edges, params, times, threads) != 0)
+        return 1;
     printf("wrote %s/: template/, plain/, ve/ (%d OBJ each), target.obj, vedges.txt, labels.txt, report.json\n",
            out_dir, shapes);
     return 0;
@@ -366,7 +363,7 @@ static int run(demo_state *s, const char *out_dir, int32_t threads)
 
 static int run_command(int argc, char **argv)
 {
-    options o = {.out_dir = "vebs-demo", .threads = 1};
+    options o = {.out_dir = "vebs-demo", .threads = 0};
     int code = cli_parse(&cmd_demo, argc, argv, &o);
     if (code != 0)
         return code;

@@ -17,6 +17,7 @@
 #include "cli_json.h"
 #include "cli_messages.h"
 #include "cli_options.h"
+#include "cli_shared_options.h"
 #include "cli_progress.h"
 #include "cli_weights.h" /* W.csv lines */
 #include "commands.h"
@@ -147,9 +148,7 @@ static const cli_option OPTIONS[] = {
      .help = "the target's labels (default: --parts, same topology)", .offset = offsetof(options, target_parts)},
     {.kind = CLI_CUSTOM, .name = "--part-pair", .value = "P,Q",
      .help = "the two parts (default 0,2: ICT skin against mouth socket)", .take = take_part_pair},
-    {.kind = CLI_I32, .name = "--threads", .value = "N", .help = "worker threads (0 = all cores; default 1)",
-     .offset = offsetof(options, threads), .min = INT32_MIN, .max = INT32_MAX,
-     .invalid = "--threads needs an integer, not '%s'"},
+    CLI_THREADS_OPTION(options, threads),
     {.kind = CLI_TEXT, .name = "--report", .value = "R.json",
      .help = "counts, parameters, timings and per-frame figures", .offset = offsetof(options, report)},
 };
@@ -159,7 +158,6 @@ static int parse_options(int argc, char **argv, options *o)
     memset(o, 0, sizeof *o);
     cli_gltf_defaults(&o->gltf);
     o->fps = 30;
-    o->threads = 1;
     o->part_p = 0, o->part_q = 2;
     int code = cli_parse(&cmd_retarget, argc, argv, o);
     if (code != 0)
@@ -572,17 +570,18 @@ static int write_glb(const state *s, const options *o)
 
 static int write_report(const state *s, const options *o, const double *seconds, uint32_t penetrating)
 {
-    FILE *f = fopen(o->report, "wb");
-    if (f == NULL) {
-        fprintf(stderr, "vebs %s: cannot write %s: %s\n", COMMAND, o->report, strerror(errno));
-        return 1;
-    }
     cli_json j;
-    cli_json_begin(&j, f);
-    cli_json_object(&j, NULL);
-    cli_json_string(&j, "command", COMMAND);
-    cli_json_integer(&j, "library_version", vebs_version_number());
-    cli_json_string(&j, "input", o->frames_dir ? "frames" : "weights");
+    if (cli_report_open(&j, COMMAND, o->report) != 0)
+        return 1;
+    cli_json_object(&j, "inputs");
+    cli_json_string(&j, "source_rest", o->source_rest);
+    cli_json_string(&j, "source_dir", o->source_dir);
+    cli_json_string(&j, "target_dir", o->target_dir);
+    if (o->frames_dir)
+        cli_json_string(&j, "frames", o->frames_dir);
+    else
+        cli_json_string(&j, "weights", o->weights_csv);
+    cli_json_end_object(&j);
     cli_json_object(&j, "counts");
     cli_json_integer(&j, "frames", s->frame_count);
     cli_json_integer(&j, "shapes", s->n);
@@ -591,20 +590,19 @@ static int write_report(const state *s, const options *o, const double *seconds,
     if (s->source_isect)
         cli_json_integer(&j, "penetrating_frames", penetrating);
     cli_json_end_object(&j);
+    cli_json_object(&j, "options");
     if (s->rt) {
         double lambda = 0, mu = 0;
         vebs_retarget_get_f64(s->rt, VEBS_RETARGET_LAMBDA, &lambda);
         vebs_retarget_get_f64(s->rt, VEBS_RETARGET_MU, &mu);
-        cli_json_object(&j, "parameters");
         cli_json_number(&j, "lambda", lambda);
         cli_json_number(&j, "mu", mu);
-        cli_json_end_object(&j);
     }
-    if (s->source_isect) {
-        cli_json_array(&j, "part_pair");
-        cli_json_integer(&j, NULL, o->part_p);
-        cli_json_integer(&j, NULL, o->part_q);
-        cli_json_end_array(&j);
+    cli_json_integer(&j, "threads", o->threads);
+    cli_json_end_object(&j);
+    if (s->source_isect) { /* the pair the frames' counts are of */
+        cli_report_part_pair(&j, "between", o->part_p, o->part_q);
+        cli_json_end_object(&j);
     }
     cli_json_object(&j, "seconds");
     cli_json_number(&j, "load", seconds[3]);
@@ -621,19 +619,14 @@ static int write_report(const state *s, const options *o, const double *seconds,
         if (o->frames_dir)
             cli_json_number(&j, "fit_rms", r->fit_rms);
         if (s->source_isect) {
-            cli_json_integer(&j, "source_new_pairs", (int64_t)r->source_pairs);
-            cli_json_integer(&j, "target_new_pairs", (int64_t)r->target_pairs);
+            cli_json_integer(&j, "source_new_intersecting_pairs", (int64_t)r->source_pairs);
+            cli_json_integer(&j, "new_intersecting_pairs", (int64_t)r->target_pairs);
             cli_json_integer(&j, "penetrates", r->target_pairs > r->source_pairs);
         }
         cli_json_end_object(&j);
     }
     cli_json_end_array(&j);
-    cli_json_end_object(&j);
-    if (fclose(f) != 0) {
-        fprintf(stderr, "vebs %s: writing %s failed\n", COMMAND, o->report);
-        return 1;
-    }
-    return 0;
+    return cli_report_close(&j, COMMAND, o->report);
 }
 
 static int run(state *s, const options *o)

@@ -394,26 +394,17 @@ static int write_report(run *r)
         free(blend), free(example);
         return cli_fail(COMMAND, "the transfer for the report", status);
     }
-    FILE *f = fopen(o->report, "w");
-    if (f == NULL) {
+    cli_json j;
+    if (cli_report_open(&j, COMMAND, o->report) != 0) {
         free(blend), free(example);
-        fprintf(stderr, "vebs %s: cannot write %s: %s\n", COMMAND, o->report, strerror(errno));
         return 1;
     }
-    cli_json j;
-    cli_json_begin(&j, f);
-    cli_json_object(&j, NULL);
-    cli_json_string(&j, "command", COMMAND);
-    cli_json_integer(&j, "library_version", vebs_version_number());
     cli_json_object(&j, "inputs");
     cli_json_string(&j, "source_rest", o->source_rest);
     cli_json_string(&j, "source_dir", o->source_dir);
     cli_json_string(&j, "target", o->target);
     cli_json_string(&j, "examples", o->examples);
     cli_json_string(&j, "weights", o->weights);
-    cli_json_integer(&j, "target_vertices", nt);
-    cli_json_integer(&j, "shapes", n);
-    cli_json_integer(&j, "example_count", r->m);
     cli_json_end_object(&j);
     cli_json_object(&j, "options");
     cli_json_string(&j, "ve", o->transfer.ve ? "on" : "off");
@@ -449,6 +440,9 @@ static int write_report(run *r)
     vebs_rig_get_f64(r->rig, VEBS_RIG_CHANGE, &change);
     vebs_rig_get_f64(r->rig, VEBS_RIG_RESIDUAL_RMS, &residual);
     cli_json_object(&j, "counts");
+    cli_json_integer(&j, "target_vertices", nt);
+    cli_json_integer(&j, "shapes", n);
+    cli_json_integer(&j, "examples", r->m);
     cli_json_integer(&j, "virtual_edges_detected", r->ve_info.detected);
     cli_json_integer(&j, "virtual_edges_used", r->used_edges);
     cli_json_integer(&j, "unknowns", r->unknowns);
@@ -503,13 +497,8 @@ static int write_report(run *r)
         cli_json_end_object(&j);
     }
     cli_json_end_array(&j);
-    cli_json_end_object(&j);
     free(blend), free(example);
-    if (fclose(f) != 0) {
-        fprintf(stderr, "vebs %s: writing %s failed\n", COMMAND, o->report);
-        return 1;
-    }
-    return 0;
+    return cli_report_close(&j, COMMAND, o->report);
 }
 
 static int run_command(int argc, char **argv)

@@ -484,22 +484,12 @@ static int measure(run *r)
 static int write_report(const run *r)
 {
     const options *o = &r->o;
-    FILE *f = fopen(o->report, "w");
-    if (f == NULL) {
-        perror(o->report);
-        return 1;
-    }
     cli_json j;
-    cli_json_begin(&j, f);
-    cli_json_object(&j, NULL);
-    cli_json_string(&j, "command", "transfer");
-    cli_json_integer(&j, "library_version", vebs_version_number());
+    if (cli_report_open(&j, "transfer", o->report) != 0)
+        return 1;
     cli_json_object(&j, "inputs");
     cli_json_string(&j, "source_rest", o->source_rest);
     cli_json_string(&j, "target", o->target);
-    cli_json_integer(&j, "source_vertices", r->ns);
-    cli_json_integer(&j, "target_vertices", r->nt);
-    cli_json_integer(&j, "shapes", r->shape_count);
     if (o->corr.source_ranges) /* other topology */
         cli_json_string(&j, "source_vertex_ranges", o->corr.source_ranges);
     if (o->corr.markers_path) {
@@ -545,6 +535,9 @@ static int write_report(const run *r)
     cli_json_string(&j, "applied", r->alignment.applied ? "yes" : "no");
     cli_json_end_object(&j);
     cli_json_object(&j, "counts");
+    cli_json_integer(&j, "source_vertices", r->ns);
+    cli_json_integer(&j, "target_vertices", r->nt);
+    cli_json_integer(&j, "shapes", r->shape_count);
     cli_json_integer(&j, "virtual_edges_detected", r->detected);
     cli_json_integer(&j, "virtual_edges_used", r->used_edges);
     cli_json_integer(&j, "unknowns", r->unknowns);
@@ -577,18 +570,16 @@ static int write_report(const run *r)
         }
         if (res->by_part) {
             size_t table = (size_t)r->parts * r->parts;
-            cli_json_array(&j, "pairs_by_part");
+            cli_json_array(&j, "part_pairs");
             for (uint32_t a = 0; a < r->parts; a++)
                 for (uint32_t b = a; b < r->parts; b++) {
                     size_t i = (size_t)a * r->parts + b;
                     if (!res->by_part[i] && !res->by_part[table + i])
                         continue;
-                    cli_json_object(&j, NULL);
-                    cli_json_integer(&j, "part_a", a);
-                    cli_json_integer(&j, "part_b", b);
-                    cli_json_integer(&j, "source", (int64_t)res->by_part[i]);
-                    cli_json_integer(&j, "result", (int64_t)res->by_part[table + i]);
-                    cli_json_integer(&j, "new", (int64_t)res->by_part[2 * table + i]);
+                    cli_report_part_pair(&j, NULL, a, b);
+                    cli_json_integer(&j, "source_intersecting_pairs", (int64_t)res->by_part[i]);
+                    cli_json_integer(&j, "intersecting_pairs", (int64_t)res->by_part[table + i]);
+                    cli_json_integer(&j, "new_intersecting_pairs", (int64_t)res->by_part[2 * table + i]);
                     cli_json_end_object(&j);
                 }
             cli_json_end_array(&j);
@@ -600,12 +591,7 @@ static int write_report(const run *r)
         cli_json_end_object(&j);
     }
     cli_json_end_array(&j);
-    cli_json_end_object(&j);
-    if (fclose(f) != 0) {
-        perror(o->report);
-        return 1;
-    }
-    return 0;
+    return cli_report_close(&j, "transfer", o->report);
 }
 
 static int run_command(int argc, char **argv)

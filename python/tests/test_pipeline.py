@@ -27,13 +27,15 @@ def test_demo_equals_cli_bit_for_bit(demo, demo_cli_out):
         for name, result in shapes.items():
             assert np.array_equal(result, read(demo_cli_out / sub / (name + ".obj"))), (sub, name)
             pairs = report["shapes"][name]["new_pairs"]
-            assert pairs["skin_mouth_socket"]["result"] == cli_rows[name]["skin_mouth_socket_new_pairs"][sub]
-            assert pairs["skin_mouth_socket"]["source"] == cli_rows[name]["skin_mouth_socket_new_pairs"]["source"]
-            assert pairs["skin_eye_sockets"]["result"] == cli_rows[name]["skin_eye_socket_new_pairs"][sub]
+            cli_pairs = {(p["part_a"], p["part_b"]): p for p in cli_rows[name]["part_pairs"]}
+            result_key = "new_intersecting_pairs" if ve else "plain_new_intersecting_pairs"
+            assert pairs["skin_mouth_socket"]["result"] == cli_pairs[0, 2][result_key]
+            assert pairs["skin_mouth_socket"]["source"] == cli_pairs[0, 2]["source_new_intersecting_pairs"]
+            assert pairs["skin_eye_sockets"]["result"] == cli_pairs[0, 3][result_key]
         assert report["shape_count"] == len(shapes) and report["vertex_count"] == cli_report["counts"]["vertices"]
         if ve:
             assert report["virtual_edges"] == cli_report["counts"]["virtual_edges"]
-            assert report["parameters"]["tau_d"] == cli_report["parameters"]["tau_d"]
+            assert report["parameters"]["tau_d"] == cli_report["options"]["tau_d"]
             assert report["parameters"]["ve_mode"] == "closing_relative" and report["parameters"]["thin"] == 0
             assert sum(r["new_pairs"]["skin_mouth_socket"]["result"] for r in report["shapes"].values()) == 0
         else:

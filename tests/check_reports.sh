@@ -1,0 +1,94 @@
+#!/usr/bin/env bash
+# Every command that writes a JSON report writes one of the schema docs/reports.md describes: run on
+# the files `vebs demo` writes (no data needed), each report parses with python3's json module, has
+# "schema": "vebs-report" and the version of docs/report-keys.json, every key that file lists as
+# required for the command, and no key it does not list (required, optional or common); every
+# part-pair object ("part_pairs" entries, "between") names its two parts with part_a <= part_b.
+set -euo pipefail
+src=$1 build=$2
+cli=${VEBS_CLI:-$build/vebs}
+work=$build/check_reports
+keys=$src/docs/report-keys.json
+command -v python3 > /dev/null || { echo "SKIP: no python3"; exit 77; }
+rm -rf "$work"; mkdir -p "$work"
+fail() { echo "FAIL: $*"; exit 1; }
+run() { "$cli" "$@" > "$work/log" 2>&1 || { cat "$work/log"; fail "vebs $* exits $?"; }; }
+
+d=$work/demo
+run demo --out "$d"
+cp "$d/report.json" "$work/demo.json"
+rest=$d/template/browRaise.obj # a template pose as the rest: a transfer all the same
+run transfer --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj" --out "$work/transfer" \
+  --parts "$d/labels.txt" --quiet --report "$work/transfer.json"
+run check "$work/transfer/jawOpen.obj" --reference "$d/target.obj" --parts "$d/labels.txt" --between 0 2 \
+  --report "$work/check.json"
+printf '0 0\n500 500\n1500 1500\n3000 3000\n4500 4500\n6000 6000\n7000 7000\n' > "$work/markers.txt"
+run correspond --source "$rest" --target "$d/target.obj" --markers "$work/markers.txt" --report "$work/correspond.json"
+mkdir -p "$work/examples"
+cp "$d/ve/jawOpen.obj" "$work/examples/open.obj"
+cp "$d/ve/mouthSmile.obj" "$work/examples/smile.obj"
+printf 'example,jawOpen,mouthSmile\nopen,1,0\nsmile,0,1\n' > "$work/weights.csv"
+run rig --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj" --examples "$work/examples" \
+  --weights "$work/weights.csv" --rounds 1 --out "$work/rig" --report "$work/rig.json"
+run retarget --source-rest "$rest" --source-dir "$d/template" --target-dir "$work/transfer" \
+  --target-rest "$d/target.obj" --weights "$work/weights.csv" --parts "$d/labels.txt" --out "$work/retarget" \
+  --report "$work/retarget.json"
+
+python3 - "$keys" "$work" <<'PY'
+import json, sys
+spec = json.load(open(sys.argv[1]))
+work = sys.argv[2]
+
+def paths(value, prefix=""):
+    """Every key of a report as a dotted path, array elements as [], an object of free keys as .*"""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            p = prefix + "." + k if prefix else k
+            yield p
+            yield from paths(v, p)
+    elif isinstance(value, list):
+        for v in value:
+            yield from paths(v, prefix + "[]")
+
+def documented(path, keys):
+    if path in keys:
+        return True
+    head, _, _ = path.rpartition(".")
+    return head + ".*" in keys
+
+def part_pairs(value, key=None):
+    if isinstance(value, dict):
+        if key in ("between",) or (key == "part_pairs[]"):
+            yield value
+        for k, v in value.items():
+            yield from part_pairs(v, k)
+    elif isinstance(value, list):
+        for v in value:
+            yield from part_pairs(v, key + "[]" if key else None)
+
+failures = []
+for command, lists in spec["commands"].items():
+    report = json.load(open(f"{work}/{command}.json"))
+    if report.get("schema") != spec["schema"] or report.get("version") != spec["version"]:
+        failures.append(f"{command}: schema {report.get('schema')!r} version {report.get('version')!r}")
+    if report.get("command") != command:
+        failures.append(f"{command}: \"command\" is {report.get('command')!r}")
+    required = set(spec["common"]) | set(lists["required"])
+    known = required | set(lists.get("optional", []))
+    found = set(paths(report))
+    for p in sorted(required - found):
+        failures.append(f"{command}: lacks {p}, which docs/report-keys.json requires")
+    for p in sorted(found):
+        if not documented(p, known):
+            failures.append(f"{command}: {p} is not in docs/report-keys.json")
+    pairs = list(part_pairs(report))
+    for pair in pairs:
+        a, b = pair.get("part_a"), pair.get("part_b")
+        if not (isinstance(a, int) and isinstance(b, int) and 0 <= a <= b):
+            failures.append(f"{command}: a part pair without part_a <= part_b: {pair}")
+    print(f"{command}: {len(found)} keys, {len(pairs)} part pairs")
+if failures:
+    print("FAIL:\n  " + "\n  ".join(failures))
+    sys.exit(1)
+print(f"{len(spec['commands'])} commands' reports match docs/report-keys.json (schema {spec['schema']}, version {spec['version']})")
+PY
