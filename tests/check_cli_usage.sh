@@ -3,7 +3,9 @@
 # command that `vebs --help` lists, --help and -h anywhere among its arguments print "usage: vebs
 # <command>" to stdout and exit 0; every option its usage names is one it parses (given without its
 # value it is a usage error about the value, exit 2, never an unknown option); and an option it does
-# not have is an unknown option, exit 2, with the usage's command named in the message.
+# not have is an unknown option, exit 2, with the usage's command named in the message. --threads is
+# one option (programs/vebs/cli_shared_options.h): every command that computes (all but info and view)
+# takes it, with the same help line and so the same default.
 set -euo pipefail
 src=$1 build=$2
 cli=${VEBS_CLI:-$build/vebs}
@@ -44,4 +46,13 @@ for command in $commands; do
   grep -qE "^vebs $command: unknown (option|argument) '?--no-such-option" "$work/err" ||
     fail "vebs $command --no-such-option: $(cat "$work/err")"
 done
-echo "$(echo "$commands" | wc -w) commands: --help and -h anywhere print the usage; the $checked options their usages name all parse"
+threads_help=""
+for command in $commands; do
+  case $command in info | view) continue ;; esac
+  line=$(grep -E -- '^ +--threads N ' "$work/$command.usage" | sed -E 's/^ +--threads N +//') ||
+    fail "vebs $command --help lists no --threads N"
+  [ -z "$threads_help" ] || [ "$line" = "$threads_help" ] ||
+    fail "vebs $command --threads: '$line', another command: '$threads_help'"
+  threads_help=$line
+done
+echo "$(echo "$commands" | wc -w) commands: --help and -h anywhere print the usage; the $checked options their usages name all parse; --threads: $threads_help"
