@@ -4,6 +4,10 @@
 # "schema": "vebs-report" and the version of docs/report-keys.json, every key that file lists as
 # required for the command, and no key it does not list (required, optional or common); every
 # part-pair object ("part_pairs" entries, "between") names its two parts with part_a <= part_b.
+# Part names: vebs demo's labels.txt names its parts ('# part N name'); vebs transfer --parts on it
+# (plain transfer, which has such pairs) prints the new skin/mouth_socket and skin/eye_socket pairs,
+# the sums of its report's part pairs of those names; the same file without the names gives the
+# whole-head total and says so; a malformed '# part' line fails before anything is written.
 set -euo pipefail
 src=$1 build=$2
 cli=${VEBS_CLI:-$build/vebs}
@@ -20,6 +24,21 @@ cp "$d/report.json" "$work/demo.json"
 rest=$d/template/browRaise.obj # a template pose as the rest: a transfer all the same
 run transfer --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj" --out "$work/transfer" \
   --parts "$d/labels.txt" --quiet --report "$work/transfer.json"
+run transfer --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj" --out "$work/named" \
+  --parts "$d/labels.txt" --ve off --quiet --report "$work/named.json" # plain transfer: pairs to count
+cp "$work/log" "$work/named.log"
+grep -v '^# part [0-9]' "$d/labels.txt" > "$work/unnamed.txt"
+run transfer --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj" --out "$work/unnamed" \
+  --parts "$work/unnamed.txt" --ve off --quiet
+grep -q "unnamed.txt names no skin and mouth_socket or eye_socket part" "$work/log" || fail "unnamed parts: $(cat "$work/log")"
+grep -q "^new intersecting pairs " "$work/log" || fail "unnamed parts: no whole-head total: $(cat "$work/log")"
+! grep -q "^new skin/" "$work/log" || fail "unnamed parts name pairs: $(cat "$work/log")"
+printf '# part 0x skin\n' > "$work/bad.txt"; cat "$work/unnamed.txt" >> "$work/bad.txt"
+status=0
+"$cli" transfer --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj" --out "$work/bad" \
+  --parts "$work/bad.txt" > "$work/log" 2>&1 || status=$?
+[ "$status" -eq 1 ] && grep -q "^vebs transfer: --parts .*bad.txt: line 1: '# part N name'" "$work/log" &&
+  [ -z "$(ls "$work/bad" 2> /dev/null)" ] || fail "a malformed '# part' line: exit $status, $(cat "$work/log")"
 run check "$work/transfer/jawOpen.obj" --reference "$d/target.obj" --parts "$d/labels.txt" --between 0 2 \
   --report "$work/check.json"
 printf '0 0\n500 500\n1500 1500\n3000 3000\n4500 4500\n6000 6000\n7000 7000\n' > "$work/markers.txt"
@@ -35,9 +54,20 @@ run retarget --source-rest "$rest" --source-dir "$d/template" --target-dir "$wor
   --report "$work/retarget.json"
 
 python3 - "$keys" "$work" <<'PY'
-import json, sys
+import json, re, sys
 spec = json.load(open(sys.argv[1]))
 work = sys.argv[2]
+
+# The summary's named pairs against the report's.
+summary = open(f"{work}/named.log").read()
+transfer = json.load(open(f"{work}/named.json"))
+for socket in ("mouth_socket", "eye_socket"):
+    m = re.search(r"^new skin/%s +(\d+) over all shapes" % socket, summary, re.M)
+    assert m, f"the summary names no skin/{socket} pairs:\n{summary}"
+    want = sum(p["new_intersecting_pairs"] for s in transfer["shapes"] for p in s.get("part_pairs", [])
+               if {p.get("name_a"), p.get("name_b")} == {"skin", socket})
+    assert int(m.group(1)) == want, (socket, m.group(1), want)
+    print(f"transfer summary: new skin/{socket} {want}, as in the report")
 
 def paths(value, prefix=""):
     """Every key of a report as a dotted path, array elements as [], an object of free keys as .*"""

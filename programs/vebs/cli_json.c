@@ -113,9 +113,14 @@ int cli_report_close(cli_json *j, const char *command, const char *path)
     return 0;
 }
 
-void cli_report_part_pair(cli_json *j, const char *key, int64_t a, int64_t b)
+void cli_report_part_pair(cli_json *j, const char *key, int64_t a, int64_t b, const cli_part_names *names)
 {
     cli_json_object(j, key);
     cli_json_integer(j, "part_a", a);
     cli_json_integer(j, "part_b", b);
+    const char *name_a = names ? cli_part_name(names, a) : NULL, *name_b = names ? cli_part_name(names, b) : NULL;
+    if (name_a)
+        cli_json_string(j, "name_a", name_a);
+    if (name_b)
+        cli_json_string(j, "name_b", name_b);
 }

@@ -3,6 +3,8 @@
 #ifndef VEBS_CLI_JSON_H
 #define VEBS_CLI_JSON_H
 
+#include "cli_part_names.h"
+
 #include <stdint.h>
 #include <stdio.h>
 
@@ -34,7 +36,8 @@ int cli_report_open(cli_json *j, const char *command, const char *path);
 int cli_report_close(cli_json *j, const char *command, const char *path);
 
 /* Begins one entry of a "part_pairs" array (or the object `key` when not NULL): "part_a" and
- * "part_b", a <= b; the caller adds the counts and ends the object. */
-void cli_report_part_pair(cli_json *j, const char *key, int64_t a, int64_t b);
+ * "part_b", a <= b, and "name_a", "name_b" for the parts `names` (NULL: none) names; the caller adds
+ * the counts and ends the object. */
+void cli_report_part_pair(cli_json *j, const char *key, int64_t a, int64_t b, const cli_part_names *names);
 
 #endif

@@ -188,7 +188,8 @@ static void print_counts(const options *o, const counts *c, int64_t vertices, in
 
 /* The report (docs/reports.md): part pairs as "part_pairs" entries, every count of intersecting
  * triangle pairs named intersecting_pairs, those absent from the reference new_intersecting_pairs. */
-static int write_report(const options *o, const counts *c, int64_t vertices, int64_t triangles, double seconds)
+static int write_report(const options *o, const counts *c, const cli_part_names *names, int64_t vertices,
+                        int64_t triangles, double seconds)
 {
     cli_json j;
     if (cli_report_open(&j, "check", o->report_path) != 0)
@@ -211,7 +212,7 @@ static int write_report(const options *o, const counts *c, int64_t vertices, int
         cli_json_integer(&j, "new_intersecting_pairs", (int64_t)c->fresh);
     cli_json_end_object(&j);
     if (o->between) {
-        cli_report_part_pair(&j, "between", o->part[0], o->part[1]);
+        cli_report_part_pair(&j, "between", o->part[0], o->part[1], names);
         cli_json_integer(&j, "intersecting_pairs", (int64_t)c->between);
         if (o->reference_path)
             cli_json_integer(&j, "new_intersecting_pairs", (int64_t)c->between_fresh);
@@ -224,7 +225,7 @@ static int write_report(const options *o, const counts *c, int64_t vertices, int
                 uint64_t n = c->table[(size_t)a * c->parts + b];
                 if (n == 0)
                     continue;
-                cli_report_part_pair(&j, NULL, a, b);
+                cli_report_part_pair(&j, NULL, a, b, names);
                 cli_json_integer(&j, "intersecting_pairs", (int64_t)n);
                 if (o->reference_path)
                     cli_json_integer(&j, "new_intersecting_pairs", (int64_t)c->fresh_table[(size_t)a * c->parts + b]);
@@ -251,6 +252,7 @@ static int run_command(int argc, char **argv)
     int32_t *labels = NULL;
     double *positions = NULL;
     counts c = {0};
+    cli_part_names names = {0};
     int32_t status;
     int64_t vertices = 0, triangles = 0;
     if ((status = vebs_context_create(&ctx)) < 0 ||
@@ -265,7 +267,8 @@ static int run_command(int argc, char **argv)
     vebs_mesh_get_i64(mesh, VEBS_MESH_VERTEX_COUNT, &vertices);
     vebs_mesh_get_i64(mesh, VEBS_MESH_TRIANGLE_COUNT, &triangles);
     if ((o.reference_path && (code = read_reference(o.reference_path, mesh, &reference)) != 0) ||
-        (o.parts_path && (code = read_parts(o.parts_path, (uint32_t)vertices, &labels)) != 0))
+        (o.parts_path && ((code = read_parts(o.parts_path, (uint32_t)vertices, &labels)) != 0 ||
+                          (code = cli_part_names_read("check", o.parts_path, &names)) != 0)))
         goto done;
     if ((status = vebs_intersector_create(ctx, mesh, &isect)) < 0) {
         code = cli_fail("check", o.mesh_path, status);
@@ -293,8 +296,9 @@ static int run_command(int argc, char **argv)
         goto done;
     print_counts(&o, &c, vertices, triangles, labels != NULL);
     if (o.report_path)
-        code = write_report(&o, &c, vertices, triangles, cli_now() - start);
+        code = write_report(&o, &c, &names, vertices, triangles, cli_now() - start);
 done:
+    cli_part_names_free(&names);
     free(c.table);
     free(c.fresh_table);
     free(positions);

@@ -102,6 +102,10 @@ static int32_t count_pairs(vebs_intersector *is, const double *p, uint32_t n, ui
     return status;
 }
 
+/* The demo head's parts (vebs_demo_labels), named as the summaries look for them. */
+static char *demo_part_names[DEMO_PARTS] = {"skin", "head_and_neck", "mouth_socket", "eye_socket"};
+static const cli_part_names DEMO_PART_NAMES = {.count = DEMO_PARTS, .names = demo_part_names};
+
 /* The report (docs/reports.md): per shape, the skin against mouth socket (parts 0, 2) and skin
  * against eye sockets (0, 3) pairs absent from the rest pose, of the source shape, plain transfer and
  * the result with virtual edges. */
@@ -143,12 +147,12 @@ static int write_report(const char *path, const demo_state *s, int32_t shapes, u
         cli_json_object(&j, NULL);
         cli_json_string(&j, "name", r->name);
         cli_json_array(&j, "part_pairs");
-        cli_report_part_pair(&j, NULL, 0, 2);
+        cli_report_part_pair(&j, NULL, 0, 2, &DEMO_PART_NAMES);
         cli_json_integer(&j, "source_new_intersecting_pairs", (int64_t)r->source_pairs);
         cli_json_integer(&j, "plain_new_intersecting_pairs", (int64_t)r->plain_pairs);
         cli_json_integer(&j, "new_intersecting_pairs", (int64_t)r->ve_pairs);
         cli_json_end_object(&j);
-        cli_report_part_pair(&j, NULL, 0, 3);
+        cli_report_part_pair(&j, NULL, 0, 3, &DEMO_PART_NAMES);
         cli_json_integer(&j, "source_new_intersecting_pairs", (int64_t)r->source_eye_pairs);
         cli_json_integer(&j, "plain_new_intersecting_pairs", (int64_t)r->plain_eye_pairs);
         cli_json_integer(&j, "new_intersecting_pairs", (int64_t)r->ve_eye_pairs);
@@ -346,6 +350,8 @@ static int run(demo_state *s, const char *out_dir, int32_t threads)
         return 1;
     }
     fprintf(f, "# part of each vertex: 0 skin, 1 head and neck, 2 mouth socket, 3 eye sockets\n");
+    for (uint32_t k = 0; k < DEMO_PART_NAMES.count; k++)
+        fprintf(f, "# part %u %s\n", k, DEMO_PART_NAMES.names[k]);
     for (uint32_t v = 0; v < n; v++)
         fprintf(f, "%d\n", s->labels[v]);
     if (fclose(f) != 0) {

@@ -601,7 +601,7 @@ static int write_report(const state *s, const options *o, const double *seconds,
     cli_json_integer(&j, "threads", o->threads);
     cli_json_end_object(&j);
     if (s->source_isect) { /* the pair the frames' counts are of */
-        cli_report_part_pair(&j, "between", o->part_p, o->part_q);
+        cli_report_part_pair(&j, "between", o->part_p, o->part_q, NULL);
         cli_json_end_object(&j);
     }
     cli_json_object(&j, "seconds");

@@ -12,6 +12,7 @@
 #include "cli_files.h"
 #include "cli_gltf.h"
 #include "cli_json.h"
+#include "cli_part_names.h"
 #include "cli_messages.h"
 #include "cli_options.h"
 #include "cli_same_vertices.h"
@@ -172,6 +173,7 @@ typedef struct {
     uint32_t identity_skipped; /* identity components of --source-dir left out */
     double tau_d, thin;
     cli_alignment alignment;
+    cli_part_names part_names; /* of --parts */
     struct {
         double load, detect, thin, create, assemble, solve, write, measure, total;
     } seconds;
@@ -180,6 +182,7 @@ typedef struct {
 
 static void run_free(run *r)
 {
+    cli_part_names_free(&r->part_names);
     for (uint32_t s = 0; r->results && s < r->shape_count; s++) {
         free(r->results[s].name);
         free(r->results[s].by_part);
@@ -576,7 +579,7 @@ static int write_report(const run *r)
                     size_t i = (size_t)a * r->parts + b;
                     if (!res->by_part[i] && !res->by_part[table + i])
                         continue;
-                    cli_report_part_pair(&j, NULL, a, b);
+                    cli_report_part_pair(&j, NULL, a, b, &r->part_names);
                     cli_json_integer(&j, "source_intersecting_pairs", (int64_t)res->by_part[i]);
                     cli_json_integer(&j, "intersecting_pairs", (int64_t)res->by_part[table + i]);
                     cli_json_integer(&j, "new_intersecting_pairs", (int64_t)res->by_part[2 * table + i]);
@@ -594,6 +597,50 @@ static int write_report(const run *r)
     return cli_report_close(&j, "transfer", o->report);
 }
 
+/* The summary's intersecting pairs: with --parts naming skin and mouth_socket or eye_socket
+ * ('# part N name'), skin's new pairs against each socket over all shapes and the shapes that have
+ * them; otherwise (and said so with --parts) the whole-head total of new pairs. */
+static void print_pairs(const run *r)
+{
+    static const char *const sockets[] = {"mouth_socket", "eye_socket"};
+    int32_t skin = cli_part_names_find(&r->part_names, "skin");
+    size_t table = (size_t)r->parts * r->parts;
+    int named = 0;
+    for (size_t k = 0; skin >= 0 && (uint32_t)skin < r->parts && k < 2; k++) {
+        int32_t socket = cli_part_names_find(&r->part_names, sockets[k]);
+        if (socket < 0 || (uint32_t)socket >= r->parts)
+            continue;
+        size_t i = skin < socket ? (size_t)skin * r->parts + socket : (size_t)socket * r->parts + skin;
+        uint64_t sum = 0;
+        uint32_t with = 0;
+        for (uint32_t s = 0; s < r->shape_count; s++) {
+            sum += r->results[s].by_part[2 * table + i];
+            with += r->results[s].by_part[2 * table + i] != 0;
+        }
+        char label[64];
+        snprintf(label, sizeof label, "new skin/%s", sockets[k]);
+        printf("%-24s %llu over all shapes (pairs absent from the source shape), in %u of %u shapes",
+               label, (unsigned long long)sum, with, r->shape_count);
+        for (uint32_t s = 0, listed = 0; s < r->shape_count && listed < 5; s++)
+            if (r->results[s].by_part[2 * table + i]) {
+                printf("%s %s %llu", listed++ ? "," : ":", r->results[s].name,
+                       (unsigned long long)r->results[s].by_part[2 * table + i]);
+            }
+        printf("%s\n", with > 5 ? ", ..." : "");
+        named++;
+    }
+    if (named)
+        return;
+    if (r->o.parts)
+        printf("%-24s %s names no skin and mouth_socket or eye_socket part ('# part N name' lines, see "
+               "docs/reports.md): the whole-head total\n", "parts", r->o.parts);
+    uint64_t total = 0;
+    for (uint32_t s = 0; s < r->shape_count; s++)
+        total += r->results[s].new_pairs;
+    printf("%-24s %llu over all shapes (pairs absent from the source shape)\n", "new intersecting pairs",
+           (unsigned long long)total);
+}
+
 static int run_command(int argc, char **argv)
 {
     run r;
@@ -609,7 +656,9 @@ static int run_command(int argc, char **argv)
     if (r.o.quiet)
         r.bar.enabled = 0;
     cli_progress_stage(&r.bar, "loading");
-    if ((code = select_sources(&r)) != 0 || (code = check_first(&r)) != 0 || (code = load(&r)) != 0)
+    if ((code = select_sources(&r)) != 0 || (code = check_first(&r)) != 0 ||
+        (r.o.parts && (code = cli_part_names_read("transfer", r.o.parts, &r.part_names)) != 0) ||
+        (code = load(&r)) != 0)
         goto done;
     r.seconds.load = cli_now() - start;
     double after_load = cli_now();
@@ -653,13 +702,8 @@ static int run_command(int argc, char **argv)
            r.seconds.solve, 1e3 * r.seconds.solve / r.shape_count, r.seconds.write, r.seconds.measure, stages,
            r.seconds.total);
     printf("%-24s %.3f s after loading\n", "transfer total", transfer_seconds);
-    if (r.isect) {
-        uint64_t total = 0;
-        for (uint32_t s = 0; s < r.shape_count; s++)
-            total += r.results[s].new_pairs;
-        printf("%-24s %llu over all shapes (pairs absent from the source shape)\n", "new intersecting pairs",
-               (unsigned long long)total);
-    }
+    if (r.isect)
+        print_pairs(&r);
     printf("%-24s %s\n", "results in", r.o.out);
     if (r.o.glb)
         printf("%-24s %s (vebs view %s shows it)\n", "glTF", r.o.glb, r.o.glb);
