@@ -6,7 +6,8 @@
 # part-pair object ("part_pairs" entries, "between") names its two parts with part_a <= part_b.
 # Part names: vebs demo's labels.txt names its parts ('# part N name'); vebs transfer --parts on it
 # (plain transfer, which has such pairs) prints the new skin/mouth_socket and skin/eye_socket pairs,
-# the sums of its report's part pairs of those names; the same file without the names gives the
+# the sums of its report's part pairs of those names, and per shape those are vebs demo's own counts
+# for its plain transfer (another code path: the demo's pipeline); the same file without the names gives the
 # whole-head total and says so; a malformed '# part' line fails before anything is written.
 set -euo pipefail
 src=$1 build=$2
@@ -21,7 +22,7 @@ run() { "$cli" "$@" > "$work/log" 2>&1 || { cat "$work/log"; fail "vebs $* exits
 d=$work/demo
 run demo --out "$d"
 cp "$d/report.json" "$work/demo.json"
-rest=$d/template/browRaise.obj # a template pose as the rest: a transfer all the same
+rest=$d/template/neutral.obj
 run transfer --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj" --out "$work/transfer" \
   --parts "$d/labels.txt" --quiet --report "$work/transfer.json"
 run transfer --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj" --out "$work/named" \
@@ -67,7 +68,14 @@ for socket in ("mouth_socket", "eye_socket"):
     want = sum(p["new_intersecting_pairs"] for s in transfer["shapes"] for p in s.get("part_pairs", [])
                if {p.get("name_a"), p.get("name_b")} == {"skin", socket})
     assert int(m.group(1)) == want, (socket, m.group(1), want)
-    print(f"transfer summary: new skin/{socket} {want}, as in the report")
+    label = {"mouth_socket": 2, "eye_socket": 3}[socket]
+    demo = {s["name"]: [p for p in s["part_pairs"] if p["part_b"] == label][0]["plain_new_intersecting_pairs"]
+            for s in json.load(open(f"{work}/demo.json"))["shapes"]}
+    ours = {s["name"].removesuffix(".obj"): sum(p["new_intersecting_pairs"] for p in s.get("part_pairs", [])
+                                                 if (p["part_a"], p["part_b"]) == (0, label))
+            for s in transfer["shapes"]}
+    assert ours == demo, (socket, ours, demo)
+    print(f"transfer summary: new skin/{socket} {want}, as in the report and, per shape, vebs demo's plain counts")
 
 def paths(value, prefix=""):
     """Every key of a report as a dotted path, array elements as [], an object of free keys as .*"""
