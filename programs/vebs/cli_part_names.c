@@ -35,8 +35,10 @@ int cli_part_names_read(const char *command, const char *path, cli_part_names *o
             continue; /* another comment, e.g. "# part of each vertex: ..." */
         int fields = sscanf(line + 7, "%ld %255s %1s", &label, name, rest);
         if (fields != 2 || label < 0 || (unsigned long)label >= parts) {
-            fprintf(stderr, "vebs %s: --parts %s: line %u: '# part N name' needs a label N in 0 .. %u and a "
-                            "one-word name\n", command, path, number, parts - 1);
+            fprintf(stderr,
+                    "vebs %s: --parts %s: line %u: '# part N name' needs a label N in 0 .. %u and a "
+                    "one-word name\n",
+                    command, path, number, parts - 1);
             code = 1;
         } else if ((uint32_t)label >= out->count && grow(out, (uint32_t)label + 1) != 0) {
             fprintf(stderr, "vebs %s: out of memory\n", command);
