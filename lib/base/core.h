@@ -17,6 +17,14 @@
 #define VEBS_PRINTF(a, b)
 #endif
 
+/* A static function inlined at every call even when large: for kernels called with a constant
+ * argument (a lane count) that must be specialised for it at each call. */
+#if defined(__GNUC__)
+#define VEBS__ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define VEBS__ALWAYS_INLINE inline
+#endif
+
 struct vebs_context {
     int32_t refs; /* atomic: the host's reference plus one per live handle made from it */
     vebs_malloc_fn malloc_fn;

@@ -106,11 +106,7 @@ int32_t vebs__corr_build(vebs_context *ctx, const vebs_mesh *source, const vebs_
 /* p_v = sum_k w_k s_{i_k}: the barycentric combination of up to three source vertices. */
 void vebs__corr_point(const vebs_corr *corr, const double *source_positions, uint32_t v, double *xyz)
 {
-    const uint32_t *i = corr->point_vertices + 3 * (size_t)v;
-    const double *w = corr->point_weights + 3 * (size_t)v;
-    for (int c = 0; c < 3; c++)
-        xyz[c] = w[0] * source_positions[3 * (size_t)i[0] + c] + w[1] * source_positions[3 * (size_t)i[1] + c] +
-                 w[2] * source_positions[3 * (size_t)i[2] + c];
+    vebs__corr_point_lanes(corr, source_positions, 1, v, xyz);
 }
 
 /* Identity: triangle t of the source to triangle t of the target; target vertex v corresponds to

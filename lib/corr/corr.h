@@ -47,6 +47,20 @@ int32_t vebs__corr_build(vebs_context *ctx, const vebs_mesh *source, const vebs_
 /* The corresponding source point of target vertex v in `source_positions` (packed xyz). */
 void vebs__corr_point(const vebs_corr *corr, const double *source_positions, uint32_t v, double *xyz);
 
+/* The same for `lanes` source meshes at once, lane-interleaved (coordinate c of vertex i of lane l at
+ * source_positions[(3 i + c) lanes + l], of the point at xyz[c lanes + l]); each lane's bits are
+ * vebs__corr_point's. Inline: the solver's right-hand sides call it per vertex per shape. */
+static inline void vebs__corr_point_lanes(const vebs_corr *corr, const double *source_positions, uint32_t lanes,
+                                          uint32_t v, double *xyz)
+{
+    const uint32_t *i = corr->point_vertices + 3 * (size_t)v;
+    const double *w = corr->point_weights + 3 * (size_t)v;
+    const double *p0 = source_positions + 3 * (size_t)lanes * i[0], *p1 = source_positions + 3 * (size_t)lanes * i[1],
+                 *p2 = source_positions + 3 * (size_t)lanes * i[2];
+    for (uint32_t k = 0; k < 3 * lanes; k++)
+        xyz[k] = w[0] * p0[k] + w[1] * p1[k] + w[2] * p2[k];
+}
+
 /* Frees the fit's record (NULL: nothing), as the correspondence does with its own. */
 void vebs__corr_fit_free(vebs_context *ctx, vebs__corr_fit *fit);
 

@@ -11,20 +11,35 @@
  * The target rest has zero transfer residual for S = I and zero virtual-edge residual for g = e0, so
  * each term's share of b - H x0 is its share of b with S - I, g - e0 and delta in place of S, g and
  * x0 + delta. Every one of these is formed from differences (geometry/gradients.h), so the rest pose gives
- * u = 0 exactly and the result's rounding does not grow with the mesh's distance from the origin. */
+ * u = 0 exactly and the result's rounding does not grow with the mesh's distance from the origin.
+ *
+ * Shapes in lanes: up to VEBS__RHS_LANES shapes are built at once, their source positions and
+ * displacements lane-interleaved (coordinate c of vertex v of lane l at [(3 v + c) lanes + l]), and so
+ * are every per-vertex and per-edge sum, so that one pass over the triangles, the edges and the rows
+ * reads the shared data (triangles, pair operators, rest frames, corner and edge lists) once for all
+ * the lanes, and the lanes' arithmetic is contiguous. Each lane gets exactly the operations of a
+ * shape built alone, in the same order: a shape's bits depend neither on its lane nor on the others. */
 
-int32_t vebs__rhs_scratch_alloc(const vebs_solver *s, const vebs__system *sys, vebs__rhs_scratch *scratch)
+#define LANES VEBS__RHS_LANES
+
+int32_t vebs__rhs_scratch_alloc(const vebs_solver *s, const vebs__system *sys, int32_t parallel,
+                                vebs__rhs_scratch *scratch)
 {
+    vebs_context *ctx = s->base.ctx;
     uint32_t m = s->target->topo->triangle_count;
+    size_t lanes3 = 3 * (size_t)LANES, ns = s->source->topo->vertex_count, nt = s->target->topo->vertex_count;
     int gradient_mode = s->mode == VEBS_VE_MODE_GRADIENT && sys->edge_count > 0;
     memset(scratch, 0, sizeof *scratch);
-    scratch->corner_terms = vebs__malloc_array(s->base.ctx, 9 * (size_t)m, sizeof(double));
-    scratch->vertex_sums = vebs__malloc_array(s->base.ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
-    scratch->edge_offsets = vebs__malloc_array(s->base.ctx, 3 * (size_t)(sys->edge_count ? sys->edge_count : 1),
-                                               sizeof(double));
+    if (parallel)
+        scratch->corner_terms = vebs__malloc_array(ctx, 9 * (size_t)m, sizeof(double));
+    scratch->vertex_sums = vebs__malloc_array(ctx, lanes3 * nt, sizeof(double));
+    scratch->source = vebs__malloc_array(ctx, lanes3 * ns, sizeof(double));
+    scratch->displacement = vebs__malloc_array(ctx, lanes3 * ns, sizeof(double));
+    scratch->edge_offsets = vebs__malloc_array(ctx, lanes3 * (sys->edge_count ? sys->edge_count : 1), sizeof(double));
     if (gradient_mode)
-        scratch->gradient_offsets = vebs__malloc_array(s->base.ctx, 9 * (size_t)m, sizeof(double));
-    if (!scratch->corner_terms || !scratch->vertex_sums || !scratch->edge_offsets || (gradient_mode && !scratch->gradient_offsets)) {
+        scratch->gradient_offsets = vebs__malloc_array(ctx, 9 * (size_t)m, sizeof(double));
+    if ((parallel && !scratch->corner_terms) || !scratch->vertex_sums || !scratch->source || !scratch->displacement ||
+        !scratch->edge_offsets || (gradient_mode && !scratch->gradient_offsets)) {
         vebs__rhs_scratch_free(s, scratch);
         return vebs__out_of_memory("the right-hand side's scratch");
     }
@@ -35,6 +50,8 @@ void vebs__rhs_scratch_free(const vebs_solver *s, vebs__rhs_scratch *scratch)
 {
     vebs__free(s->base.ctx, scratch->corner_terms);
     vebs__free(s->base.ctx, scratch->vertex_sums);
+    vebs__free(s->base.ctx, scratch->source);
+    vebs__free(s->base.ctx, scratch->displacement);
     vebs__free(s->base.ctx, scratch->gradient_offsets);
     vebs__free(s->base.ctx, scratch->edge_offsets);
     memset(scratch, 0, sizeof *scratch);
@@ -43,12 +60,15 @@ void vebs__rhs_scratch_free(const vebs_solver *s, vebs__rhs_scratch *scratch)
 typedef struct {
     const vebs_solver *s;
     const vebs__system *sys;
-    const vebs__shape *shape;
-    const vebs__rhs_scratch *scratch;
-    double *gradients; /* D_t out (may be NULL) */
-    double *out;
-    const uint32_t *position; /* row r of b goes to out[position[r] + c * column_stride] */
-    size_t column_stride;
+    const vebs__shape *shapes;          /* `count` shapes in lanes 0 .. count - 1; later lanes repeat the last */
+    uint32_t count, lanes;              /* lanes: 1, or LANES */
+    const double *source, *displacement; /* lane-interleaved (one lane: the shape's own packed arrays) */
+    double *terms;     /* corner terms (the parallel path, one lane) or vertex sums (lane-interleaved) */
+    double *gradients; /* D_t out (one lane; NULL outside the gradient mode) */
+    double *offsets;   /* g_e - e0 per system edge, lane-interleaved */
+    double *b;         /* lane l, column c, row r: b[l shape_stride + c column_stride + position[r]] */
+    const uint32_t *position;
+    size_t column_stride, shape_stride;
 } rhs_job;
 
 /* D_t = R_t - k_t I = sum over t's valid pairs of S_s - I (zero for an identity pair), or
@@ -76,14 +96,15 @@ static void gradient_offset(const vebs_solver *s, const vebs__shape *shape, uint
     }
 }
 
-/* Per triangle, in triangle order: the transfer term's share of each corner's row,
- * corner_terms[3 (3t + i) + c] = q_i . D_t[c,:], from the source frame changes and the pair operators
- * (solver.c: q_i . (S - I)[c,:] = ((V' - V) W)[c][i]), or from D_t itself when gradients are given or
- * the gradient mode needs D_t. */
-static void triangle_terms(const rhs_job *j, uint32_t t, double *out)
+/* Per triangle, in triangle order: the transfer term's share of each corner's row for every lane,
+ * out[(3 i + c) lanes + l] = q_i . D_t[c,:], from the source frame changes and the pair operators
+ * (solver.c: q_i . (S - I)[c,:] = ((V' - V) W)[c][i]), or (one lane) from D_t itself when gradients
+ * are given or the gradient mode needs D_t. `lanes` is a constant at each call, so that the lanes'
+ * loops are unrolled and vectorised. */
+static VEBS__ALWAYS_INLINE void triangle_terms(const rhs_job *j, uint32_t t, uint32_t lanes, double *out)
 {
     const vebs_solver *s = j->s;
-    const vebs__shape *shape = j->shape;
+    const vebs__shape *shape = j->shapes;
     const uint32_t *source_triangles = s->source->topo->triangles;
     if (shape->gradients || j->gradients) {
         double d[9];
@@ -96,18 +117,22 @@ static void triangle_terms(const rhs_job *j, uint32_t t, double *out)
                 out[3 * i + c] = q[3 * i] * d[3 * c] + q[3 * i + 1] * d[3 * c + 1] + q[3 * i + 2] * d[3 * c + 2];
         return;
     }
-    memset(out, 0, 9 * sizeof *out);
+    memset(out, 0, 9 * lanes * sizeof *out);
     for (uint32_t p = s->pair_start[t]; p < s->pair_start[t + 1]; p++) {
         uint32_t src = s->pair_source[p];
         if (src == VEBS__CORR_IDENTITY_SOURCE)
             continue;
         const double *w = s->pair_operator + 9 * (size_t)p;
-        double v[9];
-        vebs__frame_change(shape->source, shape->displacement, source_triangles + 3 * (size_t)src,
-                           s->source_fourth + 3 * (size_t)src, v);
+        double v[9 * LANES];
+        vebs__frame_change_lanes(j->source, j->displacement, lanes, source_triangles + 3 * (size_t)src,
+                                 s->source_fourth + 3 * (size_t)src, v);
         for (int i = 0; i < 3; i++)
-            for (int c = 0; c < 3; c++)
-                out[3 * i + c] += v[3 * c] * w[i] + v[3 * c + 1] * w[3 + i] + v[3 * c + 2] * w[6 + i];
+            for (int c = 0; c < 3; c++) {
+                const double *v0 = v + 3 * c * lanes, *v1 = v0 + lanes, *v2 = v1 + lanes;
+                double *o = out + (3 * i + c) * lanes;
+                for (uint32_t l = 0; l < lanes; l++)
+                    o[l] += v0[l] * w[i] + v1[l] * w[3 + i] + v2[l] * w[6 + i];
+            }
     }
 }
 
@@ -116,7 +141,7 @@ static void triangle_terms_range(void *arg, uint32_t begin, uint32_t end, uint32
     const rhs_job *j = arg;
     (void)worker;
     for (uint32_t t = begin; t < end; t++)
-        triangle_terms(j, t, j->scratch->corner_terms + 9 * (size_t)t);
+        triangle_terms(j, t, 1, j->terms + 9 * (size_t)t);
 }
 
 void vebs__gradient_offsets(const vebs_solver *s, const vebs__shape *shape, double *offsets)
@@ -132,16 +157,14 @@ void vebs__gradient_offsets(const vebs_solver *s, const vebs__shape *shape, doub
  *                     ratio = min(1, |e0| / |u0|), g - e0 = ratio d.
  *   CLOSING_RELATIVE: d = d_par + d_perp along u0; when d . u0 < 0 (the gap closes)
  *                     g - e0 = ratio d_par + d_perp, otherwise d.
- * ratio = 1 when |u0| = 0. */
-static void vedge_offsets_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+ * ratio = 1 when |u0| = 0. The gradient mode runs with one lane. */
+static VEBS__ALWAYS_INLINE void vedge_offsets_lanes(const rhs_job *j, uint32_t begin, uint32_t end, uint32_t lanes)
 {
-    const rhs_job *j = arg;
     const vebs_solver *s = j->s;
     const double *x0 = s->target->positions, *rest = s->rest_points;
-    (void)worker;
     for (uint32_t e = begin; e < end; e++) {
         uint32_t a = j->sys->edges[2 * (size_t)e], b = j->sys->edges[2 * (size_t)e + 1];
-        double e0[3], *g = j->out + 3 * (size_t)e;
+        double e0[3], *g = j->offsets + 3 * (size_t)lanes * e;
         for (int c = 0; c < 3; c++)
             e0[c] = x0[3 * (size_t)a + c] - x0[3 * (size_t)b + c];
         if (s->mode == VEBS_VE_MODE_GRADIENT) {
@@ -153,34 +176,50 @@ static void vedge_offsets_range(void *arg, uint32_t begin, uint32_t end, uint32_
                               (sa[3 * r + 2] + sb[3 * r + 2]) * e0[2]);
             continue;
         }
-        double da[3], db[3], u0[3], d[3];
-        vebs__corr_point(s->corr, j->shape->displacement, a, da);
-        vebs__corr_point(s->corr, j->shape->displacement, b, db);
-        for (int c = 0; c < 3; c++) {
+        double da[3 * LANES], db[3 * LANES], u0[3];
+        vebs__corr_point_lanes(s->corr, j->displacement, lanes, a, da);
+        vebs__corr_point_lanes(s->corr, j->displacement, lanes, b, db);
+        for (int c = 0; c < 3; c++)
             u0[c] = rest[3 * (size_t)a + c] - rest[3 * (size_t)b + c];
-            d[c] = da[c] - db[c];
-        }
         double u0u0 = u0[0] * u0[0] + u0[1] * u0[1] + u0[2] * u0[2];
         double e0e0 = e0[0] * e0[0] + e0[1] * e0[1] + e0[2] * e0[2];
         double ratio = u0u0 > e0e0 ? sqrt(e0e0 / u0u0) : 1;
-        double du = d[0] * u0[0] + d[1] * u0[1] + d[2] * u0[2];
-        for (int c = 0; c < 3; c++) {
-            if (s->mode == VEBS_VE_MODE_SOURCE_RELATIVE) {
-                g[c] = ratio * d[c];
-            } else if (du < 0) {
-                double along = du / u0u0 * u0[c];
-                g[c] = ratio * along + (d[c] - along);
-            } else {
-                g[c] = d[c];
+        for (uint32_t l = 0; l < lanes; l++) {
+            double d[3];
+            for (int c = 0; c < 3; c++)
+                d[c] = da[c * lanes + l] - db[c * lanes + l];
+            double du = d[0] * u0[0] + d[1] * u0[1] + d[2] * u0[2];
+            for (int c = 0; c < 3; c++) {
+                if (s->mode == VEBS_VE_MODE_SOURCE_RELATIVE) {
+                    g[c * lanes + l] = ratio * d[c];
+                } else if (du < 0) {
+                    double along = du / u0u0 * u0[c];
+                    g[c * lanes + l] = ratio * along + (d[c] - along);
+                } else {
+                    g[c * lanes + l] = d[c];
+                }
             }
         }
     }
 }
 
+static void vedge_offsets_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+{
+    (void)worker;
+    vedge_offsets_lanes(arg, begin, end, 1);
+}
+
+static rhs_job one_shape_job(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shape)
+{
+    rhs_job j = {s, sys, shape, 1, 1, shape->source, shape->displacement, NULL, NULL, NULL, NULL, NULL, 0, 0};
+    return j;
+}
+
 void vebs__vedge_offsets(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shape,
                          double *gradient_offsets, double *offsets)
 {
-    rhs_job j = {s, sys, shape, NULL, gradient_offsets, offsets, NULL, 0};
+    rhs_job j = one_shape_job(s, sys, shape);
+    j.gradients = gradient_offsets, j.offsets = offsets;
     vebs__parallel_for(s->base.ctx, sys->edge_count, 512, vedge_offsets_range, &j);
 }
 
@@ -195,81 +234,114 @@ void vebs__default_pin(const vebs_solver *s, const double *displacement, uint32_
 /* Row r (vertex v) of b - H x0: sum over v's corners of their transfer terms + sum over v's edges of
  * +-w_e (g_e - e0) + w delta_v - sum over pinned columns H_rp (x_p - x0_p). One row per index, summed
  * in a fixed order, so the result does not depend on the thread count. */
-/* Row r after its corners' sum `acc`: the edges', the anchor's and the pinned columns' terms, then
- * the row written out. */
-static void finish_row(const rhs_job *j, uint32_t r, double *acc)
+/* Row r after its corners' sums `acc` (lane-interleaved): the edges', the anchor's and the pinned
+ * columns' terms, then the row of every real lane written out. */
+static VEBS__ALWAYS_INLINE void finish_row(const rhs_job *j, uint32_t r, uint32_t lanes, double *acc)
 {
     const vebs_solver *s = j->s;
     const vebs__system *sys = j->sys;
-    const double *offsets = j->scratch->edge_offsets, *x0 = s->target->positions;
+    const double *x0 = s->target->positions;
     uint32_t v = sys->vertex_of[r];
     for (uint32_t i = sys->vertex_edge_start[v]; i < sys->vertex_edge_start[v + 1]; i++) {
         uint32_t e = sys->vertex_edges[i] / 2;
         double w = sys->vertex_edges[i] % 2 ? -sys->edge_weight[e] : sys->edge_weight[e];
-        for (int c = 0; c < 3; c++)
-            acc[c] += w * offsets[3 * (size_t)e + c];
+        const double *offset = j->offsets + 3 * (size_t)lanes * e;
+        for (uint32_t k = 0; k < 3 * lanes; k++)
+            acc[k] += w * offset[k];
     }
     if (sys->anchor_weight > 0) {
-        double delta[3];
-        vebs__corr_point(s->corr, j->shape->displacement, v, delta);
-        for (int c = 0; c < 3; c++)
-            acc[c] += sys->anchor_weight * delta[c];
+        double delta[3 * LANES];
+        vebs__corr_point_lanes(s->corr, j->displacement, lanes, v, delta);
+        for (uint32_t k = 0; k < 3 * lanes; k++)
+            acc[k] += sys->anchor_weight * delta[k];
     }
     for (uint32_t i = sys->pin_start[r]; i < sys->pin_start[r + 1]; i++) {
-        uint32_t p = s->pins[sys->pin_slot[i]];
-        for (int c = 0; c < 3; c++)
-            acc[c] -= sys->pin_value[i] * (j->shape->pins[3 * (size_t)sys->pin_slot[i] + c] - x0[3 * (size_t)p + c]);
+        uint32_t slot = sys->pin_slot[i], p = s->pins[slot];
+        for (uint32_t l = 0; l < j->count; l++)
+            for (int c = 0; c < 3; c++)
+                acc[c * lanes + l] -= sys->pin_value[i] * (j->shapes[l].pins[3 * (size_t)slot + c] - x0[3 * (size_t)p + c]);
     }
-    for (int c = 0; c < 3; c++)
-        j->out[j->position[r] + c * j->column_stride] = acc[c];
+    for (uint32_t l = 0; l < j->count; l++)
+        for (int c = 0; c < 3; c++)
+            j->b[l * j->shape_stride + c * j->column_stride + j->position[r]] = acc[c * lanes + l];
 }
 
 static void rhs_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
 {
     const rhs_job *j = arg;
     const vebs_solver *s = j->s;
-    const double *terms = j->scratch->corner_terms;
     (void)worker;
     for (uint32_t r = begin; r < end; r++) {
         uint32_t v = j->sys->vertex_of[r];
         double acc[3] = {0, 0, 0};
         for (uint32_t i = s->corner_start[v]; i < s->corner_start[v + 1]; i++) {
-            const double *term = terms + 3 * (size_t)s->corners[i];
+            const double *term = j->terms + 3 * (size_t)s->corners[i];
             acc[0] += term[0], acc[1] += term[1], acc[2] += term[2];
         }
-        finish_row(j, r, acc);
+        finish_row(j, r, 1, acc);
     }
 }
 
-/* Every index is computed alone, so the serial path (a worker that already has a shape of its own)
- * gives the same bits as the parallel one. The serial path adds each triangle's terms into its
- * corners' vertex sums as it makes them, in triangle order, which is the order of every vertex's
- * corner list (geometry/incidence.h): the same sums in the same order as the gather, without the
- * 9-per-triangle array written and read back at random. */
+/* The calling thread alone: each triangle's terms are added into its corners' vertex sums as they are
+ * made, in triangle order, which is the order of every vertex's corner list (geometry/incidence.h):
+ * the same sums in the same order as the parallel path's gather, without the 9-per-triangle array
+ * written and read back at random. Then the edges and the rows. */
+static VEBS__ALWAYS_INLINE void rhs_serial(const rhs_job *j, uint32_t lanes)
+{
+    const vebs_solver *s = j->s;
+    const uint32_t *triangles = s->target->topo->triangles;
+    double *sums = j->terms;
+    memset(sums, 0, 3 * (size_t)lanes * s->target->topo->vertex_count * sizeof *sums);
+    for (uint32_t t = 0; t < s->target->topo->triangle_count; t++) {
+        double terms[9 * LANES];
+        triangle_terms(j, t, lanes, terms);
+        for (int i = 0; i < 3; i++) {
+            double *sum = sums + 3 * (size_t)lanes * triangles[3 * (size_t)t + i];
+            for (uint32_t k = 0; k < 3 * lanes; k++)
+                sum[k] += terms[3 * i * lanes + k];
+        }
+    }
+    vedge_offsets_lanes(j, 0, j->sys->edge_count, lanes);
+    for (uint32_t r = 0; r < j->sys->unknown_count; r++)
+        finish_row(j, r, lanes, sums + 3 * (size_t)lanes * j->sys->vertex_of[r]);
+}
+
+/* Every index is computed alone, so the serial path (a worker that already has shapes of its own)
+ * gives the same bits as the parallel one. */
 void vebs__rhs(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shape, vebs__rhs_scratch *scratch,
                int32_t parallel, const uint32_t *position, double *b, size_t column_stride)
 {
-    uint32_t m = s->target->topo->triangle_count;
-    rhs_job j = {s, sys, shape, scratch, scratch->gradient_offsets, scratch->edge_offsets, NULL, 0};
-    rhs_job rows = {s, sys, shape, scratch, NULL, b, position, column_stride};
+    rhs_job j = one_shape_job(s, sys, shape);
+    j.gradients = scratch->gradient_offsets, j.offsets = scratch->edge_offsets;
+    j.b = b, j.position = position, j.column_stride = column_stride;
     if (parallel) {
-        vebs__parallel_for(s->base.ctx, m, 4096, triangle_terms_range, &j);
+        j.terms = scratch->corner_terms;
+        vebs__parallel_for(s->base.ctx, s->target->topo->triangle_count, 4096, triangle_terms_range, &j);
         vebs__parallel_for(s->base.ctx, sys->edge_count, 512, vedge_offsets_range, &j);
-        vebs__parallel_for(s->base.ctx, sys->unknown_count, 2048, rhs_range, &rows);
+        vebs__parallel_for(s->base.ctx, sys->unknown_count, 2048, rhs_range, &j);
         return;
     }
-    const uint32_t *triangles = s->target->topo->triangles;
-    double *sums = scratch->vertex_sums;
-    memset(sums, 0, 3 * (size_t)s->target->topo->vertex_count * sizeof *sums);
-    for (uint32_t t = 0; t < m; t++) {
-        double terms[9];
-        triangle_terms(&j, t, terms);
-        for (int i = 0; i < 3; i++) {
-            double *sum = sums + 3 * (size_t)triangles[3 * (size_t)t + i];
-            sum[0] += terms[3 * i], sum[1] += terms[3 * i + 1], sum[2] += terms[3 * i + 2];
-        }
+    j.terms = scratch->vertex_sums;
+    rhs_serial(&j, 1);
+}
+
+void vebs__rhs_lanes(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shapes, uint32_t count,
+                     vebs__rhs_scratch *scratch, const uint32_t *position, double *b, size_t column_stride,
+                     size_t shape_stride)
+{
+    if (count == 1 || shapes[0].gradients || scratch->gradient_offsets) {
+        for (uint32_t k = 0; k < count; k++)
+            vebs__rhs(s, sys, shapes + k, scratch, 0, position, b + k * shape_stride, column_stride);
+        return;
     }
-    vedge_offsets_range(&j, 0, sys->edge_count, 0);
-    for (uint32_t r = 0; r < sys->unknown_count; r++)
-        finish_row(&rows, r, sums + 3 * (size_t)sys->vertex_of[r]);
+    size_t values = 3 * (size_t)s->source->topo->vertex_count;
+    for (size_t i = 0; i < values; i++)
+        for (uint32_t l = 0; l < LANES; l++) {
+            const vebs__shape *shape = shapes + (l < count ? l : count - 1);
+            scratch->source[i * LANES + l] = shape->source[i];
+            scratch->displacement[i * LANES + l] = shape->displacement[i];
+        }
+    rhs_job j = {s, sys, shapes, count, LANES, scratch->source, scratch->displacement, scratch->vertex_sums, NULL,
+                 scratch->edge_offsets, b, position, column_stride, shape_stride};
+    rhs_serial(&j, LANES);
 }

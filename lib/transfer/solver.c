@@ -447,10 +447,10 @@ static int32_t check_request(const vebs_solver *s, const solve_request *r, uint3
     return VEBS_OK;
 }
 
-/* One worker's buffers for one shape at a time. */
+/* One worker's buffers for up to VEBS__RHS_LANES shapes at a time. */
 typedef struct {
-    double *source;       /* the shape's source positions (ns * 3) */
-    double *displacement; /* the same minus the source rest */
+    double *source[VEBS__RHS_LANES];       /* the shapes' source positions (ns * 3 each) */
+    double *displacement[VEBS__RHS_LANES]; /* the same minus the source rest */
     vebs__rhs_scratch rhs;
 } shape_buffers;
 
@@ -470,8 +470,10 @@ typedef struct {
 static void free_buffers(const vebs_solver *s, solve_buffers *w)
 {
     for (uint32_t k = 0; w->shape && k < w->workers; k++) {
-        vebs__free(s->base.ctx, w->shape[k].source);
-        vebs__free(s->base.ctx, w->shape[k].displacement);
+        for (int l = 0; l < VEBS__RHS_LANES; l++) {
+            vebs__free(s->base.ctx, w->shape[k].source[l]);
+            vebs__free(s->base.ctx, w->shape[k].displacement[l]);
+        }
         vebs__rhs_scratch_free(s, &w->shape[k].rhs);
     }
     vebs__free(s->base.ctx, w->shape);
@@ -501,12 +503,14 @@ static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers
     if (!w->shape || !w->status || !w->b || !w->pins || !w->result || !w->position)
         status = vebs__out_of_memory("a solve's buffers");
     for (uint32_t k = 0; status == VEBS_OK && k < w->workers; k++) {
-        w->shape[k].source = vebs__malloc_array(ctx, ns3, sizeof(double));
-        w->shape[k].displacement = vebs__malloc_array(ctx, ns3, sizeof(double));
-        if (!w->shape[k].source || !w->shape[k].displacement)
-            status = vebs__out_of_memory("a solve's buffers");
-        else
-            status = vebs__rhs_scratch_alloc(s, sys, &w->shape[k].rhs);
+        for (uint32_t l = 0; status == VEBS_OK && l < VEBS__RHS_LANES && l < chunk; l++) {
+            w->shape[k].source[l] = vebs__malloc_array(ctx, ns3, sizeof(double));
+            w->shape[k].displacement[l] = vebs__malloc_array(ctx, ns3, sizeof(double));
+            if (!w->shape[k].source[l] || !w->shape[k].displacement[l])
+                status = vebs__out_of_memory("a solve's buffers");
+        }
+        if (status == VEBS_OK)
+            status = vebs__rhs_scratch_alloc(s, sys, chunk == 1, &w->shape[k].rhs);
     }
     if (status == VEBS_OK && sys->factor) {
         const int32_t *perm = vebs__cholmod_permutation(sys->factor);
@@ -523,22 +527,23 @@ static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers
     return status;
 }
 
-/* Loads shape `index`: source positions (checked finite), given gradients (checked finite) and pin
- * values (given, checked finite, or the defaults) into `pins`. */
-static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t index, shape_buffers *w,
-                          double *pins, vebs__shape *shape)
+/* Loads shape `index` into lane `lane` of a worker's buffers: source positions (checked finite),
+ * given gradients (checked finite) and pin values (given, checked finite, or the defaults) into `pins`. */
+static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t index, const shape_buffers *buffers,
+                          uint32_t lane, double *pins, vebs__shape *shape)
 {
+    double *source = buffers->source[lane], *displacement = buffers->displacement[lane];
     uint32_t ns = s->source->topo->vertex_count, m = s->target->topo->triangle_count;
     char name[64];
     snprintf(name, sizeof name, "shape %u: source positions", index);
     int32_t status = vebs__import_positions(r->source + index * r->source_shape_stride, ns, r->source_stride,
-                                            r->source_type, w->source, name);
+                                            r->source_type, source, name);
     if (status != VEBS_OK)
         return status;
     for (size_t i = 0; i < 3 * (size_t)ns; i++)
-        w->displacement[i] = w->source[i] - s->source->positions[i];
-    shape->source = w->source;
-    shape->displacement = w->displacement;
+        displacement[i] = source[i] - s->source->positions[i];
+    shape->source = source;
+    shape->displacement = displacement;
     shape->gradients = r->gradients ? r->gradients + 9 * (size_t)m * index : NULL;
     shape->pins = pins;
     if (shape->gradients)
@@ -548,7 +553,7 @@ static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t
                                   index, i / 9);
     for (uint32_t p = 0; p < s->pin_count; p++) {
         if (r->pins == NULL) {
-            vebs__default_pin(s, w->displacement, s->pins[p], pins + 3 * (size_t)p);
+            vebs__default_pin(s, displacement, s->pins[p], pins + 3 * (size_t)p);
             continue;
         }
         const double *given = r->pins + 3 * ((size_t)index * s->pin_count + p);
@@ -607,55 +612,67 @@ static void phase_end(double *phase, double *mark)
     *mark = t;
 }
 
-/* Shape `first + j` into column block j of b: loaded, then its right-hand side; returns the loading's
- * status. `worker` picks the shape buffers, `parallel` whether the right-hand side uses all threads. */
-static int32_t build_shape(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first, uint32_t j,
-                           uint32_t worker, int32_t parallel)
+/* Shapes `first + j` .. `first + j + count - 1` (count <= VEBS__RHS_LANES) into column blocks j .. of
+ * b: loaded (statuses into w->status), then their right-hand sides, on the context's threads when
+ * `parallel` (one shape), else in lanes on the calling thread. `worker` picks the shape buffers. */
+static void build_shapes(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first, uint32_t j,
+                         uint32_t count, uint32_t worker, int32_t parallel)
 {
     const vebs__system *sys = s->system;
     size_t unknowns = sys->unknown_count;
-    vebs__shape shape;
-    double *pins = w->pins + 3 * (size_t)s->pin_count * j;
-    int32_t status = load_shape(s, r, first + j, &w->shape[worker], pins, &shape);
-    if (status == VEBS_OK)
-        vebs__rhs(s, sys, &shape, &w->shape[worker].rhs, parallel, w->position, w->b + 3 * unknowns * j, unknowns);
-    return status;
+    vebs__shape shapes[VEBS__RHS_LANES];
+    int32_t status = VEBS_OK;
+    for (uint32_t k = 0; k < count; k++) {
+        double *pins = w->pins + 3 * (size_t)s->pin_count * (j + k);
+        w->status[j + k] = load_shape(s, r, first + j + k, &w->shape[worker], k, pins, &shapes[k]);
+        if (w->status[j + k] != VEBS_OK)
+            status = w->status[j + k];
+    }
+    if (status == VEBS_OK && parallel)
+        vebs__rhs(s, sys, shapes, &w->shape[worker].rhs, 1, w->position, w->b + 3 * unknowns * j, unknowns);
+    else if (status == VEBS_OK)
+        vebs__rhs_lanes(s, sys, shapes, count, &w->shape[worker].rhs, w->position, w->b + 3 * unknowns * j, unknowns,
+                        3 * unknowns);
 }
 
 typedef struct {
     const vebs_solver *s;
     const solve_request *r;
     solve_buffers *w;
-    uint32_t first;
+    uint32_t first, count, group; /* the chunk's shapes, and shapes a worker builds at once */
 } chunk_job;
 
-/* A chunk's shapes spread over the workers, one whole shape each at a time: one parallel loop per
- * chunk instead of three per shape, and every shape computed by the same serial code, so the bits do
- * not depend on which worker built it. */
+/* A chunk's shapes spread over the workers, `group` shapes in lanes at a time: one parallel loop per
+ * chunk, and every shape computed by the same serial code, so the bits do not depend on which worker
+ * or lane built it. */
 static void build_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
 {
     const chunk_job *job = arg;
-    for (uint32_t j = begin; j < end; j++)
-        job->w->status[j] = build_shape(job->s, job->r, job->w, job->first, j, worker, 0);
+    for (uint32_t g = begin; g < end; g++) {
+        uint32_t j = g * job->group, count = job->count - j < job->group ? job->count - j : job->group;
+        build_shapes(job->s, job->r, job->w, job->first, j, count, worker, 0);
+    }
 }
 
-/* The right-hand sides of shapes first .. first + count - 1. On a failure the first failing shape's is
- * returned; when it was found on another thread it is loaded again here, for its message. */
+/* The right-hand sides of shapes first .. first + count - 1: one shape alone on all threads, more in
+ * groups of up to VEBS__RHS_LANES, as many groups as workers at least. On a failure the first failing
+ * shape's status is returned; it is loaded again here, for its message (found on another thread). */
 static int32_t build_chunk(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first,
                            uint32_t count)
 {
-    if (w->workers == 1) {
-        int32_t status = VEBS_OK;
-        for (uint32_t j = 0; status == VEBS_OK && j < count; j++)
-            status = build_shape(s, r, w, first, j, 0, 1);
-        return status;
+    if (count == 1 && vebs__parallel_workers(s->base.ctx, 2, 1) > 1) {
+        build_shapes(s, r, w, first, 0, 1, 0, 1);
+    } else {
+        uint32_t group = (count + w->workers - 1) / w->workers;
+        group = group < VEBS__RHS_LANES ? group : VEBS__RHS_LANES;
+        chunk_job job = {s, r, w, first, count, group};
+        vebs__parallel_for(s->base.ctx, (count + group - 1) / group, 1, build_range, &job);
     }
-    chunk_job job = {s, r, w, first};
-    vebs__parallel_for(s->base.ctx, count, 1, build_range, &job);
     for (uint32_t j = 0; j < count; j++)
         if (w->status[j] != VEBS_OK) {
             vebs__shape shape;
-            int32_t status = load_shape(s, r, first + j, &w->shape[0], w->pins + 3 * (size_t)s->pin_count * j, &shape);
+            int32_t status =
+                load_shape(s, r, first + j, &w->shape[0], 0, w->pins + 3 * (size_t)s->pin_count * j, &shape);
             return status != VEBS_OK ? status : w->status[j];
         }
     return VEBS_OK;

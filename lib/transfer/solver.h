@@ -89,14 +89,21 @@ typedef struct vebs__shape {
     const double *pins;         /* 3 per pin: the pinned vertices' positions */
 } vebs__shape;
 
+/* Shapes whose right-hand sides one worker builds at once (rhs.c: shapes in lanes). */
+#define VEBS__RHS_LANES 4
+
 /* Per-call scratch of a right-hand side: sized by vebs__rhs_scratch_alloc for the current mode. */
 typedef struct vebs__rhs_scratch {
-    double *corner_terms;     /* transfer term per triangle corner (3 per corner, corner 3t + i) */
-    double *vertex_sums;      /* the serial path's sums of them per target vertex (3 per vertex) */
+    double *corner_terms;     /* transfer term per triangle corner (3 per corner, corner 3t + i): the
+                               * parallel path only (allocated when `parallel`) */
+    double *vertex_sums;      /* the serial paths' sums of them per target vertex (3 per vertex per lane) */
+    double *source;           /* the lanes' source positions and displacements, lane-interleaved */
+    double *displacement;
     double *gradient_offsets; /* D_t = R_t - k_t I (9 per target triangle): the gradient mode only */
-    double *edge_offsets;     /* g_e - e0 (3 per system edge) */
+    double *edge_offsets;     /* g_e - e0 (3 per system edge per lane) */
 } vebs__rhs_scratch;
-int32_t vebs__rhs_scratch_alloc(const vebs_solver *solver, const vebs__system *system, vebs__rhs_scratch *s);
+int32_t vebs__rhs_scratch_alloc(const vebs_solver *solver, const vebs__system *system, int32_t parallel,
+                                vebs__rhs_scratch *s);
 void vebs__rhs_scratch_free(const vebs_solver *solver, vebs__rhs_scratch *s);
 
 /* D_t = R_t - k_t I for every target triangle: R_t the sum of S over t's pairs (or k_t G_t for given
@@ -112,6 +119,12 @@ void vebs__vedge_offsets(const vebs_solver *solver, const vebs__system *system, 
 void vebs__rhs(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
                vebs__rhs_scratch *scratch, int32_t parallel, const uint32_t *position, double *b,
                size_t column_stride);
+/* The right-hand sides of `count` shapes (at most VEBS__RHS_LANES) on the calling thread, in lanes:
+ * shape k's column c at b + k * shape_stride + c * column_stride, rows as vebs__rhs. Each shape's bits
+ * are those of vebs__rhs for it alone. Given gradients and the gradient mode take one shape at a time. */
+void vebs__rhs_lanes(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shapes,
+                     uint32_t count, vebs__rhs_scratch *scratch, const uint32_t *position, double *b,
+                     size_t column_stride, size_t shape_stride);
 /* Where the solves made on this thread spent their time, in seconds (wall clock, measured by the
  * calling thread around each phase of solve_shapes), accumulated until reset: internal, for
  * bench_transfer (a static build reads it through this header). Thread-local, so solves running at
