@@ -432,6 +432,18 @@ static void test_reference_and_parts(void **state)
     CHECK_OK(vebs_intersector_set_reference(isect, pose, s.vertices, 24, VEBS_TYPE_FLOAT64));
     CHECK_OK(vebs_intersector_get_i64(isect, VEBS_INTERSECTOR_NEW_PAIR_COUNT, &value));
     assert_int_equal(value, 0);
+    /* that reference (the current pose's, copied rather than searched again) is the pose's brute-force
+     * pairs: back at rest, the rest pairs absent from it are the new ones */
+    CHECK_OK(vebs_intersector_update(isect, s.p, s.vertices, 24, VEBS_TYPE_FLOAT64));
+    uint64_t absent = 0;
+    for (uint64_t i = 0; i < nref; i++)
+        absent += !contains_pair(now, nnow, ref[2 * i], ref[2 * i + 1]);
+    assert_true(absent > 0);
+    CHECK_OK(vebs_intersector_get_i64(isect, VEBS_INTERSECTOR_NEW_PAIR_COUNT, &value));
+    assert_int_equal(value, absent);
+    CHECK_OK(vebs_intersector_get_i64(isect, VEBS_INTERSECTOR_REFERENCE_PAIR_COUNT, &value));
+    assert_int_equal(value, nnow);
+    CHECK_OK(vebs_intersector_update(isect, pose, s.vertices, 24, VEBS_TYPE_FLOAT64));
     CHECK_OK(vebs_intersector_set_reference(isect, NULL, 0, 0, 0));
     CHECK_OK(vebs_intersector_get_i64(isect, VEBS_INTERSECTOR_NEW_PAIR_COUNT, &value));
     assert_int_equal(value, fresh);

@@ -1050,7 +1050,8 @@ VEBS_API int32_t vebs_intersector_set_labels(vebs_intersector *isect, const int3
  * Searches the pose `positions` (`count` = the mesh's vertex count, `stride` bytes apart, `type`
  * VEBS_TYPE_FLOAT32 or _FLOAT64, all finite) and keeps its pairs as the reference: pairs intersecting
  * there are not "new" in later counts. NULL `positions` takes the mesh's own positions again.
- * The current pairs stay; their "new" flags are recomputed.
+ * The current pairs stay; their "new" flags are recomputed. A pose equal to the current pairs' (the
+ * last one searched) is not searched again: its pairs are copied.
  */
 VEBS_API int32_t vebs_intersector_set_reference(vebs_intersector *isect, const void *positions,
                                                 uint32_t count, uint32_t stride, int32_t type);

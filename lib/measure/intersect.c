@@ -27,6 +27,7 @@ struct vebs_intersector {
     uint32_t vertex_count, triangle_count;
     vebs__bvh bvh;
     double *scratch;       /* the pose being searched, packed xyz, range-normalised */
+    double *current;       /* the pose of the current pairs, as it was searched (a copy of scratch) */
     uint64_t *pairs;       /* current pairs, sorted keys */
     uint8_t *is_new;       /* per current pair: absent from the reference */
     uint64_t pair_count, new_count, candidate_count;
@@ -282,6 +283,7 @@ VEBS_API void vebs_intersector_destroy(vebs_intersector *isect)
     vebs_context *ctx = isect->ctx;
     vebs__bvh_free(ctx, &isect->bvh);
     vebs__free(ctx, isect->scratch);
+    vebs__free(ctx, isect->current);
     vebs__free(ctx, isect->pairs);
     vebs__free(ctx, isect->is_new);
     vebs__free(ctx, isect->reference);
@@ -309,7 +311,8 @@ VEBS_API int32_t vebs_intersector_create(vebs_context *ctx, const vebs_mesh *mes
     isect->triangle_count = mesh->topo->triangle_count;
     int32_t status = VEBS_OK;
     isect->scratch = vebs__malloc_array(ctx, 3 * (size_t)isect->vertex_count, sizeof *isect->scratch);
-    if (isect->scratch == NULL)
+    isect->current = vebs__malloc_array(ctx, 3 * (size_t)isect->vertex_count, sizeof *isect->current);
+    if (isect->scratch == NULL || isect->current == NULL)
         status = vebs__out_of_memory("the intersector's positions");
     if (status == VEBS_OK)
         status = load_pose(isect, NULL, 0, 0, 0, "mesh positions");
@@ -329,6 +332,7 @@ VEBS_API int32_t vebs_intersector_create(vebs_context *ctx, const vebs_mesh *mes
     }
     memcpy(isect->reference, isect->pairs, isect->pair_count * sizeof *isect->pairs);
     isect->reference_count = isect->pair_count;
+    memcpy(isect->current, isect->scratch, 3 * (size_t)isect->vertex_count * sizeof *isect->current);
     *out = isect;
     return VEBS_OK;
 }
@@ -379,8 +383,19 @@ VEBS_API int32_t vebs_intersector_set_reference(vebs_intersector *isect, const v
     VEBS__CHECK_NULL(isect);
     int32_t status = load_pose(isect, positions, count, stride, type, "reference positions");
     uint64_t *keys = NULL, n = 0, candidates = 0;
-    if (status == VEBS_OK)
+    /* The pose of the current pairs again (a source shape counted, then made the reference): its
+     * pairs are copied instead of searched a second time; the search is deterministic, so they are
+     * the pairs a search would find. */
+    int same = status == VEBS_OK &&
+               memcmp(isect->scratch, isect->current, 3 * (size_t)isect->vertex_count * sizeof *isect->current) == 0;
+    if (same && isect->pair_count > 0) {
+        if ((keys = vebs__malloc_array(isect->ctx, isect->pair_count, sizeof *keys)) == NULL)
+            return vebs__out_of_memory("intersecting pairs");
+        memcpy(keys, isect->pairs, isect->pair_count * sizeof *keys);
+        n = isect->pair_count;
+    } else if (status == VEBS_OK && !same) {
         status = search(isect, &keys, &n, &candidates);
+    }
     if (status != VEBS_OK)
         return status;
     vebs__free(isect->ctx, isect->reference);
@@ -413,6 +428,7 @@ VEBS_API int32_t vebs_intersector_update(vebs_intersector *isect, const void *po
     isect->is_new = is_new;
     isect->pair_count = n;
     isect->candidate_count = candidates;
+    memcpy(isect->current, isect->scratch, 3 * (size_t)isect->vertex_count * sizeof *isect->current);
     mark_new(isect);
     return VEBS_OK;
 }
