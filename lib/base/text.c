@@ -203,6 +203,9 @@ int vebs__parse_i64(vebs__span *s, int64_t *out)
 
 int vebs__format_f64(double value, int digits, char *buffer)
 {
+    int fast = digits > 0 ? vebs__format_general(value, digits, buffer) : -1;
+    if (fast >= 0)
+        return fast;
     locale_t previous = use_c_locale();
     int n;
     if (value == 0) {

@@ -42,6 +42,10 @@ int vebs__parse_i64(vebs__span *s, int64_t *out);
 /* Formats a double as the shortest decimal text reading back to it (digits 0) or with `digits`
  * significant digits, in the C locale. Returns the length written (buffer of 32 bytes). */
 int vebs__format_f64(double value, int digits, char *buffer);
+/* printf's "%.*g" with `digits` 1..17 of a finite nonzero double, byte for byte, for the values it can
+ * convert exactly in integers (decimal_format.c: a mesh's coordinates); returns the length written
+ * (buffer of 32 bytes), or -1 for the others, which are left to printf. */
+int vebs__format_general(double value, int digits, char *buffer);
 
 /* Writing through a temporary file renamed over the target on success, so a failed write never
  * leaves a truncated file behind. */

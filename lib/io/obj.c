@@ -351,13 +351,43 @@ static int check_digits(int32_t digits)
     return digits >= 0 && digits <= 17;
 }
 
-static void write_xyz(FILE *f, const double *xyz, int digits)
+/* "x y z" into `line` (3 x 32 bytes); its length. */
+static size_t format_xyz(const double *xyz, int digits, char *line)
 {
-    char a[32], b[32], c[32];
-    vebs__format_f64(xyz[0], digits, a);
-    vebs__format_f64(xyz[1], digits, b);
-    vebs__format_f64(xyz[2], digits, c);
-    fprintf(f, "%s %s %s", a, b, c);
+    size_t n = 0;
+    for (int c = 0; c < 3; c++) {
+        if (c > 0)
+            line[n++] = ' ';
+        n += (size_t)vebs__format_f64(xyz[c], digits, line + n);
+    }
+    return n;
+}
+
+/* Output gathered in a block and written one block at a time: a call to fwrite per piece of a line
+ * costs more than formatting the line. */
+typedef struct {
+    FILE *file;
+    size_t used;
+    char data[16384];
+} out_block;
+
+static void block_flush(out_block *b)
+{
+    fwrite(b->data, 1, b->used, b->file);
+    b->used = 0;
+}
+
+static void block_put(out_block *b, const char *p, size_t n)
+{
+    if (n > sizeof b->data - b->used) {
+        block_flush(b);
+        if (n > sizeof b->data) {
+            fwrite(p, 1, n, b->file);
+            return;
+        }
+    }
+    memcpy(b->data + b->used, p, n);
+    b->used += n;
 }
 
 VEBS_API int32_t vebs_obj_write(const vebs_mesh *mesh, const char *path, int32_t significant_digits)
@@ -376,9 +406,10 @@ VEBS_API int32_t vebs_obj_write(const vebs_mesh *mesh, const char *path, int32_t
     fprintf(f.file, "# written by libvebs %d.%d.%d: %u vertices, %u faces\n", VEBS_VERSION_MAJOR,
             VEBS_VERSION_MINOR, VEBS_VERSION_PATCH, t->vertex_count, t->polygon_count);
     for (uint32_t v = 0; v < t->vertex_count; v++) {
-        fputs("v ", f.file);
-        write_xyz(f.file, mesh->positions + 3 * (size_t)v, significant_digits);
-        fputc('\n', f.file);
+        char line[2 + 3 * 32];
+        size_t n = 2 + format_xyz(mesh->positions + 3 * (size_t)v, significant_digits, line + 2);
+        line[0] = 'v', line[1] = ' ', line[n++] = '\n';
+        fwrite(line, 1, n, f.file);
     }
     for (uint32_t p = 0; p < t->polygon_count; p++) {
         fputc('f', f.file);
@@ -392,9 +423,11 @@ VEBS_API int32_t vebs_obj_write(const vebs_mesh *mesh, const char *path, int32_t
 /* Re-emits `text` with each `v` line's three coordinates replaced. A line whose numbers already read
  * as the mesh's positions is copied as it is; otherwise the coordinates are rewritten and whatever
  * followed them (w, colours, comments) is kept. Line endings are kept as they were. */
-static int32_t write_like(const double *p, uint32_t n, const char *text, size_t size, FILE *out, int digits,
+static int32_t write_like(const double *p, uint32_t n, const char *text, size_t size, FILE *file, int digits,
                           const char *like_path)
 {
+    out_block block, *out = &block;
+    out->file = file, out->used = 0;
     uint32_t v = 0;
     const char *cursor = text, *end = text + size;
     uint32_t line_number = 0;
@@ -407,7 +440,7 @@ static int32_t write_like(const double *p, uint32_t n, const char *text, size_t 
         vebs__skip_blank(&probe);
         int is_vertex = probe.end - probe.p >= 2 && probe.p[0] == 'v' && (probe.p[1] == ' ' || probe.p[1] == '\t');
         if (!is_vertex) {
-            fwrite(line_start, 1, (size_t)(cursor - line_start), out);
+            block_put(out, line_start, (size_t)(cursor - line_start));
             continue;
         }
         if (v >= n)
@@ -422,16 +455,18 @@ static int32_t write_like(const double *p, uint32_t n, const char *text, size_t 
                                   line_number);
         const double *q = p + 3 * (size_t)v++;
         if (xyz[0] == q[0] && xyz[1] == q[1] && xyz[2] == q[2]) {
-            fwrite(line_start, 1, (size_t)(cursor - line_start), out);
+            block_put(out, line_start, (size_t)(cursor - line_start));
             continue;
         }
-        fwrite(line_start, 1, (size_t)(numbers_start - line_start), out);
-        fputc(' ', out);
-        write_xyz(out, q, digits);
-        fwrite(probe.p, 1, (size_t)(cursor - probe.p), out); /* the rest, with its line ending */
+        char numbers[1 + 3 * 32];
+        numbers[0] = ' ';
+        block_put(out, line_start, (size_t)(numbers_start - line_start));
+        block_put(out, numbers, 1 + format_xyz(q, digits, numbers + 1));
+        block_put(out, probe.p, (size_t)(cursor - probe.p)); /* the rest, with its line ending */
     }
     if (v != n)
         return vebs__fail(VEBS_ERROR_MISMATCH, "'%s' has %u 'v' lines, but the mesh has %u vertices", like_path, v, n);
+    block_flush(out);
     return VEBS_OK;
 }
 
