@@ -45,6 +45,20 @@ static inline double load_average(void)
 }
 
 /* Exits with the library's message when a call failed. */
+/* The process's peak resident memory (VmHWM of /proc/self/status) in kB; -1 where there is none. */
+static inline long vm_hwm_kb(void)
+{
+    FILE *f = fopen("/proc/self/status", "r");
+    char line[256];
+    long kb = -1;
+    while (f && fgets(line, sizeof line, f))
+        if (strncmp(line, "VmHWM:", 6) == 0)
+            kb = strtol(line + 6, NULL, 10);
+    if (f)
+        fclose(f);
+    return kb;
+}
+
 static inline void check(int32_t status, const char *what)
 {
     if (status < 0) {

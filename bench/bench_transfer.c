@@ -32,19 +32,6 @@
 static const char *VARIANT_NAMES[VARIANTS] = {"plain", "gradient", "src-rel", "close-rel"};
 static vebs_context *g_ctx; /* all cores */
 
-static long vm_hwm_kb(void)
-{
-    FILE *f = fopen("/proc/self/status", "r");
-    char line[256];
-    long kb = -1;
-    while (f && fgets(line, sizeof line, f))
-        if (strncmp(line, "VmHWM:", 6) == 0)
-            kb = strtol(line + 6, NULL, 10);
-    if (f)
-        fclose(f);
-    return kb;
-}
-
 /* The per-phase time of the solves made on this thread between two snapshots (transfer/solver.h), per shape. */
 static void print_phases(const char *what, const vebs__solve_phases *before, const vebs__solve_phases *now_)
 {
