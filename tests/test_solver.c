@@ -744,6 +744,28 @@ static void test_pins(void **state)
         for (int c = 0; c < 3; c++)
             assert_true(fabs(out[3 * pins[i] + c] - (S.tgt.p[3 * pins[i] + c] + pose[3 * pins[i] + c] -
                                                       S.src.p[3 * pins[i] + c])) < 1e-15);
+    /* A batch of six shapes with given pins (built in lanes of up to four): every shape is its own
+     * single solve (to rounding: the solve's column count differs) and keeps its pins exactly. */
+    enum { BATCH = 6 };
+    double *poses = malloc(BATCH * 3 * (size_t)n * sizeof *poses), *batch = malloc(BATCH * 3 * (size_t)n * sizeof *batch);
+    double batch_pins[BATCH * 12];
+    assert_true(poses && batch);
+    for (int k = 0; k < BATCH; k++) {
+        random_pose(&S, 10 + (uint64_t)k, poses + 3 * (size_t)n * k);
+        for (int i = 0; i < 12; i++)
+            batch_pins[12 * k + i] = 0.1 * k - 0.05 * i;
+    }
+    CHECK_OK(vebs_solver_solve_batch(S.solver, BATCH, poses, n, 24 * (uint64_t)n, 24, VEBS_TYPE_FLOAT64, batch_pins,
+                                     batch, n, 24 * (uint64_t)n, 24, VEBS_TYPE_FLOAT64));
+    for (int k = 0; k < BATCH; k++) {
+        const double *shape = batch + 3 * (size_t)n * k;
+        solve(&S, poses + 3 * (size_t)n * k, batch_pins + 12 * k, out);
+        assert_true(max_abs_diff(out, shape, 3 * n) <= 1e-12);
+        for (int i = 0; i < 4; i++)
+            for (int c = 0; c < 3; c++)
+                assert_true(shape[3 * pins[i] + c] == batch_pins[12 * k + 3 * i + c]);
+    }
+    free(poses), free(batch);
     /* Errors name what is wrong. */
     const uint32_t twice[3] = {1, 2, 1}, outside[1] = {n};
     assert_int_equal(vebs_solver_set_pins(S.solver, twice, 3), VEBS_ERROR_INVALID_ARGUMENT);

@@ -33,8 +33,9 @@ int32_t vebs__rhs_scratch_alloc(const vebs_solver *s, const vebs__system *sys, i
     if (parallel)
         scratch->corner_terms = vebs__malloc_array(ctx, 9 * (size_t)m, sizeof(double));
     scratch->vertex_sums = vebs__malloc_array(ctx, lanes3 * nt, sizeof(double));
-    scratch->source = vebs__malloc_array(ctx, lanes3 * ns, sizeof(double));
-    scratch->displacement = vebs__malloc_array(ctx, lanes3 * ns, sizeof(double));
+    /* Zeroed: a group of fewer shapes than lanes computes its empty lanes from finite values. */
+    scratch->source = vebs__calloc(ctx, lanes3 * ns, sizeof(double));
+    scratch->displacement = vebs__calloc(ctx, lanes3 * ns, sizeof(double));
     scratch->edge_offsets = vebs__malloc_array(ctx, lanes3 * (sys->edge_count ? sys->edge_count : 1), sizeof(double));
     if (gradient_mode)
         scratch->gradient_offsets = vebs__malloc_array(ctx, 9 * (size_t)m, sizeof(double));
@@ -60,7 +61,7 @@ void vebs__rhs_scratch_free(const vebs_solver *s, vebs__rhs_scratch *scratch)
 typedef struct {
     const vebs_solver *s;
     const vebs__system *sys;
-    const vebs__shape *shapes;          /* `count` shapes in lanes 0 .. count - 1; later lanes repeat the last */
+    const vebs__shape *shapes;          /* `count` shapes in lanes 0 .. count - 1 (only their pins are read) */
     uint32_t count, lanes;              /* lanes: 1, or LANES */
     const double *source, *displacement; /* lane-interleaved (one lane: the shape's own packed arrays) */
     double *terms;     /* corner terms (the parallel path, one lane) or vertex sums (lane-interleaved) */
@@ -325,22 +326,28 @@ void vebs__rhs(const vebs_solver *s, const vebs__system *sys, const vebs__shape 
     rhs_serial(&j, 1);
 }
 
+/* Lanes apply to groups of more than one shape without given gradients outside the gradient mode;
+ * the others are built one at a time as each is loaded. */
+int32_t vebs__rhs_queue(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shape, uint32_t lane,
+                        uint32_t count, vebs__rhs_scratch *scratch, const uint32_t *position, double *b,
+                        size_t column_stride)
+{
+    if (count == 1 || shape->gradients || scratch->gradient_offsets) {
+        vebs__rhs(s, sys, shape, scratch, 0, position, b, column_stride);
+        return 0;
+    }
+    size_t values = 3 * (size_t)s->source->topo->vertex_count;
+    for (size_t i = 0; i < values; i++) {
+        scratch->source[i * LANES + lane] = shape->source[i];
+        scratch->displacement[i * LANES + lane] = shape->displacement[i];
+    }
+    return 1;
+}
+
 void vebs__rhs_lanes(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shapes, uint32_t count,
                      vebs__rhs_scratch *scratch, const uint32_t *position, double *b, size_t column_stride,
                      size_t shape_stride)
 {
-    if (count == 1 || shapes[0].gradients || scratch->gradient_offsets) {
-        for (uint32_t k = 0; k < count; k++)
-            vebs__rhs(s, sys, shapes + k, scratch, 0, position, b + k * shape_stride, column_stride);
-        return;
-    }
-    size_t values = 3 * (size_t)s->source->topo->vertex_count;
-    for (size_t i = 0; i < values; i++)
-        for (uint32_t l = 0; l < LANES; l++) {
-            const vebs__shape *shape = shapes + (l < count ? l : count - 1);
-            scratch->source[i * LANES + l] = shape->source[i];
-            scratch->displacement[i * LANES + l] = shape->displacement[i];
-        }
     rhs_job j = {s, sys, shapes, count, LANES, scratch->source, scratch->displacement, scratch->vertex_sums, NULL,
                  scratch->edge_offsets, b, position, column_stride, shape_stride};
     rhs_serial(&j, LANES);

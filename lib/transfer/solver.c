@@ -442,10 +442,10 @@ static int32_t check_request(const vebs_solver *s, const solve_request *r, uint3
     return VEBS_OK;
 }
 
-/* One worker's buffers for up to VEBS__RHS_LANES shapes at a time. */
+/* One worker's buffers for one shape at a time (and its right-hand sides' lanes). */
 typedef struct {
-    double *source[VEBS__RHS_LANES];       /* the shapes' source positions (ns * 3 each) */
-    double *displacement[VEBS__RHS_LANES]; /* the same minus the source rest */
+    double *source;       /* the shape's source positions (ns * 3) */
+    double *displacement; /* the same minus the source rest */
     vebs__rhs_scratch rhs;
 } shape_buffers;
 
@@ -465,10 +465,8 @@ typedef struct {
 static void free_buffers(const vebs_solver *s, solve_buffers *w)
 {
     for (uint32_t k = 0; w->shape && k < w->workers; k++) {
-        for (int l = 0; l < VEBS__RHS_LANES; l++) {
-            vebs__free(s->base.ctx, w->shape[k].source[l]);
-            vebs__free(s->base.ctx, w->shape[k].displacement[l]);
-        }
+        vebs__free(s->base.ctx, w->shape[k].source);
+        vebs__free(s->base.ctx, w->shape[k].displacement);
         vebs__rhs_scratch_free(s, &w->shape[k].rhs);
     }
     vebs__free(s->base.ctx, w->shape);
@@ -498,13 +496,11 @@ static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers
     if (!w->shape || !w->status || !w->b || !w->pins || !w->result || !w->position)
         status = vebs__out_of_memory("a solve's buffers");
     for (uint32_t k = 0; status == VEBS_OK && k < w->workers; k++) {
-        for (uint32_t l = 0; status == VEBS_OK && l < VEBS__RHS_LANES && l < chunk; l++) {
-            w->shape[k].source[l] = vebs__malloc_array(ctx, ns3, sizeof(double));
-            w->shape[k].displacement[l] = vebs__malloc_array(ctx, ns3, sizeof(double));
-            if (!w->shape[k].source[l] || !w->shape[k].displacement[l])
-                status = vebs__out_of_memory("a solve's buffers");
-        }
-        if (status == VEBS_OK)
+        w->shape[k].source = vebs__malloc_array(ctx, ns3, sizeof(double));
+        w->shape[k].displacement = vebs__malloc_array(ctx, ns3, sizeof(double));
+        if (!w->shape[k].source || !w->shape[k].displacement)
+            status = vebs__out_of_memory("a solve's buffers");
+        else
             status = vebs__rhs_scratch_alloc(s, sys, chunk == 1, &w->shape[k].rhs);
     }
     if (status == VEBS_OK && sys->factor) {
@@ -522,23 +518,22 @@ static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers
     return status;
 }
 
-/* Loads shape `index` into lane `lane` of a worker's buffers: source positions (checked finite),
- * given gradients (checked finite) and pin values (given, checked finite, or the defaults) into `pins`. */
-static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t index, const shape_buffers *buffers,
-                          uint32_t lane, double *pins, vebs__shape *shape)
+/* Loads shape `index`: source positions (checked finite), given gradients (checked finite) and pin
+ * values (given, checked finite, or the defaults) into `pins`. */
+static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t index, shape_buffers *w,
+                          double *pins, vebs__shape *shape)
 {
-    double *source = buffers->source[lane], *displacement = buffers->displacement[lane];
     uint32_t ns = s->source->topo->vertex_count, m = s->target->topo->triangle_count;
     char name[64];
     snprintf(name, sizeof name, "shape %u: source positions", index);
     int32_t status = vebs__import_positions(r->source + index * r->source_shape_stride, ns, r->source_stride,
-                                            r->source_type, source, name);
+                                            r->source_type, w->source, name);
     if (status != VEBS_OK)
         return status;
     for (size_t i = 0; i < 3 * (size_t)ns; i++)
-        displacement[i] = source[i] - s->source->positions[i];
-    shape->source = source;
-    shape->displacement = displacement;
+        w->displacement[i] = w->source[i] - s->source->positions[i];
+    shape->source = w->source;
+    shape->displacement = w->displacement;
     shape->gradients = r->gradients ? r->gradients + 9 * (size_t)m * index : NULL;
     shape->pins = pins;
     if (shape->gradients)
@@ -548,7 +543,7 @@ static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t
                                   index, i / 9);
     for (uint32_t p = 0; p < s->pin_count; p++) {
         if (r->pins == NULL) {
-            vebs__default_pin(s, displacement, s->pins[p], pins + 3 * (size_t)p);
+            vebs__default_pin(s, w->displacement, s->pins[p], pins + 3 * (size_t)p);
             continue;
         }
         const double *given = r->pins + 3 * ((size_t)index * s->pin_count + p);
@@ -608,26 +603,30 @@ static void phase_end(double *phase, double *mark)
 }
 
 /* Shapes `first + j` .. `first + j + count - 1` (count <= VEBS__RHS_LANES) into column blocks j .. of
- * b: loaded (statuses into w->status), then their right-hand sides, on the context's threads when
- * `parallel` (one shape), else in lanes on the calling thread. `worker` picks the shape buffers. */
+ * b: each loaded (statuses into w->status) and put in its lane, then their right-hand sides, on the
+ * context's threads when `parallel` (one shape), else on the calling thread (rhs.c: in lanes, or one
+ * by one as each is loaded). `worker` picks the shape buffers. */
 static void build_shapes(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first, uint32_t j,
                          uint32_t count, uint32_t worker, int32_t parallel)
 {
     const vebs__system *sys = s->system;
     size_t unknowns = sys->unknown_count;
     vebs__shape shapes[VEBS__RHS_LANES];
-    int32_t status = VEBS_OK;
+    vebs__rhs_scratch *scratch = &w->shape[worker].rhs;
+    double *b = w->b + 3 * unknowns * j;
+    int32_t status = VEBS_OK, queued = 0;
     for (uint32_t k = 0; k < count; k++) {
         double *pins = w->pins + 3 * (size_t)s->pin_count * (j + k);
-        w->status[j + k] = load_shape(s, r, first + j + k, &w->shape[worker], k, pins, &shapes[k]);
-        if (w->status[j + k] != VEBS_OK)
+        if ((w->status[j + k] = load_shape(s, r, first + j + k, &w->shape[worker], pins, &shapes[k])) != VEBS_OK)
             status = w->status[j + k];
+        else if (parallel)
+            vebs__rhs(s, sys, &shapes[k], scratch, 1, w->position, b, unknowns);
+        else
+            queued |= vebs__rhs_queue(s, sys, &shapes[k], k, count, scratch, w->position, b + 3 * unknowns * k,
+                                      unknowns);
     }
-    if (status == VEBS_OK && parallel)
-        vebs__rhs(s, sys, shapes, &w->shape[worker].rhs, 1, w->position, w->b + 3 * unknowns * j, unknowns);
-    else if (status == VEBS_OK)
-        vebs__rhs_lanes(s, sys, shapes, count, &w->shape[worker].rhs, w->position, w->b + 3 * unknowns * j, unknowns,
-                        3 * unknowns);
+    if (status == VEBS_OK && queued)
+        vebs__rhs_lanes(s, sys, shapes, count, scratch, w->position, b, unknowns, 3 * unknowns);
 }
 
 typedef struct {
@@ -666,8 +665,7 @@ static int32_t build_chunk(const vebs_solver *s, const solve_request *r, solve_b
     for (uint32_t j = 0; j < count; j++)
         if (w->status[j] != VEBS_OK) {
             vebs__shape shape;
-            int32_t status =
-                load_shape(s, r, first + j, &w->shape[0], 0, w->pins + 3 * (size_t)s->pin_count * j, &shape);
+            int32_t status = load_shape(s, r, first + j, &w->shape[0], w->pins + 3 * (size_t)s->pin_count * j, &shape);
             return status != VEBS_OK ? status : w->status[j];
         }
     return VEBS_OK;

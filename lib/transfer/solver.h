@@ -119,9 +119,15 @@ void vebs__vedge_offsets(const vebs_solver *solver, const vebs__system *system, 
 void vebs__rhs(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
                vebs__rhs_scratch *scratch, int32_t parallel, const uint32_t *position, double *b,
                size_t column_stride);
-/* The right-hand sides of `count` shapes (at most VEBS__RHS_LANES) on the calling thread, in lanes:
- * shape k's column c at b + k * shape_stride + c * column_stride, rows as vebs__rhs. Each shape's bits
- * are those of vebs__rhs for it alone. Given gradients and the gradient mode take one shape at a time. */
+/* A group of `count` shapes (at most VEBS__RHS_LANES) on the calling thread, shape k in lane k: each,
+ * once loaded, is queued (its positions copied into lane `lane`; returns 1), or, where lanes do not
+ * apply (one shape, given gradients, the gradient mode), has its right-hand side built at once by
+ * vebs__rhs (returns 0). vebs__rhs_lanes then builds the queued lanes' right-hand sides: shape k's
+ * column c at b + k * shape_stride + c * column_stride, rows as vebs__rhs, reading only the shapes'
+ * pins. Each shape's bits are those of vebs__rhs for it alone. */
+int32_t vebs__rhs_queue(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
+                        uint32_t lane, uint32_t count, vebs__rhs_scratch *scratch, const uint32_t *position,
+                        double *b, size_t column_stride);
 void vebs__rhs_lanes(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shapes,
                      uint32_t count, vebs__rhs_scratch *scratch, const uint32_t *position, double *b,
                      size_t column_stride, size_t shape_stride);
