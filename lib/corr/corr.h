@@ -61,6 +61,10 @@ static inline void vebs__corr_point_lanes(const vebs_corr *corr, const double *s
         xyz[k] = w[0] * p0[k] + w[1] * p1[k] + w[2] * p2[k];
 }
 
+/* Every target vertex v corresponds to source vertex v: the points of a same-vertex correspondence
+ * (3 slots per vertex). */
+void vebs__corr_identity_points(uint32_t n, uint32_t *vertices, double *weights);
+
 /* Frees the fit's record (NULL: nothing), as the correspondence does with its own. */
 void vebs__corr_fit_free(vebs_context *ctx, vebs__corr_fit *fit);
 
