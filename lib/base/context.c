@@ -26,9 +26,13 @@ static void default_free(void *user, void *pointer)
     free(pointer);
 }
 
-/* The default context is never freed: its count starts high and handles only add and drop refs. */
-static vebs_context g_default_context = {1 << 30, default_malloc, default_realloc, default_free,
-                                         NULL, NULL, NULL, VEBS_LOG_WARNING, NULL, NULL, 1};
+/* A context's initial settings with `refs` references. The default context is never freed: its
+ * count starts high and handles only add and drop refs, atomically, from any thread; so a new
+ * context starts from these settings, never from a copy of the default context's struct (its
+ * count would be read while another thread changes it). */
+#define CONTEXT_DEFAULTS(refs)                                                                        \
+    {(refs), default_malloc, default_realloc, default_free, NULL, NULL, NULL, VEBS_LOG_WARNING, NULL, NULL, 1}
+static vebs_context g_default_context = CONTEXT_DEFAULTS(1 << 30);
 
 vebs_context *vebs__default_context(void) { return &g_default_context; }
 
@@ -131,8 +135,8 @@ VEBS_API int32_t vebs_context_create(vebs_context **out)
     vebs_context *ctx = malloc(sizeof *ctx);
     if (ctx == NULL)
         return vebs__out_of_memory("a context");
-    *ctx = g_default_context;
-    ctx->refs = 1;
+    static const vebs_context fresh = CONTEXT_DEFAULTS(1);
+    *ctx = fresh;
     *out = ctx;
     return VEBS_OK;
 }
