@@ -683,8 +683,10 @@ VEBS_API int32_t vebs_solver_set_pins(vebs_solver *solver, const uint32_t *verti
 /**
  * Builds the normal equations and factorizes them (CHOLMOD AMD analyse + supernodal factorize).
  * Returns VEBS_WARNING_DEGENERATE (assembled) when some target triangles were left out,
- * VEBS_ERROR_EMPTY when all of them were, and VEBS_ERROR_NOT_POSITIVE_DEFINITE when eps is 0 and
- * some connected part of the target has no pin.
+ * VEBS_ERROR_EMPTY when all of them were, VEBS_ERROR_NOT_POSITIVE_DEFINITE when eps is 0 and
+ * some connected part of the target has no pin, and the alignment estimate's failure (a mirrored
+ * target, points on a line: VEBS_ERROR_INVALID_ARGUMENT; see vebs_solver_create) unless
+ * VEBS_SOLVER_ALIGN is VEBS_ALIGN_NONE.
  * Reports progress in VEBS_STAGE_ASSEMBLE. On failure a previous assembly stays in force.
  */
 VEBS_API int32_t vebs_solver_assemble(vebs_solver *solver);

@@ -160,7 +160,11 @@ static void pipeline(vebs_mesh *target, const settings *s, reader *r)
         REQUIRE_STATUS(vebs_solver_set_pins(solver, pins, (uint32_t)s->pin_count), VEBS_OK,
                        VEBS_ERROR_INVALID_ARGUMENT, VEBS_ERROR_OUT_OF_RANGE);
         status = vebs_solver_assemble(solver);
-        REQUIRE_STATUS(status, VEBS_OK, VEBS_WARNING_DEGENERATE, VEBS_ERROR_EMPTY, VEBS_ERROR_NOT_POSITIVE_DEFINITE);
+        REQUIRE_STATUS(status, VEBS_OK, VEBS_WARNING_DEGENERATE, VEBS_ERROR_EMPTY, VEBS_ERROR_NOT_POSITIVE_DEFINITE,
+                       VEBS_ERROR_INVALID_ARGUMENT);
+        double alignment[13];
+        fuzz_require(status != VEBS_ERROR_INVALID_ARGUMENT || vebs_solver_copy_alignment(solver, alignment, 13) < 0,
+                     "assembly refused only for an alignment that cannot be estimated");
         int32_t assembled = -1;
         fuzz_require(vebs_solver_get_i32(solver, VEBS_SOLVER_ASSEMBLED, &assembled) == VEBS_OK, "assembled query");
         fuzz_require(assembled == (status >= 0), "assembled exactly when assembly succeeded");
