@@ -586,11 +586,14 @@ typedef struct vebs_solver vebs_solver;
 #define VEBS_VE_MODE_GRADIENT 1
 #define VEBS_VE_MODE_SOURCE_RELATIVE 2
 #define VEBS_VE_MODE_CLOSING_RELATIVE 3
+#define VEBS_VE_MODE_ONE_SIDED 4 /**< plain transfer, corrected only where a gap closes beyond its floor */
 
 /** Solver parameters (pinned). Marked [matrix] when a change makes an assembled solver stale. */
 #define VEBS_SOLVER_ALPHA 1   /**< f64 [matrix]: virtual-edge weight (>= 0; default 1) */
 #define VEBS_SOLVER_EPS 2     /**< f64 [matrix]: anchor weight (>= 0; default 1e-3) */
 #define VEBS_SOLVER_VE_MODE 3 /**< i32: VEBS_VE_MODE_* (default CLOSING_RELATIVE) */
+#define VEBS_SOLVER_VE_FLOOR 4 /**< f64: ONE_SIDED's floor, a fraction in [0, 1] of the source's relative gap
+                                    (default 0.5) */
 /** Solver queries (pinned). */
 #define VEBS_SOLVER_DEGENERATE_TRIANGLE_COUNT 32 /**< i64: target triangles left out of the transfer term */
 #define VEBS_SOLVER_VEDGE_COUNT 33               /**< i64: virtual edges in the system (as given, before
@@ -615,16 +618,18 @@ VEBS_API void vebs_solver_destroy(vebs_solver *solver);
 /** Sets a parameter; a [matrix] parameter set to a different value makes an assembled solver stale. */
 VEBS_API int32_t vebs_solver_set_f64(vebs_solver *solver, int32_t key, double value);
 /** Sets VEBS_SOLVER_VE_MODE (a VEBS_VE_MODE_*); the mode enters the right-hand side only, so an
- * assembled solver stays assembled. */
+ * assembled solver stays assembled, except that ONE_SIDED needs a second factor (the matrix without
+ * virtual edges): switching an assembled solver with virtual edges to it from another mode makes it
+ * stale. */
 VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t value);
-/** Reads VEBS_SOLVER_ALPHA or VEBS_SOLVER_EPS into `*value`. */
+/** Reads VEBS_SOLVER_ALPHA, VEBS_SOLVER_EPS or VEBS_SOLVER_VE_FLOOR into `*value`. */
 VEBS_API int32_t vebs_solver_get_f64(const vebs_solver *solver, int32_t key, double *value);
 /** Reads VEBS_SOLVER_VE_MODE or the query VEBS_SOLVER_ASSEMBLED into `*value`. */
 VEBS_API int32_t vebs_solver_get_i32(const vebs_solver *solver, int32_t key, int32_t *value);
 /** Reads a count query (VEBS_SOLVER_DEGENERATE_TRIANGLE_COUNT .. VEBS_SOLVER_NONZERO_COUNT) into
  * `*value`; the system's counts are 0 before the first assembly. */
 VEBS_API int32_t vebs_solver_get_i64(const vebs_solver *solver, int32_t key, int64_t *value);
-/** Inclusive bounds of a real parameter (VEBS_SOLVER_ALPHA, VEBS_SOLVER_EPS). */
+/** Inclusive bounds of a real parameter (VEBS_SOLVER_ALPHA, VEBS_SOLVER_EPS, VEBS_SOLVER_VE_FLOOR). */
 VEBS_API int32_t vebs_solver_bounds_f64(int32_t key, double *min_value, double *max_value);
 /**
  * Uses the current edges of `ve` (made on a mesh of the target rest's topology; e0 is measured on the

@@ -3,6 +3,7 @@
  * the solves (one shape, a batch of shapes as one multi-right-hand-side solve, or given per-triangle
  * gradients). The energy and its normal equations are in assembly.c and docs/energy.md. */
 #include "transfer/solver.h"
+#include "transfer/onesided.h"
 
 #include "base/parallel.h"
 #include "base/params.h"
@@ -25,6 +26,7 @@ static void solver_free(vebs_solver *s)
 {
     vebs_context *ctx = s->base.ctx;
     vebs__system_free(ctx, s->system);
+    vebs__system_free(ctx, s->plain_system);
     vebs__free(ctx, s->pins);
     vebs__free(ctx, s->vedges);
     vebs__free(ctx, s->source_inverse);
@@ -187,6 +189,7 @@ VEBS_API int32_t vebs_solver_create(vebs_context *ctx, const vebs_mesh *source_r
     s->alpha = 1;
     s->eps = 1e-3;
     s->mode = VEBS_VE_MODE_CLOSING_RELATIVE;
+    s->ve_floor = 0.5;
     s->mean_edge = target_rest->mean_edge_length;
     s->state = VEBS__SOLVER_NOT_ASSEMBLED;
     int32_t status = prepare(s);
@@ -212,14 +215,15 @@ static void mark_stale(vebs_solver *s)
         s->state = VEBS__SOLVER_STALE;
 }
 
-/* alpha and eps enter the matrix, so a change makes an assembled solver stale; the mode enters only
- * the right-hand side. */
+/* alpha and eps enter the matrix, so a change makes an assembled solver stale; the mode and the floor
+ * enter only the solves (ONE_SIDED also needs the plain system: vebs_solver_set_i32). */
 static const vebs__param PARAMS[] = {
     {VEBS_SOLVER_ALPHA, VEBS__PARAM_F64, "VEBS_SOLVER_ALPHA", 0, PARAMETER_MAX, offsetof(vebs_solver, alpha), 1, NULL},
     {VEBS_SOLVER_EPS, VEBS__PARAM_F64, "VEBS_SOLVER_EPS", 0, PARAMETER_MAX, offsetof(vebs_solver, eps), 1, NULL},
-    {VEBS_SOLVER_VE_MODE, VEBS__PARAM_I32, "VEBS_SOLVER_VE_MODE", VEBS_VE_MODE_GRADIENT, VEBS_VE_MODE_CLOSING_RELATIVE,
+    {VEBS_SOLVER_VE_MODE, VEBS__PARAM_I32, "VEBS_SOLVER_VE_MODE", VEBS_VE_MODE_GRADIENT, VEBS_VE_MODE_ONE_SIDED,
      offsetof(vebs_solver, mode), 0,
-     "must be VEBS_VE_MODE_GRADIENT (1), _SOURCE_RELATIVE (2) or _CLOSING_RELATIVE (3)"},
+     "must be VEBS_VE_MODE_GRADIENT (1), _SOURCE_RELATIVE (2), _CLOSING_RELATIVE (3) or _ONE_SIDED (4)"},
+    {VEBS_SOLVER_VE_FLOOR, VEBS__PARAM_F64, "VEBS_SOLVER_VE_FLOOR", 0, 1, offsetof(vebs_solver, ve_floor), 0, NULL},
 };
 static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_solver", "solver", PARAMS, VEBS__PARAM_F64);
 
@@ -237,9 +241,18 @@ VEBS_API int32_t vebs_solver_set_f64(vebs_solver *solver, int32_t key, double va
     return status;
 }
 
+/* True when the solves need the plain system (ONE_SIDED with virtual edges in the system). */
+static int needs_plain(const vebs_solver *s, const vebs__system *sys)
+{
+    return s->mode == VEBS_VE_MODE_ONE_SIDED && sys && sys->edge_count > 0;
+}
+
 VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t value)
 {
-    return vebs__param_set_i32(&TABLE, solver, key, value, NULL);
+    int32_t status = vebs__param_set_i32(&TABLE, solver, key, value, NULL);
+    if (status == VEBS_OK && needs_plain(solver, solver->system) && solver->plain_system == NULL)
+        mark_stale(solver);
+    return status;
 }
 
 VEBS_API int32_t vebs_solver_get_f64(const vebs_solver *solver, int32_t key, double *value)
@@ -381,12 +394,18 @@ VEBS_API int32_t vebs_solver_assemble(vebs_solver *solver)
                           "all %u target triangles have a degenerate rest frame (or only degenerate source "
                           "partners): nothing is left to transfer",
                           solver->excluded_count);
-    vebs__system *sys = NULL;
+    vebs__system *sys = NULL, *plain = NULL;
     int32_t status = vebs__assemble(solver, &sys);
-    if (status != VEBS_OK)
+    if (status == VEBS_OK && needs_plain(solver, sys))
+        status = vebs__onesided_plain_system(solver, &plain);
+    if (status != VEBS_OK) {
+        vebs__system_free(solver->base.ctx, sys);
         return status;
+    }
     vebs__system_free(solver->base.ctx, solver->system);
+    vebs__system_free(solver->base.ctx, solver->plain_system);
     solver->system = sys;
+    solver->plain_system = plain;
     solver->state = VEBS__SOLVER_ASSEMBLED;
     if (solver->excluded_count > 0)
         return vebs__fail(VEBS_WARNING_DEGENERATE,
@@ -419,8 +438,9 @@ static int32_t check_request(const vebs_solver *s, const solve_request *r, uint3
     if (s->state == VEBS__SOLVER_NOT_ASSEMBLED)
         return vebs__fail(VEBS_ERROR_NOT_ASSEMBLED, "the solver is not assembled: call vebs_solver_assemble first");
     if (s->state == VEBS__SOLVER_STALE)
-        return vebs__fail(VEBS_ERROR_STALE, "alpha, eps, the virtual edges or the pins changed since the last "
-                                            "vebs_solver_assemble: assemble again");
+        return vebs__fail(VEBS_ERROR_STALE, "alpha, eps, the virtual edges or the pins changed, or the mode "
+                                            "became ONE_SIDED, since the last vebs_solver_assemble: assemble "
+                                            "again");
     uint32_t ns = s->source->topo->vertex_count, nt = s->target->topo->vertex_count;
     int32_t status = vebs__check_positions(r->source, source_count, r->source_stride, r->source_type,
                                            "source positions");
@@ -464,8 +484,16 @@ typedef struct {
     double *result;     /* one shape's target positions (nt * 3) */
     uint32_t *position; /* per unknown: its row in the factor's permuted order (P^T), where its right-hand
                          * side is written and its solution read, so CHOLMOD permutes nothing */
+    double *floors;     /* ONE_SIDED: the floors of the chunk's shapes (edge_count each), else NULL */
     vebs__cholmod_work *work;
 } solve_buffers;
+
+/* The system whose right-hand sides are built and solved first: the plain one under ONE_SIDED (its
+ * solutions are then corrected against the full system), else the full one. */
+static const vebs__system *first_system(const vebs_solver *s)
+{
+    return needs_plain(s, s->system) ? s->plain_system : s->system;
+}
 
 static void free_buffers(const vebs_solver *s, solve_buffers *w)
 {
@@ -480,13 +508,14 @@ static void free_buffers(const vebs_solver *s, solve_buffers *w)
     vebs__free(s->base.ctx, w->pins);
     vebs__free(s->base.ctx, w->result);
     vebs__free(s->base.ctx, w->position);
+    vebs__free(s->base.ctx, w->floors);
     vebs__cholmod_work_destroy(w->work);
     memset(w, 0, sizeof *w);
 }
 
 static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers *w)
 {
-    const vebs__system *sys = s->system;
+    const vebs__system *sys = first_system(s);
     vebs_context *ctx = s->base.ctx;
     memset(w, 0, sizeof *w);
     size_t columns = 3 * (size_t)chunk, ns3 = 3 * (size_t)s->source->topo->vertex_count;
@@ -497,8 +526,11 @@ static int32_t alloc_buffers(const vebs_solver *s, uint32_t chunk, solve_buffers
     w->pins = vebs__malloc_array(ctx, columns * (s->pin_count ? s->pin_count : 1), sizeof(double));
     w->result = vebs__malloc_array(ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
     w->position = vebs__malloc_array(ctx, sys->unknown_count ? sys->unknown_count : 1, sizeof *w->position);
+    if (needs_plain(s, s->system))
+        w->floors = vebs__malloc_array(ctx, (size_t)chunk * s->system->edge_count, sizeof *w->floors);
     int32_t status = VEBS_OK;
-    if (!w->shape || !w->status || !w->b || !w->pins || !w->result || !w->position)
+    if (!w->shape || !w->status || !w->b || !w->pins || !w->result || !w->position ||
+        (needs_plain(s, s->system) && !w->floors))
         status = vebs__out_of_memory("a solve's buffers");
     for (uint32_t k = 0; status == VEBS_OK && k < w->workers; k++) {
         w->shape[k].source = vebs__malloc_array(ctx, ns3, sizeof(double));
@@ -612,13 +644,16 @@ static void phase_end(double *phase, double *mark)
 static int32_t build_shape(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first, uint32_t j,
                            uint32_t worker, int32_t parallel)
 {
-    const vebs__system *sys = s->system;
+    const vebs__system *sys = first_system(s);
     size_t unknowns = sys->unknown_count;
     vebs__shape shape;
     double *pins = w->pins + 3 * (size_t)s->pin_count * j;
     int32_t status = load_shape(s, r, first + j, &w->shape[worker], pins, &shape);
     if (status == VEBS_OK)
         vebs__rhs(s, sys, &shape, &w->shape[worker].rhs, parallel, w->position, w->b + 3 * unknowns * j, unknowns);
+    if (status == VEBS_OK && w->floors)
+        vebs__onesided_floors(s, s->system, shape.displacement, s->ve_floor,
+                              w->floors + (size_t)s->system->edge_count * j);
     return status;
 }
 
@@ -681,6 +716,10 @@ static int32_t solve_shapes(const vebs_solver *s, const solve_request *r)
         if (status == VEBS_OK && unknowns > 0)
             status = vebs__cholmod_solve_permuted(w.work, w.b, 3 * count);
         phase_end(&ph->solve, &mark);
+        if (status == VEBS_OK && w.floors)
+            status = vebs__onesided_correct(s->base.ctx, s->system, s->target->positions, w.position, unknowns,
+                                            count, w.floors, w.b, NULL, &ph->onesided);
+        phase_end(&ph->correct, &mark);
         for (uint32_t j = 0; status == VEBS_OK && j < count; j++)
             status = store_shape(s, r, first + j, w.b + 3 * unknowns * j, unknowns, w.position,
                                  w.pins + 3 * (size_t)s->pin_count * j, w.result);

@@ -41,6 +41,7 @@ struct vebs_solver {
     /* Settings. */
     double alpha, eps;
     int32_t mode;
+    double ve_floor;          /* ONE_SIDED's floor fraction phi */
     uint32_t pin_count;
     uint32_t *pins;           /* target vertices, in the order given */
     uint32_t vedge_count;
@@ -61,6 +62,7 @@ struct vebs_solver {
     uint32_t excluded_count;  /* target triangles left out of the transfer term */
     int32_t state;            /* VEBS__SOLVER_* */
     vebs__system *system;     /* when assembled (or stale) */
+    vebs__system *plain_system; /* ONE_SIDED with virtual edges: the same without them (H_0), else NULL */
 };
 
 /* What the rig reads of a solver, without its struct: the rest meshes, the valid correspondence pairs
@@ -112,6 +114,16 @@ void vebs__vedge_offsets(const vebs_solver *solver, const vebs__system *system, 
 void vebs__rhs(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
                vebs__rhs_scratch *scratch, int32_t parallel, const uint32_t *position, double *b,
                size_t column_stride);
+/* Counts of the one-sided corrections made (transfer/onesided.h; added to by vebs__onesided_correct). */
+typedef struct vebs__onesided_stats {
+    uint64_t shapes;     /* shapes given */
+    uint64_t corrected;  /* of those, the shapes with an edge below its floor in the plain solution */
+    uint64_t solves;     /* correction solves, summed over the shapes (3 columns each) */
+    uint64_t active;     /* active edges at the end, summed over the shapes */
+    uint64_t unmet;      /* shapes still with an edge below floor - tolerance after the last solve */
+    uint32_t max_solves; /* the most correction solves of one shape */
+} vebs__onesided_stats;
+
 /* Where the solves made on this thread spent their time, in seconds (wall clock, measured by the
  * calling thread around each phase of solve_shapes), accumulated until reset: internal, for
  * bench_transfer (a static build reads it through this header). Thread-local, so solves running at
@@ -121,8 +133,10 @@ typedef struct vebs__solve_phases {
     double rhs;   /* the shapes loaded (source positions imported and checked, displacements, pins)
                    * and their right-hand sides */
     double solve; /* CHOLMOD's forward and backward substitution */
+    double correct; /* ONE_SIDED's corrections (transfer/onesided.h) */
     double store; /* x = x0 + u, the finiteness checks, the export into the caller's buffer */
     uint64_t shapes, chunks;
+    vebs__onesided_stats onesided; /* ONE_SIDED's corrections (transfer/onesided.h) */
 } vebs__solve_phases;
 vebs__solve_phases *vebs__solve_phases_this_thread(void);
 

@@ -10,6 +10,7 @@ const cli_choice CLI_VE_SWITCH[] = {{"on", 1}, {"off", 0}, {NULL, 0}};
 const cli_choice CLI_VE_MODES[] = {{"gradient", VEBS_VE_MODE_GRADIENT},
                                    {"source-relative", VEBS_VE_MODE_SOURCE_RELATIVE},
                                    {"closing-relative", VEBS_VE_MODE_CLOSING_RELATIVE},
+                                   {"one-sided", VEBS_VE_MODE_ONE_SIDED},
                                    {NULL, 0}};
 
 void cli_transfer_defaults(cli_transfer_options *o)
@@ -29,8 +30,10 @@ int cli_transfer_check(const char *command, const cli_transfer_options *o)
 
 const char *cli_ve_mode_name(int32_t mode)
 {
-    return mode == VEBS_VE_MODE_GRADIENT ? "gradient" : mode == VEBS_VE_MODE_SOURCE_RELATIVE ? "source-relative"
-                                                                                             : "closing-relative";
+    for (const cli_choice *c = CLI_VE_MODES; c->word; c++)
+        if (c->number == mode)
+            return c->word;
+    return "closing-relative";
 }
 
 int cli_transfer_vedges(const char *command, vebs_context *ctx, const vebs_mesh *target,

@@ -37,9 +37,10 @@ extern const cli_choice CLI_VE_SWITCH[], CLI_VE_MODES[];
     {.kind = CLI_CHOICE, .name = "--ve", .value = "on|off", .help = "virtual edges (default on)",        \
      .offset = offsetof(type, field.ve), .choices = CLI_VE_SWITCH, .invalid = "--ve is on or off, not '%s'"}, \
     {.kind = CLI_CHOICE, .name = "--ve-mode", .value = "M",                                              \
-     .help = "target of the virtual edges: gradient, source-relative or closing-relative (default)",     \
+     .help = "target of the virtual edges: gradient, source-relative, closing-relative (default) or "   \
+             "one-sided",                                                                                \
      .offset = offsetof(type, field.mode), .choices = CLI_VE_MODES,                                      \
-     .invalid = "--ve-mode is gradient, source-relative or closing-relative, not '%s'"},                 \
+     .invalid = "--ve-mode is gradient, source-relative, closing-relative or one-sided, not '%s'"},      \
     {.kind = CLI_F64, .name = "--alpha", .value = "A", .help = "virtual-edge weight (default 1)",        \
      .offset = offsetof(type, field.alpha), .min = -INFINITY, .max = INFINITY,                           \
      .invalid = "--alpha needs a number, not '%s'"},                                                     \
@@ -57,7 +58,7 @@ extern const cli_choice CLI_VE_SWITCH[], CLI_VE_MODES[];
     CLI_THREADS_OPTION(type, field.threads)
 /* Checks the combination once every option is read: returns 0, or 2 after a usage error. */
 int cli_transfer_check(const char *command, const cli_transfer_options *o);
-/* "gradient", "source-relative" or "closing-relative". */
+/* "gradient", "source-relative", "closing-relative" or "one-sided". */
 const char *cli_ve_mode_name(int32_t mode);
 
 /* What building the virtual edges did. */

@@ -34,16 +34,17 @@ _PROTOTYPES = {
 n.declare(_PROTOTYPES)
 
 #: Virtual-edge target modes (pinned numbers of vebs.h).
-MODES = {"gradient": 1, "source_relative": 2, "closing_relative": 3}
-ALPHA, EPS, VE_MODE = 1, 2, 3
+MODES = {"gradient": 1, "source_relative": 2, "closing_relative": 3, "one_sided": 4}
+ALPHA, EPS, VE_MODE, VE_FLOOR = 1, 2, 3, 4
 QUERIES = {"degenerate_triangle_count": 32, "vedge_count": 33, "unknown_count": 34, "nonzero_count": 35}
 ASSEMBLED = 36
 
 
 def parameter_bounds(name):
-    """Inclusive (min, max) of "alpha" or "eps"."""
+    """Inclusive (min, max) of "alpha", "eps" or "ve_floor"."""
     lo, hi = c_double(), c_double()
-    n.call("vebs_solver_bounds_f64", {"alpha": ALPHA, "eps": EPS}[name], ctypes.byref(lo), ctypes.byref(hi))
+    n.call("vebs_solver_bounds_f64", {"alpha": ALPHA, "eps": EPS, "ve_floor": VE_FLOOR}[name], ctypes.byref(lo),
+           ctypes.byref(hi))
     return lo.value, hi.value
 
 
@@ -55,8 +56,8 @@ class Solver(Handle):
         shape = solver.solve(source_pose)          # (n, 3) float64
         shapes = solver.solve_batch(source_stack)  # (s, n, 3)
 
-    alpha (virtual-edge weight), eps (anchor weight) and mode ("gradient", "source_relative",
-    "closing_relative") are attributes. Changing alpha, eps, the virtual edges or the pins makes an
+    alpha (virtual-edge weight), eps (anchor weight), mode ("gradient", "source_relative",
+    "closing_relative", "one_sided") and ve_floor (one_sided's floor) are attributes. Changing alpha, eps, the virtual edges or the pins makes an
     assembled solver stale: assemble() again. An assembled solver may be shared by threads that each
     solve (the library releases the GIL during a solve)."""
 
@@ -96,6 +97,15 @@ class Solver(Handle):
     @eps.setter
     def eps(self, value):
         n.call("vebs_solver_set_f64", self, EPS, float(value))
+
+    @property
+    def ve_floor(self):
+        """The one_sided mode's floor: a fraction in [0, 1] of the source's relative gap."""
+        return self._query("vebs_solver_get_f64", VE_FLOOR, c_double)
+
+    @ve_floor.setter
+    def ve_floor(self, value):
+        n.call("vebs_solver_set_f64", self, VE_FLOOR, float(value))
 
     mode = enum_property("vebs_solver_get_i32", "vebs_solver_set_i32", VE_MODE, MODES, "virtual-edge mode",
                          "The virtual-edge target mode as its name.")
