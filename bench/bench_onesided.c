@@ -274,7 +274,7 @@ static int32_t *read_labels(const char *path, uint32_t count)
 
 int main(int argc, char **argv)
 {
-    double floor_fraction = 0.5;
+    double floor_fraction = 0.8;
     int args = argc;
     setvbuf(stdout, NULL, _IOLBF, 0);
     if (args > 1 && strcmp(argv[args - 1], "--quick") == 0)

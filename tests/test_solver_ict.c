@@ -5,7 +5,8 @@
  * intersecting pairs that its source shape lacks, while plain transfer has them on jawOpen and
  * mouthPucker of the thin-cheeked target; the lip opening of jawOpen and mouthFunnel (inner lip
  * midpoints 5533 and 5517, landmarks 62 and 66 of vertex_indices.json) stays within 5% of plain
- * transfer's; and `vebs transfer` writes the same results and a report. */
+ * transfer's; and `vebs transfer` writes the same results and a report. The one-sided mode on
+ * thin_cheek_a: no part-pair class worse than plain transfer (issue 22). */
 #include "common.h"
 
 #include "ict_expressions.h"
@@ -231,6 +232,94 @@ static void test_identity_b(void **state)
     check_target(&g_head, "identity_b");
 }
 
+/* The part-pair classes of issue 22 from a by-part table (parts.txt labels): skin-skin, skin / mouth
+ * socket, skin / eye sockets, socket-socket (mouth and eye sockets among themselves). */
+#define CLASSES 4
+#define PARTS 9
+static void pair_classes(vebs_intersector *isect, const double *x, uint32_t n, uint64_t *classes)
+{
+    uint64_t t[PARTS * PARTS];
+    CHECK_OK(vebs_intersector_update(isect, x, n, 24, VEBS_TYPE_FLOAT64));
+    CHECK_OK(vebs_intersector_count_by_part(isect, 0, PARTS, t));
+    classes[0] = t[0], classes[1] = t[2], classes[2] = t[3];
+    classes[3] = t[2 * PARTS + 2] + t[2 * PARTS + 3] + t[3 * PARTS + 3];
+}
+
+/* ONE_SIDED on thin_cheek_a (issue 22): no shape and class with more intersecting pairs than plain
+ * transfer by more than max(2, 5% of plain's) (a count moves by a few with any tiny change of
+ * geometry); no new skin / mouth-socket pair on a shape whose source has none, and mouthClose at most
+ * its source's count; the lips open within 5% of plain transfer. */
+static void test_one_sided_thin_cheek(void **state)
+{
+    (void)state;
+    const head *h = &g_head;
+    uint32_t n = h->n, k = h->count;
+    uint64_t bytes = 24 * (uint64_t)n;
+    vebs_mesh *target = load_target("thin_cheek_a");
+    vebs_corr *corr = NULL;
+    vebs_solver *plain = NULL, *solver = NULL;
+    CHECK_OK(vebs_corr_identity(g_ctx, h->rest, target, &corr));
+    CHECK_OK(vebs_solver_create(g_ctx, h->rest, target, corr, &plain));
+    CHECK_OK(vebs_solver_create(g_ctx, h->rest, target, corr, &solver));
+    vebs_vedges *ve = default_vedges(target);
+    CHECK_OK(vebs_solver_set_vedges(solver, ve));
+    CHECK_OK(vebs_solver_set_i32(solver, VEBS_SOLVER_VE_MODE, VEBS_VE_MODE_ONE_SIDED));
+    CHECK_OK(vebs_solver_assemble(plain));
+    CHECK_OK(vebs_solver_assemble(solver));
+    double *plain_out = malloc(3 * (size_t)n * k * sizeof *plain_out), *out = malloc(3 * (size_t)n * k * sizeof *out);
+    CHECK_OK(vebs_solver_solve_batch(plain, k, h->shapes, n, bytes, 24, VEBS_TYPE_FLOAT64, NULL, plain_out, n, bytes, 24,
+                                     VEBS_TYPE_FLOAT64));
+    CHECK_OK(vebs_solver_solve_batch(solver, k, h->shapes, n, bytes, 24, VEBS_TYPE_FLOAT64, NULL, out, n, bytes, 24,
+                                     VEBS_TYPE_FLOAT64));
+    vebs_intersector *isect = NULL;
+    CHECK_OK(vebs_intersector_create(g_ctx, target, &isect));
+    CHECK_OK(vebs_intersector_set_labels(isect, h->parts, n));
+    uint32_t close = shape_index(h, "mouthClose");
+    uint64_t plain_fresh_total = 0;
+    for (uint32_t s = 0; s < k; s++) {
+        const double *src = h->shapes + 3 * (size_t)n * s;
+        uint64_t source[CLASSES], p[CLASSES], o[CLASSES], fresh = 0, plain_fresh = 0;
+        pair_classes(isect, src, n, source);
+        CHECK_OK(vebs_intersector_set_reference(isect, src, n, 24, VEBS_TYPE_FLOAT64));
+        pair_classes(isect, plain_out + 3 * (size_t)n * s, n, p);
+        CHECK_OK(vebs_intersector_count(isect, SKIN, MOUTH_SOCKET, 1, &plain_fresh));
+        pair_classes(isect, out + 3 * (size_t)n * s, n, o);
+        CHECK_OK(vebs_intersector_count(isect, SKIN, MOUTH_SOCKET, 1, &fresh));
+        for (int c = 0; c < CLASSES; c++)
+            if ((double)o[c] > (double)p[c] + fmax(2, 0.05 * (double)p[c]))
+                fail_msg("%s, class %d: %llu pairs, plain transfer %llu", h->names[s], c, (unsigned long long)o[c],
+                         (unsigned long long)p[c]);
+        if (source[1] == 0) {
+            plain_fresh_total += plain_fresh;
+            if (fresh != 0)
+                fail_msg("%s: %llu new skin / mouth-socket pairs", h->names[s], (unsigned long long)fresh);
+        }
+        if (s == close) {
+            print_message("mouthClose: %llu skin / mouth-socket pairs, the source %llu\n", (unsigned long long)o[1],
+                          (unsigned long long)source[1]);
+            assert_true(o[1] <= source[1]);
+        }
+    }
+    /* Plain transfer has new pairs there: the check is not vacuous. */
+    print_message("thin_cheek_a: plain transfer has %llu new skin / mouth-socket pairs\n",
+                  (unsigned long long)plain_fresh_total);
+    assert_true(plain_fresh_total >= 20);
+    vebs_intersector_destroy(isect);
+    const char *open_shapes[2] = {"jawOpen", "mouthFunnel"};
+    for (int i = 0; i < 2; i++) {
+        uint32_t s = shape_index(h, open_shapes[i]);
+        double p = opening(plain_out + 3 * (size_t)n * s), v = opening(out + 3 * (size_t)n * s);
+        print_message("%s: lip opening %.4f cm plain, %.4f cm one-sided\n", open_shapes[i], p, v);
+        assert_true(fabs(v / p - 1) <= 0.05);
+    }
+    free(plain_out), free(out);
+    vebs_vedges_destroy(ve);
+    vebs_solver_destroy(plain);
+    vebs_solver_destroy(solver);
+    vebs_corr_destroy(corr);
+    vebs_mesh_destroy(target);
+}
+
 /* `vebs transfer` with its defaults on two shapes: the OBJs it writes read back as the library's
  * results (9 significant digits), keep the target's polygons, and the report holds what it should. */
 static void test_cli(void **state)
@@ -304,6 +393,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_thin_cheek),
         cmocka_unit_test(test_identity_b),
+        cmocka_unit_test(test_one_sided_thin_cheek),
         cmocka_unit_test(test_cli),
     };
     if (test_ict_program_skipped())

@@ -593,7 +593,7 @@ typedef struct vebs_solver vebs_solver;
 #define VEBS_SOLVER_EPS 2     /**< f64 [matrix]: anchor weight (>= 0; default 1e-3) */
 #define VEBS_SOLVER_VE_MODE 3 /**< i32: VEBS_VE_MODE_* (default CLOSING_RELATIVE) */
 #define VEBS_SOLVER_VE_FLOOR 4 /**< f64: ONE_SIDED's floor, a fraction in [0, 1] of the source's relative gap
-                                    (default 0.5) */
+                                    (default 0.8) */
 /** Solver queries (pinned). */
 #define VEBS_SOLVER_DEGENERATE_TRIANGLE_COUNT 32 /**< i64: target triangles left out of the transfer term */
 #define VEBS_SOLVER_VEDGE_COUNT 33               /**< i64: virtual edges in the system (as given, before

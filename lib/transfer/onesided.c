@@ -24,17 +24,22 @@
  * floor in x_p, t_e = f_e - r_e(x_p); after each solve every edge still below its floor by more than
  * the tolerance joins A or has its t_e raised, until none is, or the cap. The soft term moves a gap
  * less than asked (its neighbours hold their plain vectors), so the raise is the shortfall divided by
- * the edge's response to its previous raise, the secant (r_k - r_(k-1)) / (t_k - t_(k-1)) kept in
- * [MIN_RESPONSE, 1] (an edge raised for the first time: the mean response of the shape's raised
- * edges, or 1). t only grows, so an edge once active stays active. */
+ * the edge's response to its previous raise, the secant (r_k - r_(k-1)) / (t_k - t_(k-1)) capped
+ * at 1 (an edge raised for the first time: the mean response of the shape's raised edges, or 1).
+ * An edge whose response falls below MIN_RESPONSE is frozen, and t_e never exceeds MAX_TARGET: where
+ * the gap does not open when pushed (a lip rolling over the other) the push stays bounded, and the
+ * edge counts as unmet. t only grows, so an edge once active stays active; a shape stops when no
+ * edge that may still move is short of its floor. */
 #include "transfer/onesided.h"
 
 #include <math.h>
 #include <string.h>
 
-/* The least response of an edge's gap to a raise of its t_e that the secant step assumes (a smaller
- * measured one would make the next raise too large). */
-#define MIN_RESPONSE 0.05
+/* An edge whose gap answered a raise of its t_e by less than this fraction of it is frozen (never
+ * raised again): pushing it harder would only deform its surroundings. */
+#define MIN_RESPONSE 0.1
+/* The largest t_e, in rest gaps. */
+#define MAX_TARGET 2.0
 
 void vebs__onesided_floors(const vebs_solver *s, const vebs__system *sys, const double *displacement,
                            double fraction, double *floors)
@@ -166,24 +171,29 @@ int32_t vebs__onesided_correct(vebs_context *ctx, const vebs__system *sys, const
             double *lr = last_raise + (size_t)edges * j;
             double response_sum = 0;
             uint32_t raised = 0;
-            int below = 0;
+            int below = 0, movable = 0;
             solves[j]++;
-            /* Shortfalls; each raised edge's response, in lr, and its gap, in lg. */
+            /* Shortfalls; each raised edge's response (in lr; a frozen edge keeps lr < 0) and gap (lg). */
             for (uint32_t e = 0; e < edges; e++) {
                 double r = g[e] + gap_change(sys, rest, own, n, yk, e);
                 shortfall[e] = r < f[e] - VEBS__ONESIDED_TOLERANCE ? f[e] - r : 0;
                 below |= shortfall[e] > 0;
                 if (lr[e] > 0) {
                     double response = (r - lg[e]) / lr[e];
-                    lr[e] = response < MIN_RESPONSE ? MIN_RESPONSE : response > 1 ? 1 : response;
-                    response_sum += lr[e], raised++;
+                    lr[e] = response < MIN_RESPONSE ? -1 : response > 1 ? 1 : response;
+                    if (lr[e] > 0)
+                        response_sum += lr[e], raised++;
                 }
+                movable |= shortfall[e] > 0 && lr[e] >= 0 && tj[e] < MAX_TARGET;
                 lg[e] = r;
             }
-            if (below && solves[j] < VEBS__ONESIDED_MAX_ITERATIONS) {
+            if (movable && solves[j] < VEBS__ONESIDED_MAX_ITERATIONS) {
                 double mean = raised ? response_sum / raised : 1;
                 for (uint32_t e = 0; e < edges; e++) {
+                    if (lr[e] < 0)
+                        continue;
                     double raise = shortfall[e] > 0 ? shortfall[e] / (lr[e] > 0 ? lr[e] : mean) : 0;
+                    raise = tj[e] + raise > MAX_TARGET ? MAX_TARGET - tj[e] : raise;
                     tj[e] += raise;
                     lr[e] = raise;
                 }

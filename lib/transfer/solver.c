@@ -189,7 +189,7 @@ VEBS_API int32_t vebs_solver_create(vebs_context *ctx, const vebs_mesh *source_r
     s->alpha = 1;
     s->eps = 1e-3;
     s->mode = VEBS_VE_MODE_CLOSING_RELATIVE;
-    s->ve_floor = 0.5;
+    s->ve_floor = 0.8;
     s->mean_edge = target_rest->mean_edge_length;
     s->state = VEBS__SOLVER_NOT_ASSEMBLED;
     int32_t status = prepare(s);
