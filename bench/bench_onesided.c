@@ -10,8 +10,9 @@
  * Also: new skin / mouth-socket pairs (absent from the source shape on the template's topology, from
  * the target rest on remeshed_c) on shapes whose source has no skin / mouth-socket pair, mouthClose's
  * skin / socket pairs against its source's, the lip opening of jawOpen and mouthFunnel against plain,
- * the skin's RMS deviation from plain on identity_b, the solve time of the 57 shapes (median of 3)
- * and the one-sided active set's figures.
+ * the skin's RMS deviation from plain (on the template's topology), the solve time of the 57 shapes
+ * per variant (median of 3), the one-sided active set's figures, and closing-relative against
+ * one-sided timed alternately (median of 7, wall and CPU).
  * Usage: bench_onesided [ICT_DIR [PARTS.txt]] [--floor PHI] [--quick]  (or VEBS_ICT_DIR, VEBS_DATA_DIR);
  * --quick solves only plain, closing-relative and one-sided (the other columns then repeat plain). */
 #include "bench_common.h"
@@ -50,10 +51,14 @@ static int worse(uint64_t value, uint64_t plain)
     return (double)value > (double)plain + margin;
 }
 
-static double median3(double *v)
+static double median(double *v, int n)
 {
-    double a = v[0], b = v[1], c = v[2];
-    return a > b ? (b > c ? b : (a > c ? c : a)) : (a > c ? a : (b > c ? c : b));
+    for (int i = 1; i < n; i++)
+        for (int j = i; j > 0 && v[j] < v[j - 1]; j--) {
+            double x = v[j];
+            v[j] = v[j - 1], v[j - 1] = x;
+        }
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 typedef struct {
@@ -100,9 +105,53 @@ static double *transfer(vebs_context *ctx, const template_set *t, const target_c
             stats->max_solves = after.max_solves;
         }
     }
-    *seconds = median3(times);
+    *seconds = median(times, REPEATS);
     vebs_solver_destroy(solver);
     return out;
+}
+
+/* Closing-relative (the default) against one-sided on the same target, solves alternating so that the
+ * machine's other load falls on both alike: assembly once each, then ROUNDS batch solves of the 57
+ * shapes each, medians of wall and CPU seconds. */
+#define ROUNDS 7
+static void speed(vebs_context *ctx, const template_set *t, const target_case *c, const vebs_vedges *ve,
+                  double floor_fraction)
+{
+    int64_t nt = 0;
+    vebs_mesh_get_i64(c->target, VEBS_MESH_VERTEX_COUNT, &nt);
+    double *out = xmalloc(3 * (size_t)nt * t->count * sizeof *out);
+    uint64_t shape_bytes = 24 * (uint64_t)t->n, out_bytes = 24 * (uint64_t)nt;
+    vebs_solver *solver[2];
+    double assemble[2], wall[2][ROUNDS], cpu[2][ROUNDS];
+    const int32_t modes[2] = {VEBS_VE_MODE_CLOSING_RELATIVE, VEBS_VE_MODE_ONE_SIDED};
+    for (int m = 0; m < 2; m++) {
+        check(vebs_solver_create(ctx, c->source, c->target, c->corr, &solver[m]), "solver");
+        check(vebs_solver_set_vedges(solver[m], ve), "vedges");
+        check(vebs_solver_set_i32(solver[m], VEBS_SOLVER_VE_MODE, modes[m]), "mode");
+        check(vebs_solver_set_f64(solver[m], VEBS_SOLVER_VE_FLOOR, floor_fraction), "floor");
+        double a = now();
+        check(vebs_solver_assemble(solver[m]), "assemble");
+        assemble[m] = now() - a;
+    }
+    for (int r = 0; r < ROUNDS; r++)
+        for (int m = 0; m < 2; m++) {
+            double a = now(), b = cpu_now();
+            check(vebs_solver_solve_batch(solver[m], t->count, t->shapes, c->source_count, shape_bytes, 24,
+                                          VEBS_TYPE_FLOAT64, NULL, out, (uint32_t)nt, out_bytes, 24, VEBS_TYPE_FLOAT64),
+                  "batch");
+            wall[m][r] = now() - a, cpu[m][r] = cpu_now() - b;
+        }
+    double w[2], u[2];
+    for (int m = 0; m < 2; m++) {
+        w[m] = median(wall[m], ROUNDS), u[m] = median(cpu[m], ROUNDS);
+        vebs_solver_destroy(solver[m]);
+    }
+    printf("speed (alternating, %d rounds, load %.1f): assemble close-rel %.3f s, one-sided %.3f s (with the plain "
+           "factor); 57 shapes close-rel %.3f s [CPU %.3f], one-sided %.3f s [CPU %.3f]: ratio %.2f [CPU %.2f]"
+           "   goal <= 2: %s\n",
+           ROUNDS, load_average(), assemble[0], assemble[1], w[0], u[0], w[1], u[1], w[1] / w[0], u[1] / u[0],
+           w[1] / w[0] <= 2 ? "met" : "MISSED");
+    free(out);
 }
 
 static void run_target(vebs_context *ctx, const template_set *t, const target_case *c, const uint64_t *source_classes,
@@ -253,6 +302,7 @@ static void run_target(vebs_context *ctx, const template_set *t, const target_ca
            (unsigned long long)o->corrected, (unsigned long long)o->shapes, (unsigned long long)o->solves,
            o->max_solves, o->corrected ? (double)o->active / (double)o->corrected : 0.0,
            (unsigned long long)o->unmet);
+    speed(ctx, t, c, ve, floor_fraction);
     for (int v = 0; v < VARIANTS; v++)
         free(result[v]);
     free(classes);

@@ -224,6 +224,7 @@ PINS = {
     ("solver", "ALPHA"): "VEBS_SOLVER_ALPHA",
     ("solver", "EPS"): "VEBS_SOLVER_EPS",
     ("solver", "VE_MODE"): "VEBS_SOLVER_VE_MODE",
+    ("solver", "VE_FLOOR"): "VEBS_SOLVER_VE_FLOOR",
     ("solver", "QUERIES"): "VEBS_SOLVER_{}",
     ("solver", "ASSEMBLED"): "VEBS_SOLVER_ASSEMBLED",
     ("vedges", "PARAMETERS"): "VEBS_VE_{}",

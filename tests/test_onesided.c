@@ -155,15 +155,9 @@ static void case_solve(const vebs_solver *s, const double *source, double *out)
 
 /* ---- The dense reference ------------------------------------------------------------------------ */
 
-static void inverse3(const double *m, double *inv)
+static void cross(const double *a, const double *b, double *c)
 {
-    double det = m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) +
-                 m[2] * (m[3] * m[7] - m[4] * m[6]);
-    inv[0] = (m[4] * m[8] - m[5] * m[7]) / det, inv[1] = (m[2] * m[7] - m[1] * m[8]) / det;
-    inv[2] = (m[1] * m[5] - m[2] * m[4]) / det, inv[3] = (m[5] * m[6] - m[3] * m[8]) / det;
-    inv[4] = (m[0] * m[8] - m[2] * m[6]) / det, inv[5] = (m[2] * m[3] - m[0] * m[5]) / det;
-    inv[6] = (m[3] * m[7] - m[4] * m[6]) / det, inv[7] = (m[1] * m[6] - m[0] * m[7]) / det;
-    inv[8] = (m[0] * m[4] - m[1] * m[3]) / det;
+    c[0] = a[1] * b[2] - a[2] * b[1], c[1] = a[2] * b[0] - a[0] * b[2], c[2] = a[0] * b[1] - a[1] * b[0];
 }
 
 /* H_all (n x n, one coordinate) from the energy: per triangle q_i . q_j (q1 = -(r1 + r2), q2 = r1,
@@ -175,16 +169,19 @@ static void dense_matrix(const strip_case *c, double h, double *H)
     memset(H, 0, sizeof(double) * VERTICES * VERTICES);
     for (uint32_t t = 0; t < TRIANGLES; t++) {
         const uint32_t *tri = c->triangles + 3 * t;
-        double e1[3], e2[3], n[3], V[9], inv[9], q[9];
+        double e1[3], e2[3], n[3], m[3], r1[3], r2[3], q[9];
         for (int k = 0; k < 3; k++)
             e1[k] = x[3 * tri[1] + k] - x[3 * tri[0] + k], e2[k] = x[3 * tri[2] + k] - x[3 * tri[0] + k];
-        n[0] = e1[1] * e2[2] - e1[2] * e2[1], n[1] = e1[2] * e2[0] - e1[0] * e2[2], n[2] = e1[0] * e2[1] - e1[1] * e2[0];
+        cross(e1, e2, n);
         double scale = 1 / sqrt(sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]));
         for (int k = 0; k < 3; k++)
-            V[3 * k] = e1[k], V[3 * k + 1] = e2[k], V[3 * k + 2] = n[k] * scale;
-        inverse3(V, inv);
+            m[k] = n[k] * scale;
+        /* Rows of V^-1 for the columns e1, e2, m: (e2 x m) / det and (m x e1) / det, det = e1 . (e2 x m). */
+        cross(e2, m, r1);
+        cross(m, e1, r2);
+        double det = e1[0] * r1[0] + e1[1] * r1[1] + e1[2] * r1[2];
         for (int k = 0; k < 3; k++)
-            q[k] = -(inv[k] + inv[3 + k]), q[3 + k] = inv[k], q[6 + k] = inv[3 + k];
+            q[k] = -(r1[k] + r2[k]) / det, q[3 + k] = r1[k] / det, q[6 + k] = r2[k] / det;
         for (int i = 0; i < 3; i++)
             for (int j = 0; j < 3; j++)
                 H[tri[i] * VERTICES + tri[j]] += q[3 * i] * q[3 * j] + q[3 * i + 1] * q[3 * j + 1] + q[3 * i + 2] * q[3 * j + 2];

@@ -104,6 +104,22 @@ static vebs_vedges *default_vedges(const vebs_mesh *target)
     return ve;
 }
 
+/* The identity correspondence onto `target`, a plain solver and one with the product's virtual edges
+ * in `mode`, both assembled; returns the virtual edges. */
+static vebs_vedges *assembled_pair(const head *h, const vebs_mesh *target, int32_t mode, vebs_corr **corr,
+                                   vebs_solver **plain, vebs_solver **solver)
+{
+    CHECK_OK(vebs_corr_identity(g_ctx, h->rest, target, corr));
+    CHECK_OK(vebs_solver_create(g_ctx, h->rest, target, *corr, plain));
+    CHECK_OK(vebs_solver_create(g_ctx, h->rest, target, *corr, solver));
+    vebs_vedges *ve = default_vedges(target);
+    CHECK_OK(vebs_solver_set_vedges(*solver, ve));
+    CHECK_OK(vebs_solver_set_i32(*solver, VEBS_SOLVER_VE_MODE, mode));
+    CHECK_OK(vebs_solver_assemble(*plain));
+    CHECK_OK(vebs_solver_assemble(*solver));
+    return ve;
+}
+
 static double opening(const double *p)
 {
     const uint32_t pair[2] = {UPPER_LIP, LOWER_LIP};
@@ -120,13 +136,7 @@ static void check_target(const head *h, const char *target_name)
     double *x0 = test_positions(target, NULL);
     vebs_corr *corr = NULL;
     vebs_solver *plain = NULL, *solver = NULL;
-    CHECK_OK(vebs_corr_identity(g_ctx, h->rest, target, &corr));
-    CHECK_OK(vebs_solver_create(g_ctx, h->rest, target, corr, &plain));
-    CHECK_OK(vebs_solver_create(g_ctx, h->rest, target, corr, &solver));
-    vebs_vedges *ve = default_vedges(target);
-    CHECK_OK(vebs_solver_set_vedges(solver, ve));
-    CHECK_OK(vebs_solver_assemble(plain));
-    CHECK_OK(vebs_solver_assemble(solver));
+    vebs_vedges *ve = assembled_pair(h, target, VEBS_VE_MODE_CLOSING_RELATIVE, &corr, &plain, &solver);
     int64_t used = 0;
     CHECK_OK(vebs_solver_get_i64(solver, VEBS_SOLVER_VEDGE_COUNT, &used));
     assert_true(used > 1000);
@@ -258,14 +268,7 @@ static void test_one_sided_thin_cheek(void **state)
     vebs_mesh *target = load_target("thin_cheek_a");
     vebs_corr *corr = NULL;
     vebs_solver *plain = NULL, *solver = NULL;
-    CHECK_OK(vebs_corr_identity(g_ctx, h->rest, target, &corr));
-    CHECK_OK(vebs_solver_create(g_ctx, h->rest, target, corr, &plain));
-    CHECK_OK(vebs_solver_create(g_ctx, h->rest, target, corr, &solver));
-    vebs_vedges *ve = default_vedges(target);
-    CHECK_OK(vebs_solver_set_vedges(solver, ve));
-    CHECK_OK(vebs_solver_set_i32(solver, VEBS_SOLVER_VE_MODE, VEBS_VE_MODE_ONE_SIDED));
-    CHECK_OK(vebs_solver_assemble(plain));
-    CHECK_OK(vebs_solver_assemble(solver));
+    vebs_vedges *ve = assembled_pair(h, target, VEBS_VE_MODE_ONE_SIDED, &corr, &plain, &solver);
     double *plain_out = malloc(3 * (size_t)n * k * sizeof *plain_out), *out = malloc(3 * (size_t)n * k * sizeof *out);
     CHECK_OK(vebs_solver_solve_batch(plain, k, h->shapes, n, bytes, 24, VEBS_TYPE_FLOAT64, NULL, plain_out, n, bytes, 24,
                                      VEBS_TYPE_FLOAT64));
