@@ -828,7 +828,7 @@ static void test_statuses(void **state)
     assert_int_equal(vebs_solver_set_f64(S.solver, VEBS_SOLVER_ALPHA, -1), VEBS_ERROR_INVALID_ARGUMENT);
     assert_int_equal(vebs_solver_set_f64(S.solver, VEBS_SOLVER_EPS, NAN), VEBS_ERROR_NON_FINITE);
     assert_int_equal(vebs_solver_set_f64(S.solver, 99, 1), VEBS_ERROR_UNKNOWN_KEY);
-    assert_int_equal(vebs_solver_set_i32(S.solver, VEBS_SOLVER_VE_MODE, 4), VEBS_ERROR_INVALID_ARGUMENT);
+    assert_int_equal(vebs_solver_set_i32(S.solver, VEBS_SOLVER_VE_MODE, 5), VEBS_ERROR_INVALID_ARGUMENT);
     assert_int_equal(vebs_solver_set_i32(S.solver, 99, 1), VEBS_ERROR_UNKNOWN_KEY);
     assert_int_equal(vebs_solver_get_i64(S.solver, 99, &v), VEBS_ERROR_UNKNOWN_KEY);
     /* Arrays. */

@@ -37,6 +37,17 @@ def test_parameters_and_queries(demo):
         s.mode = "sideways"
     lo, hi = vebs.solver.parameter_bounds("alpha")
     assert lo == 0 and hi >= 1
+    # The one-sided mode needs the plain factor: stale until assembled in that mode.
+    s.assemble()
+    s.mode = "one_sided"
+    assert s.mode == "one_sided" and not s.assembled
+    s.assemble()
+    assert s.assembled and s.ve_floor == 0.8
+    s.ve_floor = 0.5  # enters the solves only
+    assert s.assembled and s.ve_floor == 0.5
+    assert vebs.solver.parameter_bounds("ve_floor") == (0.0, 1.0)
+    with pytest.raises(vebs.Error):
+        s.ve_floor = 1.5
 
 
 def test_onto_itself_and_translation(demo):
