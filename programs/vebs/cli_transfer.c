@@ -104,6 +104,8 @@ int cli_transfer_configure(const char *command, vebs_context *ctx, vebs_solver *
     if ((status = vebs_solver_set_f64(solver, VEBS_SOLVER_ALPHA, o->alpha)) < 0 ||
         (what = "--eps", status = vebs_solver_set_f64(solver, VEBS_SOLVER_EPS, o->eps)) < 0 ||
         (what = "--ve-mode", status = vebs_solver_set_i32(solver, VEBS_SOLVER_VE_MODE, o->mode)) < 0 ||
+        (what = "--ve-floor", status = o->have_floor ? vebs_solver_set_f64(solver, VEBS_SOLVER_VE_FLOOR, o->ve_floor)
+                                                     : VEBS_OK) < 0 ||
         (what = "virtual edges", status = vebs_solver_set_vedges(solver, o->ve ? ve : NULL)) < 0)
         return cli_fail(command, what, status);
     return o->pins ? read_pins(command, ctx, solver, o->pins, pin_count) : 0;

@@ -19,7 +19,8 @@
 typedef struct {
     int32_t ve;                  /* --ve on|off (default on) */
     int32_t mode, threads;
-    double alpha, eps;
+    double alpha, eps, ve_floor;
+    int have_floor;              /* --ve-floor given (else the library's default) */
     cli_detection_options detection;
     double default_thin_edges;   /* the spacing without --thin, in mean target edge lengths (a command
                                     may change it after cli_transfer_defaults) */
@@ -47,6 +48,10 @@ extern const cli_choice CLI_VE_SWITCH[], CLI_VE_MODES[];
     {.kind = CLI_F64, .name = "--eps", .value = "E", .help = "anchor weight (default 1e-3)",             \
      .offset = offsetof(type, field.eps), .min = -INFINITY, .max = INFINITY,                             \
      .invalid = "--eps needs a number, not '%s'"},                                                       \
+    {.kind = CLI_F64, .name = "--ve-floor", .value = "F",                                                \
+     .help = "one-sided mode: fraction of the source's relative gap a gap keeps (default 0.8)",          \
+     .offset = offsetof(type, field.ve_floor), .given = CLI_GIVEN(type, field.have_floor),               \
+     .min = -INFINITY, .max = INFINITY, .invalid = "--ve-floor needs a number, not '%s'"},              \
     CLI_DETECTION_OPTIONS(type, field.detection),                                                        \
     {.kind = CLI_TEXT, .name = "--ve-edges", .value = "FILE",                                            \
      .help = "use these edges (vebs detect's format) instead of detecting",                              \
