@@ -13,7 +13,8 @@
  *   layer against upper) of the one-sided result exceed plain transfer's by at most max(2, 5%) (a pair
  *   count may move by a few with any tiny change of geometry). The case has teeth: closing-relative
  *   is worse than plain on the turned target, and plain puts the thin target's layers through each
- *   other, which the one-sided mode reduces. */
+ *   other, which the one-sided mode reduces.
+ * - Switching modes and the stale state, the floor's bounds; the same bits on 1 and 4 threads. */
 #include "common.h"
 
 #include "base/core.h"
@@ -438,12 +439,43 @@ static void test_stale_and_bounds(void **state)
     free(c), free(x);
 }
 
+/* The result does not depend on the thread count: a batch of three poses on 1 and on 4 threads gives
+ * the same bits. */
+static void test_threads(void **state)
+{
+    (void)state;
+    strip_case *c = calloc(1, sizeof *c);
+    case_make(c, 0.4, 0);
+    double *sources = malloc(sizeof(double) * 9 * VERTICES), *out[2];
+    for (int which = 1; which <= 3; which++)
+        pose(c->source_rest, c->labels, which, sources + 3 * VERTICES * (which - 1));
+    for (int k = 0; k < 2; k++) {
+        vebs_context *ctx = NULL;
+        vebs_solver *s = NULL;
+        CHECK_OK(vebs_context_create(&ctx));
+        CHECK_OK(vebs_context_set_i32(ctx, VEBS_CONTEXT_THREADS, k ? 4 : 1));
+        CHECK_OK(vebs_solver_create(ctx, c->source, c->target, c->corr, &s));
+        CHECK_OK(vebs_solver_set_vedges(s, c->ve));
+        CHECK_OK(vebs_solver_set_i32(s, VEBS_SOLVER_VE_MODE, VEBS_VE_MODE_ONE_SIDED));
+        CHECK_OK(vebs_solver_assemble(s));
+        out[k] = malloc(sizeof(double) * 9 * VERTICES);
+        CHECK_OK(vebs_solver_solve_batch(s, 3, sources, VERTICES, 24 * VERTICES, 24, VEBS_TYPE_FLOAT64, NULL, out[k],
+                                         VERTICES, 24 * VERTICES, 24, VEBS_TYPE_FLOAT64));
+        vebs_solver_destroy(s);
+        vebs_context_destroy(ctx);
+    }
+    assert_memory_equal(out[0], out[1], sizeof(double) * 9 * VERTICES);
+    case_free(c);
+    free(c), free(sources), free(out[0]), free(out[1]);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_kkt),
         cmocka_unit_test(test_no_worse_than_plain),
         cmocka_unit_test(test_stale_and_bounds),
+        cmocka_unit_test(test_threads),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
