@@ -44,6 +44,17 @@ static inline double load_average(void)
     return load;
 }
 
+/* The median of n values (sorts them in place). */
+static inline double bench_median(double *v, int n)
+{
+    for (int i = 1; i < n; i++)
+        for (int j = i; j > 0 && v[j] < v[j - 1]; j--) {
+            double x = v[j];
+            v[j] = v[j - 1], v[j - 1] = x;
+        }
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
 /* Exits with the library's message when a call failed. */
 static inline void check(int32_t status, const char *what)
 {

@@ -51,16 +51,6 @@ static int worse(uint64_t value, uint64_t plain)
     return (double)value > (double)plain + margin;
 }
 
-static double median(double *v, int n)
-{
-    for (int i = 1; i < n; i++)
-        for (int j = i; j > 0 && v[j] < v[j - 1]; j--) {
-            double x = v[j];
-            v[j] = v[j - 1], v[j - 1] = x;
-        }
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 typedef struct {
     const char *name;
     vebs_mesh *target;
@@ -105,7 +95,7 @@ static double *transfer(vebs_context *ctx, const template_set *t, const target_c
             stats->max_solves = after.max_solves;
         }
     }
-    *seconds = median(times, REPEATS);
+    *seconds = bench_median(times, REPEATS);
     vebs_solver_destroy(solver);
     return out;
 }
@@ -143,7 +133,7 @@ static void speed(vebs_context *ctx, const template_set *t, const target_case *c
         }
     double w[2], u[2];
     for (int m = 0; m < 2; m++) {
-        w[m] = median(wall[m], ROUNDS), u[m] = median(cpu[m], ROUNDS);
+        w[m] = bench_median(wall[m], ROUNDS), u[m] = bench_median(cpu[m], ROUNDS);
         vebs_solver_destroy(solver[m]);
     }
     printf("speed (alternating, %d rounds, load %.1f): assemble close-rel %.3f s, one-sided %.3f s (with the plain "

@@ -60,16 +60,6 @@ static void print_phases(const char *what, const vebs__solve_phases *before, con
            1e3 * rhs / shapes, 1e3 * solve / shapes, 1e3 * store / shapes, 1e3 * total / shapes);
 }
 
-static double median(double *v, int n)
-{
-    for (int i = 1; i < n; i++)
-        for (int j = i; j > 0 && v[j] < v[j - 1]; j--) {
-            double x = v[j];
-            v[j] = v[j - 1], v[j - 1] = x;
-        }
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 /* ---- Part A ---------------------------------------------------------------------------------- */
 
 static void speed(const template_set *t, const char *target_name, const vebs_mesh *target, double *out)
@@ -136,13 +126,13 @@ static void speed(const template_set *t, const char *target_name, const vebs_mes
         s_min = fmin(s_min, sw[r]);
     for (int r = 0; r < 3; r++)
         b_min = fmin(b_min, bw[r]);
-    double a_med = median(aw, 5), s_med = median(sw, 30), b_med = median(bw, 3);
+    double a_med = bench_median(aw, 5), s_med = bench_median(sw, 30), b_med = bench_median(bw, 3);
     printf("assemble+factorize  min %.3f s, median %.3f s [median %.3f]   goal < 0.3 s: %s\n", a_min, a_med,
-           median(ac, 5), a_min < 0.3 ? "met" : "MISSED");
+           bench_median(ac, 5), a_min < 0.3 ? "met" : "MISSED");
     printf("one shape (jawOpen) min %.2f ms, median %.2f ms [median %.2f]   goal < 10 ms: %s\n", 1e3 * s_min,
-           1e3 * s_med, 1e3 * median(sc, 30), s_min < 0.01 ? "met" : "MISSED");
+           1e3 * s_med, 1e3 * bench_median(sc, 30), s_min < 0.01 ? "met" : "MISSED");
     printf("57 shapes (batch)   min %.3f s, median %.3f s [median %.3f], %.2f ms a shape   goal < 1 s: %s\n", b_min,
-           b_med, median(bc, 3), 1e3 * b_min / k, b_min < 1 ? "met" : "MISSED");
+           b_med, bench_median(bc, 3), 1e3 * b_min / k, b_min < 1 ? "met" : "MISSED");
     double refactor = a_min + s_min;
     printf("batch vs refactorising per shape: %.2f ms vs %.2f ms a shape: ratio %.3f (%.0fx faster)\n",
            1e3 * b_min / k, 1e3 * refactor, b_min / k / refactor, refactor / (b_min / k));
