@@ -185,7 +185,8 @@ static void dense_matrix(const strip_case *c, double h, double *H)
             q[k] = -(r1[k] + r2[k]) / det, q[3 + k] = r1[k] / det, q[6 + k] = r2[k] / det;
         for (int i = 0; i < 3; i++)
             for (int j = 0; j < 3; j++)
-                H[tri[i] * VERTICES + tri[j]] += q[3 * i] * q[3 * j] + q[3 * i + 1] * q[3 * j + 1] + q[3 * i + 2] * q[3 * j + 2];
+                H[tri[i] * VERTICES + tri[j]] +=
+                    q[3 * i] * q[3 * j] + q[3 * i + 1] * q[3 * j + 1] + q[3 * i + 2] * q[3 * j + 2];
     }
     for (uint32_t e = 0; e < EDGES; e++) {
         uint32_t a = c->pairs[2 * e], b = c->pairs[2 * e + 1];

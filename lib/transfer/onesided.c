@@ -26,9 +26,9 @@
  * less than asked (its neighbours hold their plain vectors), so the raise is the shortfall divided by
  * the edge's response to its previous raise, the secant (r_k - r_(k-1)) / (t_k - t_(k-1)) capped
  * at 1 (an edge raised for the first time: the mean response of the shape's raised edges, or 1).
- * An edge whose response falls below MIN_RESPONSE is frozen, and t_e never exceeds MAX_TARGET: where
- * the gap does not open when pushed (a lip rolling over the other) the push stays bounded, and the
- * edge counts as unmet. t only grows, so an edge once active stays active; a shape stops when no
+ * An edge whose response falls below MIN_RESPONSE is frozen, and no raise takes t_e above
+ * MAX_TARGET: where the gap does not open when pushed (a lip rolling over the other) the push stays
+ * bounded, and the edge counts as unmet. t only grows, so an edge once active stays active; a shape stops when no
  * edge that may still move is short of its floor. */
 #include "transfer/onesided.h"
 
@@ -38,7 +38,8 @@
 /* An edge whose gap answered a raise of its t_e by less than this fraction of it is frozen (never
  * raised again): pushing it harder would only deform its surroundings. */
 #define MIN_RESPONSE 0.1
-/* The largest t_e, in rest gaps. */
+/* No raise takes t_e above this, in rest gaps (the first t_e, the plain solution's shortfall, may be
+ * larger). */
 #define MAX_TARGET 2.0
 
 void vebs__onesided_floors(const vebs_solver *s, const vebs__system *sys, const double *displacement,
@@ -128,12 +129,10 @@ int32_t vebs__onesided_correct(vebs_context *ctx, const vebs__system *sys, const
     double *last_raise = vebs__malloc_array(ctx, (size_t)edges * count, sizeof *last_raise);
     vebs__cholmod_work *work = NULL;
     int32_t status = VEBS_OK;
-    if (!plain_gap || !t || !live || !solves || !own || !y || !shortfall || !last_gap || !last_raise)
+    if (!plain_gap || !t || !live || !solves || !own || !y || !shortfall || !last_gap || !last_raise) {
         status = vebs__out_of_memory("the one-sided correction's buffers");
-    else
-        status = vebs__cholmod_work_create(sys->factor, &work);
-    if (status != VEBS_OK)
         goto done;
+    }
     const int32_t *perm = vebs__cholmod_permutation(sys->factor);
     for (uint32_t i = 0; i < n; i++)
         own[perm[i]] = i;
@@ -154,6 +153,8 @@ int32_t vebs__onesided_correct(vebs_context *ctx, const vebs__system *sys, const
             live[live_count++] = j;
     }
     stats->corrected += live_count;
+    if (live_count > 0)
+        status = vebs__cholmod_work_create(sys->factor, &work);
     /* Solve the live shapes together; a shape leaves once every edge meets its floor, and its
      * correction is added to u. */
     for (uint32_t iteration = 0; status == VEBS_OK && live_count > 0; iteration++) {
@@ -193,7 +194,7 @@ int32_t vebs__onesided_correct(vebs_context *ctx, const vebs__system *sys, const
                     if (lr[e] < 0)
                         continue;
                     double raise = shortfall[e] > 0 ? shortfall[e] / (lr[e] > 0 ? lr[e] : mean) : 0;
-                    raise = tj[e] + raise > MAX_TARGET ? MAX_TARGET - tj[e] : raise;
+                    raise = tj[e] + raise > MAX_TARGET ? fmax(0, MAX_TARGET - tj[e]) : raise;
                     tj[e] += raise;
                     lr[e] = raise;
                 }
