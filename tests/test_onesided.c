@@ -135,11 +135,14 @@ static void case_free(strip_case *c)
     vebs_mesh_destroy(c->target);
 }
 
-/* A solver of the case: mode 0 plain (no virtual edges), else the virtual-edge mode; assembled. */
+/* A solver of the case: mode 0 plain (no virtual edges), else the virtual-edge mode; assembled. The
+ * alignment is off: it would map the whole turned target back into the template's frame, while the
+ * case stands for a double layer turned where the rest of a target is not. */
 static vebs_solver *case_solver(const strip_case *c, int32_t mode)
 {
     vebs_solver *s = NULL;
     CHECK_OK(vebs_solver_create(NULL, c->source, c->target, c->corr, &s));
+    CHECK_OK(vebs_solver_set_i32(s, VEBS_SOLVER_ALIGN, VEBS_ALIGN_NONE));
     if (mode) {
         CHECK_OK(vebs_solver_set_vedges(s, c->ve));
         CHECK_OK(vebs_solver_set_i32(s, VEBS_SOLVER_VE_MODE, mode));
