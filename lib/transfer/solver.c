@@ -636,7 +636,7 @@ static int32_t check_request(const vebs_solver *s, const solve_request *r, uint3
     return VEBS_OK;
 }
 
-/* One worker's buffers for one shape at a time. */
+/* One worker's buffers for one shape at a time (and its right-hand sides' lanes). */
 typedef struct {
     double *source;       /* the shape's source positions (ns * 3) */
     double *displacement; /* the same minus the source rest */
@@ -719,7 +719,7 @@ static int32_t alloc_buffers(const vebs_solver *s, const solve_request *r, uint3
         if (!w->shape[k].source || !w->shape[k].displacement || (turned_gradients && !w->shape[k].gradients))
             status = vebs__out_of_memory("a solve's buffers");
         else
-            status = vebs__rhs_scratch_alloc(s, sys, &w->shape[k].rhs);
+            status = vebs__rhs_scratch_alloc(s, sys, chunk == 1, &w->shape[k].rhs);
     }
     if (status == VEBS_OK && sys->factor) {
         const int32_t *perm = vebs__cholmod_permutation(sys->factor);
@@ -850,54 +850,72 @@ static void phase_end(double *phase, double *mark)
     *mark = t;
 }
 
-/* Shape `first + j` into column block j of b: loaded, then its right-hand side; returns the loading's
- * status. `worker` picks the shape buffers, `parallel` whether the right-hand side uses all threads. */
-static int32_t build_shape(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first, uint32_t j,
-                           uint32_t worker, int32_t parallel)
+/* Shapes `first + j` .. `first + j + count - 1` (count <= VEBS__RHS_LANES) into column blocks j .. of
+ * b: each loaded (statuses into w->status) and put in its lane, then their right-hand sides, on the
+ * context's threads when `parallel` (one shape), else on the calling thread (rhs.c: in lanes, or one
+ * by one as each is loaded). `worker` picks the shape buffers. */
+static void build_shapes(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first, uint32_t j,
+                         uint32_t count, uint32_t worker, int32_t parallel)
 {
     const vebs__system *sys = first_system(s);
     size_t unknowns = sys->unknown_count;
-    vebs__shape shape;
-    double *pins = w->pins + 3 * (size_t)s->pin_count * j;
-    int32_t status = load_shape(s, r, first + j, &w->shape[worker], pins, &shape);
-    if (status == VEBS_OK)
-        vebs__rhs(s, sys, &shape, &w->shape[worker].rhs, parallel, w->position, w->b + 3 * unknowns * j, unknowns);
-    if (status == VEBS_OK && w->floors)
-        vebs__onesided_floors(s, s->system, shape.displacement, s->ve_floor,
-                              w->floors + (size_t)s->system->edge_count * j);
-    return status;
+    vebs__shape shapes[VEBS__RHS_LANES];
+    vebs__rhs_scratch *scratch = &w->shape[worker].rhs;
+    double *b = w->b + 3 * unknowns * j;
+    int32_t status = VEBS_OK, queued = 0;
+    for (uint32_t k = 0; k < count; k++) {
+        double *pins = w->pins + 3 * (size_t)s->pin_count * (j + k);
+        if ((w->status[j + k] = load_shape(s, r, first + j + k, &w->shape[worker], pins, &shapes[k])) != VEBS_OK) {
+            status = w->status[j + k];
+            continue;
+        }
+        /* ONE_SIDED: the floors now, while the worker's buffers hold this shape's displacements. */
+        if (w->floors)
+            vebs__onesided_floors(s, s->system, shapes[k].displacement, s->ve_floor,
+                                  w->floors + (size_t)s->system->edge_count * (j + k));
+        if (parallel)
+            vebs__rhs(s, sys, &shapes[k], scratch, 1, w->position, b, unknowns);
+        else
+            queued |= vebs__rhs_queue(s, sys, &shapes[k], k, count, scratch, w->position, b + 3 * unknowns * k,
+                                      unknowns);
+    }
+    if (status == VEBS_OK && queued)
+        vebs__rhs_lanes(s, sys, shapes, count, scratch, w->position, b, unknowns, 3 * unknowns);
 }
 
 typedef struct {
     const vebs_solver *s;
     const solve_request *r;
     solve_buffers *w;
-    uint32_t first;
+    uint32_t first, count, group; /* the chunk's shapes, and shapes a worker builds at once */
 } chunk_job;
 
-/* A chunk's shapes spread over the workers, one whole shape each at a time: one parallel loop per
- * chunk instead of three per shape, and every shape computed by the same serial code, so the bits do
- * not depend on which worker built it. */
+/* A chunk's shapes spread over the workers, `group` shapes in lanes at a time: one parallel loop per
+ * chunk, and every shape computed by the same serial code, so the bits do not depend on which worker
+ * or lane built it. */
 static void build_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
 {
     const chunk_job *job = arg;
-    for (uint32_t j = begin; j < end; j++)
-        job->w->status[j] = build_shape(job->s, job->r, job->w, job->first, j, worker, 0);
+    for (uint32_t g = begin; g < end; g++) {
+        uint32_t j = g * job->group, count = job->count - j < job->group ? job->count - j : job->group;
+        build_shapes(job->s, job->r, job->w, job->first, j, count, worker, 0);
+    }
 }
 
-/* The right-hand sides of shapes first .. first + count - 1. On a failure the first failing shape's is
- * returned; when it was found on another thread it is loaded again here, for its message. */
+/* The right-hand sides of shapes first .. first + count - 1: one shape alone on all threads, more in
+ * groups of up to VEBS__RHS_LANES, as many groups as workers at least. On a failure the first failing
+ * shape's status is returned; it is loaded again here, for its message (found on another thread). */
 static int32_t build_chunk(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first,
                            uint32_t count)
 {
-    if (w->workers == 1) {
-        int32_t status = VEBS_OK;
-        for (uint32_t j = 0; status == VEBS_OK && j < count; j++)
-            status = build_shape(s, r, w, first, j, 0, 1);
-        return status;
+    if (count == 1 && vebs__parallel_workers(s->base.ctx, 2, 1) > 1) {
+        build_shapes(s, r, w, first, 0, 1, 0, 1);
+    } else {
+        uint32_t group = (count + w->workers - 1) / w->workers;
+        group = group < VEBS__RHS_LANES ? group : VEBS__RHS_LANES;
+        chunk_job job = {s, r, w, first, count, group};
+        vebs__parallel_for(s->base.ctx, (count + group - 1) / group, 1, build_range, &job);
     }
-    chunk_job job = {s, r, w, first};
-    vebs__parallel_for(s->base.ctx, count, 1, build_range, &job);
     for (uint32_t j = 0; j < count; j++)
         if (w->status[j] != VEBS_OK) {
             vebs__shape shape;
