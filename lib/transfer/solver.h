@@ -44,6 +44,7 @@ struct vebs_solver {
     /* Settings. */
     double alpha, eps;
     int32_t mode;
+    double ve_floor;          /* ONE_SIDED's floor fraction phi */
     int32_t align;            /* VEBS_ALIGN_* */
     /* The similarity source frame -> host target frame estimated at creation (from every target
      * vertex and its corresponding source point), its failure if any, and the one applied (the
@@ -74,6 +75,7 @@ struct vebs_solver {
     uint32_t excluded_count;  /* target triangles left out of the transfer term */
     int32_t state;            /* VEBS__SOLVER_* */
     vebs__system *system;     /* when assembled (or stale) */
+    vebs__system *plain_system; /* ONE_SIDED with virtual edges: the same without them (H_0), else NULL */
 };
 
 /* What the rig reads of a solver, without its struct: the rest meshes, the valid correspondence pairs
@@ -132,6 +134,16 @@ void vebs__vedge_offsets(const vebs_solver *solver, const vebs__system *system, 
 void vebs__rhs(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
                vebs__rhs_scratch *scratch, int32_t parallel, const uint32_t *position, double *b,
                size_t column_stride);
+/* Counts of the one-sided corrections made (transfer/onesided.h; added to by vebs__onesided_correct). */
+typedef struct vebs__onesided_stats {
+    uint64_t shapes;     /* shapes given */
+    uint64_t corrected;  /* of those, the shapes with an edge below its floor in the plain solution */
+    uint64_t solves;     /* correction solves, summed over the shapes (3 columns each) */
+    uint64_t active;     /* active edges at the end, summed over the shapes */
+    uint64_t unmet;      /* shapes still with an edge below floor - tolerance after the last solve */
+    uint32_t max_solves; /* the most correction solves of one shape */
+} vebs__onesided_stats;
+
 /* A group of `count` shapes (at most VEBS__RHS_LANES) on the calling thread, shape k in lane k: each,
  * once loaded, is queued (its positions copied into lane `lane`; returns 1), or, where lanes do not
  * apply (one shape, given gradients, the gradient mode), has its right-hand side built at once by
@@ -153,8 +165,10 @@ typedef struct vebs__solve_phases {
     double rhs;   /* the shapes loaded (source positions imported and checked, displacements, pins)
                    * and their right-hand sides */
     double solve; /* CHOLMOD's forward and backward substitution */
+    double correct; /* ONE_SIDED's corrections (transfer/onesided.h) */
     double store; /* x = x0 + u, the finiteness checks, the export into the caller's buffer */
     uint64_t shapes, chunks;
+    vebs__onesided_stats onesided; /* ONE_SIDED's corrections (transfer/onesided.h) */
 } vebs__solve_phases;
 vebs__solve_phases *vebs__solve_phases_this_thread(void);
 

@@ -20,7 +20,8 @@ typedef struct {
     int32_t ve;                  /* --ve on|off (default on) */
     int32_t mode, threads;
     int32_t align;               /* --align auto|none (VEBS_ALIGN_*, default auto) */
-    double alpha, eps;
+    double alpha, eps, ve_floor;
+    int have_floor;              /* --ve-floor given (else the library's default) */
     cli_detection_options detection;
     double default_thin_edges;   /* the spacing without --thin, in mean target edge lengths (a command
                                     may change it after cli_transfer_defaults) */
@@ -40,15 +41,20 @@ const char *cli_align_mode_name(int32_t align);
     {.kind = CLI_CHOICE, .name = "--ve", .value = "on|off", .help = "virtual edges (default on)",        \
      .offset = offsetof(type, field.ve), .choices = CLI_VE_SWITCH, .invalid = "--ve is on or off, not '%s'"}, \
     {.kind = CLI_CHOICE, .name = "--ve-mode", .value = "M",                                              \
-     .help = "target of the virtual edges: gradient, source-relative or closing-relative (default)",     \
+     .help = "target of the virtual edges: gradient, source-relative, closing-relative (default) or "   \
+             "one-sided",                                                                                \
      .offset = offsetof(type, field.mode), .choices = CLI_VE_MODES,                                      \
-     .invalid = "--ve-mode is gradient, source-relative or closing-relative, not '%s'"},                 \
+     .invalid = "--ve-mode is gradient, source-relative, closing-relative or one-sided, not '%s'"},      \
     {.kind = CLI_F64, .name = "--alpha", .value = "A", .help = "virtual-edge weight (default 1)",        \
      .offset = offsetof(type, field.alpha), .min = -INFINITY, .max = INFINITY,                           \
      .invalid = "--alpha needs a number, not '%s'"},                                                     \
     {.kind = CLI_F64, .name = "--eps", .value = "E", .help = "anchor weight (default 1e-3)",             \
      .offset = offsetof(type, field.eps), .min = -INFINITY, .max = INFINITY,                             \
      .invalid = "--eps needs a number, not '%s'"},                                                       \
+    {.kind = CLI_F64, .name = "--ve-floor", .value = "F",                                                \
+     .help = "one-sided mode: fraction of the source's relative gap a gap keeps (default 0.8)",          \
+     .offset = offsetof(type, field.ve_floor), .given = CLI_GIVEN(type, field.have_floor),               \
+     .min = -INFINITY, .max = INFINITY, .invalid = "--ve-floor needs a number, not '%s'"},              \
     {.kind = CLI_CHOICE, .name = "--align", .value = "auto|none|always",                                 \
      .help = "solve in the template's frame: the target's scale, rotation and position estimated from "  \
              "the correspondence, results in the target's own; auto (the default) only when the "        \
@@ -67,7 +73,7 @@ const char *cli_align_mode_name(int32_t align);
     CLI_THREADS_OPTION(type, field.threads)
 /* Checks the combination once every option is read: returns 0, or 2 after a usage error. */
 int cli_transfer_check(const char *command, const cli_transfer_options *o);
-/* "gradient", "source-relative" or "closing-relative". */
+/* "gradient", "source-relative", "closing-relative" or "one-sided". */
 const char *cli_ve_mode_name(int32_t mode);
 
 /* What building the virtual edges did. */
