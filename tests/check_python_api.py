@@ -224,6 +224,7 @@ PINS = {
     ("solver", "ALPHA"): "VEBS_SOLVER_ALPHA",
     ("solver", "EPS"): "VEBS_SOLVER_EPS",
     ("solver", "VE_MODE"): "VEBS_SOLVER_VE_MODE",
+    ("solver", "VE_FLOOR"): "VEBS_SOLVER_VE_FLOOR",
     ("solver", "ALIGN"): "VEBS_SOLVER_ALIGN",
     ("solver", "ALIGNS"): "VEBS_ALIGN_{}",
     ("solver", "QUERIES"): "VEBS_SOLVER_{}",
