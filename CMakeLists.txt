@@ -18,6 +18,9 @@ include(GNUInstallDirs)
 find_package(SuiteSparse REQUIRED)
 find_package(OpenBLAS REQUIRED)
 find_package(Threads REQUIRED)
+# JSON for the glTF reader (lib/io/gltf_read.c): Debian's jansson, found through pkg-config.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
 
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   add_compile_options(-Wall -Wextra -Wshadow -Wstrict-prototypes -Wno-unused-parameter)
@@ -39,10 +42,10 @@ add_library(vebs_objects OBJECT ${VEBS_SOURCES})
 set_target_properties(vebs_objects PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
 target_include_directories(vebs_objects PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/lib)
-target_link_libraries(vebs_objects PRIVATE SuiteSparse::CHOLMOD OpenBLAS::OpenBLAS)
+target_link_libraries(vebs_objects PRIVATE SuiteSparse::CHOLMOD OpenBLAS::OpenBLAS PkgConfig::JANSSON)
 target_compile_definitions(vebs_objects PRIVATE VEBS_BUILDING_SHARED _GNU_SOURCE)
 
-set(VEBS_DEPS SuiteSparse::CHOLMOD OpenBLAS::OpenBLAS Threads::Threads m)
+set(VEBS_DEPS SuiteSparse::CHOLMOD OpenBLAS::OpenBLAS PkgConfig::JANSSON Threads::Threads m)
 add_library(vebs SHARED $<TARGET_OBJECTS:vebs_objects>)
 set_target_properties(vebs PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 target_link_libraries(vebs PRIVATE ${VEBS_DEPS})

@@ -64,7 +64,7 @@ set(CPACK_DEBIAN_PACKAGE_GENERATE_SHLIBS_POLICY "=")
 set(CPACK_COMPONENT_RUNTIME_DESCRIPTION "${VEBS_DEB_SYNOPSIS}\n${VEBS_DEB_ABOUT}\n\nThis package holds the shared library.")
 
 set(CPACK_DEBIAN_DEV_PACKAGE_SECTION libdevel)
-set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS "libvebs1 (= ${VEBS_DEB_VERSION}), libsuitesparse-dev, libopenblas-dev | libblas-dev")
+set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS "libvebs1 (= ${VEBS_DEB_VERSION}), libsuitesparse-dev, libopenblas-dev | libblas-dev, libjansson-dev")
 set(CPACK_COMPONENT_DEV_DESCRIPTION "${VEBS_DEB_SYNOPSIS} - development files\n${VEBS_DEB_ABOUT}\n\nThis package holds the header, the static library, the pkg-config file and\nthe CMake package.")
 
 set(CPACK_DEBIAN_CLI_PACKAGE_SECTION graphics)

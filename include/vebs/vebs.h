@@ -814,6 +814,71 @@ VEBS_API int32_t vebs_gltf_write_memory(const vebs_gltf *gltf, void *out, uint64
 /** @} */
 
 /* ---------------------------------------------------------------------------------------------- */
+/* glTF import: a character or template file read, its mesh as a vebs_mesh, the file written again */
+/* ---------------------------------------------------------------------------------------------- */
+/** @defgroup gltf_file glTF import and rewrite
+ * A glTF 2.0 file read whole (docs/gltf.md, "Reading glTF"): .glb, or .gltf with its buffers in files
+ * beside it (relative URIs only) or in data: URIs. A mesh of it is read as a vebs_mesh of its triangle
+ * primitives in mesh-local coordinates (node transforms are not applied), with the vertices an
+ * exporter split at uv, normal and material seams welded again; its morph targets are read as
+ * absolute positions of the welded vertices. Morph targets added to a mesh are written back into the
+ * same file (vebs_gltf_file_write): every other part of it is kept, the binary data byte for byte.
+ * Errors name the JSON path or GLB chunk ("meshes[0].primitives[0].attributes.POSITION: accessor 7
+ * out of range (the file has 3)"). A handle is not shareable between threads while it is written to.
+ * @{ */
+
+typedef struct vebs_gltf_file vebs_gltf_file;
+
+/** Reads the glTF file at `path` (.glb or .gltf, by its content). Release with vebs_gltf_file_destroy. */
+VEBS_API int32_t vebs_gltf_file_read(vebs_context *ctx, const char *path, vebs_gltf_file **out);
+/** As vebs_gltf_file_read, from `size` bytes in memory (copied): buffers in other files cannot be read. */
+VEBS_API int32_t vebs_gltf_file_read_memory(vebs_context *ctx, const void *data, uint64_t size,
+                                            vebs_gltf_file **out);
+/** Releases the file (meshes taken from it stay valid). NULL does nothing. */
+VEBS_API void vebs_gltf_file_destroy(vebs_gltf_file *file);
+/** The index of the mesh named `name` in meshes[], or with `name` NULL of the first mesh
+ * (VEBS_ERROR_EMPTY when there is none, VEBS_ERROR_OUT_OF_RANGE when no mesh has the name). */
+VEBS_API int32_t vebs_gltf_file_find_mesh(const vebs_gltf_file *file, const char *name, uint32_t *mesh);
+/** The welded triangle mesh of meshes[`mesh`], a new reference the caller releases with
+ * vebs_mesh_destroy. The first call on a mesh reads and welds it; a malformed mesh fails here. */
+VEBS_API int32_t vebs_gltf_file_get_mesh(vebs_gltf_file *file, uint32_t mesh, vebs_mesh **out);
+/** The file vertices of meshes[`mesh`] (over its triangle primitives' distinct POSITION accessors, in
+ * order of first use: more than the welded mesh has where the exporter split vertices) and its morph
+ * targets as read; either pointer may be NULL. */
+VEBS_API int32_t vebs_gltf_file_get_counts(vebs_gltf_file *file, uint32_t mesh, uint32_t *file_vertex_count,
+                                           uint32_t *morph_count);
+/** Copies the name of morph target `morph` (mesh.extras.targetNames, else "target <i>") with its NUL
+ * into `out` (`capacity` bytes); `*length` receives its length without the NUL (query with `out`
+ * NULL and `capacity` 0). */
+VEBS_API int32_t vebs_gltf_file_copy_morph_name(vebs_gltf_file *file, uint32_t mesh, uint32_t morph,
+                                                char *out, uint32_t capacity, uint32_t *length);
+/** Copies the positions of morph target `morph` (base plus its deltas) at the welded mesh's vertices:
+ * `count` must be the welded mesh's vertex count, `out` `count` elements of `stride` bytes of `type`. */
+VEBS_API int32_t vebs_gltf_file_copy_morph(vebs_gltf_file *file, uint32_t mesh, uint32_t morph, void *out,
+                                           uint32_t count, uint32_t stride, int32_t type);
+/** Copies, per file vertex, the welded mesh vertex it is a copy of into `out` (`capacity` at least the
+ * file vertex count of vebs_gltf_file_get_counts). */
+VEBS_API int32_t vebs_gltf_file_copy_weld_map(vebs_gltf_file *file, uint32_t mesh, uint32_t *out,
+                                              uint32_t capacity);
+/**
+ * Adds a morph target to meshes[`mesh`] for the next vebs_gltf_file_write: `positions` are the welded
+ * mesh's vertices (`count` of them, `stride` bytes of `type` each, mesh-local like the mesh), stored as
+ * float deltas from the base, the same delta for every file copy of a vertex. `name` must be
+ * non-empty UTF-8 and differ from the mesh's other target names. Inputs are copied.
+ */
+VEBS_API int32_t vebs_gltf_file_add_morph(vebs_gltf_file *file, uint32_t mesh, const char *name,
+                                          const void *positions, uint32_t count, uint32_t stride,
+                                          int32_t type);
+/** Writes the file as GLB to `path` with the added morph targets (through a temporary file). */
+VEBS_API int32_t vebs_gltf_file_write(const vebs_gltf_file *file, const char *path);
+/** As vebs_gltf_file_write into `out` (`capacity` bytes); `*size` receives the size (query with `out`
+ * NULL and `capacity` 0); VEBS_ERROR_BUFFER_TOO_SMALL when it does not fit. */
+VEBS_API int32_t vebs_gltf_file_write_memory(const vebs_gltf_file *file, void *out, uint64_t capacity,
+                                             uint64_t *size);
+
+/** @} */
+
+/* ---------------------------------------------------------------------------------------------- */
 /* Expression retargeting: a performance fitted in template weights, replayed on a target          */
 /* ---------------------------------------------------------------------------------------------- */
 /** @defgroup retarget Expression retargeting
