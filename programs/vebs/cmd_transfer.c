@@ -10,6 +10,7 @@
 #include "cli_corr.h"     /* other topology: --markers, --source-vertices */
 #include "cli_files.h"
 #include "cli_gltf.h"
+#include "cli_gltf_input.h" /* --template, glTF targets */
 #include "cli_json.h"
 #include "cli_messages.h"
 #include "cli_options.h"
@@ -37,6 +38,7 @@ typedef struct {
     const char *glb; /* --glb: the results as glTF morph targets (write_glb) */
     cli_gltf_options gltf; /* --unit, --no-normals, --lines, --sparse */
     cli_corr_options corr; /* other topology */
+    cli_gltf_input_options in; /* --template, --template-mesh, --target-mesh */
 } options;
 
 /* --source FILE: one more source shape. */
@@ -50,17 +52,18 @@ static int take_source(const char *command, const char *value, void *into)
 }
 
 static const cli_option OPTIONS[] = {
-    {.kind = CLI_TEXT, .name = "--source-rest", .value = "S0.obj", .flags = CLI_REQUIRED,
+    {.kind = CLI_TEXT, .name = "--source-rest", .value = "S0.obj",
      .help = "the template's neutral", .offset = offsetof(options, source_rest)},
-    {.kind = CLI_TEXT, .name = "--source-dir", .value = "DIR", .flags = CLI_REQUIRED,
+    {.kind = CLI_TEXT, .name = "--source-dir", .value = "DIR",
      .help = "the source shapes: every *.obj in DIR except S0 itself (sorted by name)",
      .offset = offsetof(options, source_dir)},
-    {.kind = CLI_CUSTOM, .name = "--source", .value = "FILE", .flags = CLI_REQUIRED | CLI_OR | CLI_REPEAT,
+    {.kind = CLI_CUSTOM, .name = "--source", .value = "FILE", .flags = CLI_OR | CLI_REPEAT,
      .help = "or one source shape (repeat for more)", .take = take_source},
+    CLI_GLTF_INPUT_OPTIONS(options, in),
     {.kind = CLI_TEXT, .name = "--target", .value = "T.obj", .flags = CLI_REQUIRED,
-     .help = "the target's neutral", .offset = offsetof(options, target)},
-    {.kind = CLI_TEXT, .name = "--out", .value = "DIR", .flags = CLI_REQUIRED,
-     .help = "the results, DIR/<name>.obj", .offset = offsetof(options, out)},
+     .help = "the target's neutral (an OBJ, or a glTF character file: .glb, .gltf)", .offset = offsetof(options, target)},
+    {.kind = CLI_TEXT, .name = "--out", .value = "DIR",
+     .help = "the results, DIR/<name>.obj (an OBJ target; not needed with --glb)", .offset = offsetof(options, out)},
     CLI_TRANSFER_OPTIONS(options, t),
     {.kind = CLI_TEXT, .name = "--report", .value = "REPORT.json",
      .help = "JSON report: counts, timings, per-shape measures", .offset = offsetof(options, report)},
@@ -73,8 +76,8 @@ static const cli_option OPTIONS[] = {
      .offset = offsetof(options, opening), .given = CLI_GIVEN(options, have_opening), .min = 0,
      .max = INT32_MAX, .invalid = "--opening needs two vertex indices A B (0-based)"},
     {.kind = CLI_TEXT, .name = "--glb", .value = "OUT.glb",
-     .help = "also write the target with one morph target per result, its uv and vertex normals "
-             "(docs/gltf.md)",
+     .help = "also write the target with one morph target per result, its uv and vertex normals; a "
+             "glTF target: that file again with the results added to its mesh (docs/gltf.md)",
      .offset = offsetof(options, glb)},
     CLI_GLTF_OPTIONS(options, gltf),
     CLI_GLTF_LINES_OPTION(options, gltf),
@@ -93,9 +96,10 @@ static int parse(int argc, char **argv, options *o)
     int code = cli_parse(&cmd_transfer, argc, argv, o);
     if (code != 0)
         return code;
-    if (!o->source_rest || !o->target || !o->out)
-        return cli_usage_error("transfer", "--source-rest, --target and --out are required (see --help)");
-    if (!o->source_dir == !o->source_count)
+    if ((code = cli_gltf_input_check("transfer", o->source_rest, o->source_dir || o->source_count, o->target, o->out,
+                                     o->glb, &o->gltf, &o->in)) != 0)
+        return code;
+    if (!o->in.template_path && !o->source_dir == !o->source_count)
         return cli_usage_error("transfer", "give either --source-dir DIR or one or more --source FILE");
     return cli_transfer_check("transfer", &o->t);
 }
@@ -113,6 +117,7 @@ typedef struct {
     options o;
     vebs_context *ctx;
     vebs_mesh *source_rest, *target;
+    cli_gltf_inputs gltf; /* the glTF template and target files, when they are glTF */
     cli_source cut; /* other topology: the source rest as used (cut to --source-vertices) */
     vebs_vedges *ve;
     vebs_corr *corr;
@@ -144,6 +149,7 @@ static void run_free(run *r)
     vebs_corr_destroy(r->corr);
     vebs_vedges_destroy(r->ve);
     cli_source_free(&r->cut);
+    cli_gltf_inputs_free(&r->gltf);
     vebs_mesh_destroy(r->source_rest);
     vebs_mesh_destroy(r->target);
     vebs_context_destroy(r->ctx);
@@ -158,19 +164,22 @@ static int load(run *r)
 {
     const options *o = &r->o;
     int32_t status;
-    if ((status = vebs_obj_read(r->ctx, o->source_rest, &r->source_rest)) < 0)
-        return cli_fail("transfer", o->source_rest, status);
-    if ((status = vebs_obj_read(r->ctx, o->target, &r->target)) < 0)
-        return cli_fail("transfer", o->target, status);
+    int code = cli_gltf_read_inputs("transfer", r->ctx, o->source_rest, o->target, &o->in, &r->gltf, &r->source_rest,
+                                    &r->target);
+    if (code != 0)
+        return code;
     int64_t ns = 0, nt = 0;
     vebs_mesh_get_i64(r->source_rest, VEBS_MESH_VERTEX_COUNT, &ns);
     vebs_mesh_get_i64(r->target, VEBS_MESH_VERTEX_COUNT, &nt);
     /* Other topology: the source as used is the cut; shapes are read whole (ns) and cut (r->ns). */
-    int code = cli_corr_cut("transfer", r->source_rest, &o->corr, &r->cut);
+    code = cli_corr_cut("transfer", r->source_rest, &o->corr, &r->cut);
     if (code != 0)
         return code;
     r->ns = r->cut.vertex_count, r->nt = (uint32_t)nt;
-    if (o->source_dir) {
+    if (o->in.template_path) { /* the glTF template's morph targets, as <name>.obj */
+        if ((code = cli_gltf_template_names("transfer", &o->in, &r->gltf, &r->listed, &r->paths, &r->shape_count)) != 0)
+            return code;
+    } else if (o->source_dir) {
         r->listed = cli_list_obj(o->source_dir);
         if (r->listed == NULL) {
             perror(o->source_dir);
@@ -198,6 +207,11 @@ static int load(run *r)
     r->results = calloc(r->shape_count, sizeof *r->results);
     if (!r->source || !r->out || !r->results)
         return cli_usage_error("transfer", "out of memory for %u shapes", r->shape_count);
+    if (o->in.template_path) {
+        for (uint32_t s = 0; s < r->shape_count; s++)
+            r->results[s].name = strdup(r->listed[s]);
+        return cli_gltf_template_positions("transfer", &o->in, &r->gltf, &r->cut, r->source);
+    }
     double *whole = r->cut.old_index ? malloc(3 * (size_t)ns * sizeof *whole) : NULL; /* other topology */
     if (r->cut.old_index && whole == NULL)
         return cli_usage_error("transfer", "out of memory reading the source shapes");
@@ -314,8 +328,24 @@ static int write_results(run *r)
 /* ---- glTF: the target neutral with one morph target per result, named by its file without .obj,
  * its uv, area-weighted normals, and with --lines the virtual edges used as a node of lines
  * (lib/io/gltf.c, programs/vebs/cli_gltf.c, docs/gltf.md). */
+/* A glTF target (cli_gltf_input.c): the result names checked before the solve (`write` 0), or the
+ * character file written again with the results added (`write` 1). */
+static int glb_character(run *r, int write)
+{
+    const char **names = malloc((r->shape_count ? r->shape_count : 1) * sizeof *names);
+    for (uint32_t s = 0; names && s < r->shape_count; s++)
+        names[s] = r->results[s].name;
+    int code = !names ? cli_usage_error("transfer", "out of memory")
+               : write ? cli_gltf_write_character("transfer", &r->gltf, r->out, r->nt, r->shape_count, names, r->o.glb)
+                       : cli_gltf_check_names("transfer", r->o.target, &r->gltf, r->shape_count, names);
+    free(names);
+    return code;
+}
+
 static int write_glb(run *r)
 {
+    if (r->gltf.target)
+        return glb_character(r, 1);
     vebs_gltf *g = NULL;
     int32_t status = cli_gltf_create(r->ctx, r->target, r->o.target, "vebs transfer", &r->o.gltf, &g);
     for (uint32_t s = 0; s < r->shape_count && status >= 0; s++) {
@@ -528,11 +558,12 @@ static int run_command(int argc, char **argv)
     double start = cli_now();
     if ((code = cli_transfer_context("transfer", &r.o.t, &r.bar, &r.ctx)) != 0)
         goto done;
-    if ((code = load(&r)) != 0)
+    if ((code = load(&r)) != 0 || (r.gltf.target && (code = glb_character(&r, 0)) != 0))
         goto done;
     r.seconds.load = cli_now() - start;
     double after_load = cli_now();
-    if ((r.o.t.ve && (code = virtual_edges(&r)) != 0) || (code = transfer(&r)) != 0 || (code = write_results(&r)) != 0)
+    if ((r.o.t.ve && (code = virtual_edges(&r)) != 0) || (code = transfer(&r)) != 0 ||
+        (r.o.out && (code = write_results(&r)) != 0))
         goto done;
     if (r.o.glb && (code = write_glb(&r)) != 0)
         goto done;
@@ -556,7 +587,8 @@ static int run_command(int argc, char **argv)
         printf("%-24s %llu over all shapes (pairs absent from the source shape)\n", "new intersecting pairs",
                (unsigned long long)total);
     }
-    printf("%-24s %s\n", "results in", r.o.out);
+    if (r.o.out)
+        printf("%-24s %s\n", "results in", r.o.out);
     if (r.o.glb)
         printf("%-24s %s (vebs view %s shows it)\n", "glTF", r.o.glb, r.o.glb);
     if (r.o.report && (code = write_report(&r)) == 0)
