@@ -87,3 +87,27 @@ def test_glb_texcoords_unit_quantized(tmp_path):
         doc, _ = parse_glb(g.to_bytes())
     assert doc["extensionsRequired"] == ["KHR_mesh_quantization"]
     assert doc["accessors"][doc["meshes"][0]["primitives"][0]["targets"][0]["POSITION"]]["componentType"] == 5122
+
+
+def test_gltf_file_round_trip(demo, tmp_path):
+    """A GLB written by Gltf, read by GltfFile: the mesh and morph targets come back (float32), the
+    weld map is the identity (no seams), and a rewrite adds a target while keeping the old ones."""
+    base = demo["target"]
+    shapes, _ = vebs.generate_blendshapes(demo["source_rest"], demo["shapes"], base)
+    first = next(iter(shapes))
+    vebs.export_glb(tmp_path / "face.glb", base, {first: shapes[first]}, name="demo face")
+    with vebs.GltfFile(tmp_path / "face.glb") as f:
+        index = f.find_mesh("demo face")
+        mesh = f.mesh(index)
+        assert mesh.vertex_count == base.vertex_count
+        np.testing.assert_array_equal(mesh.positions, base.positions.astype(np.float32))
+        assert f.morph_names(index) == [first]
+        np.testing.assert_allclose(f.morph(index, 0), shapes[first], atol=1e-6)
+        np.testing.assert_array_equal(f.weld_map(index), np.arange(base.vertex_count))
+        moved = mesh.positions + [0.0, 0.0, 0.125]
+        f.add_morph(index, "lift", moved)
+        data = f.to_bytes()
+    with vebs.GltfFile.from_bytes(data) as g:
+        assert g.morph_names(0) == [first, "lift"]
+        np.testing.assert_allclose(g.morph(0, 1), moved, atol=1e-6)
+        np.testing.assert_allclose(g.morph(0, 0), shapes[first], atol=1e-6)

@@ -18,7 +18,7 @@ from .vedges import VirtualEdges, estimate_tau_d, estimate_tau_d_auto
 from .corr import Correspondence, read_markers
 from .solver import Solver
 from .measures import Intersector, deviation, gap, separation
-from .gltf import Gltf, export_glb
+from .gltf import Gltf, GltfFile, export_glb
 from .retarget import Retarget, blend_shapes
 from .rig import Rig
 from .pipeline import Generator, generate_blendshapes, save_blendshapes
@@ -26,5 +26,5 @@ from . import demo
 
 __all__ = ["Error", "WRITTEN_FOR", "version", "Context", "Mesh", "read_labels", "VirtualEdges", "estimate_tau_d",
            "estimate_tau_d_auto", "Correspondence", "read_markers", "Solver", "Intersector", "deviation", "gap", "separation",
-           "Gltf", "export_glb", "Retarget", "blend_shapes", "Rig", "Generator", "generate_blendshapes",
+           "Gltf", "GltfFile", "export_glb", "Retarget", "blend_shapes", "Rig", "Generator", "generate_blendshapes",
            "save_blendshapes", "demo"]

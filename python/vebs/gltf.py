@@ -1,4 +1,5 @@
-"""glTF 2.0 export: the target with one morph target per blendshape, as a GLB (see docs/gltf.md)."""
+"""glTF 2.0 export (the target with one morph target per blendshape, as a GLB) and import (a character
+or template file read, its mesh welded, the file written again with new morph targets); docs/gltf.md."""
 import ctypes
 from ctypes import POINTER as P, c_char_p, c_double, c_int32, c_uint32, c_uint64, c_void_p
 
@@ -23,6 +24,18 @@ _PROTOTYPES = {
     "vebs_gltf_set_animation": (c_int32, [c_void_p, c_char_p, c_void_p, c_uint32, c_void_p, c_uint32]),
     "vebs_gltf_write": (c_int32, [c_void_p, c_char_p]),
     "vebs_gltf_write_memory": (c_int32, [c_void_p, c_void_p, c_uint64, P(c_uint64)]),
+    "vebs_gltf_file_read": (c_int32, [c_void_p, c_char_p, P(c_void_p)]),
+    "vebs_gltf_file_read_memory": (c_int32, [c_void_p, c_char_p, c_uint64, P(c_void_p)]),
+    "vebs_gltf_file_destroy": (None, [c_void_p]),
+    "vebs_gltf_file_find_mesh": (c_int32, [c_void_p, c_char_p, P(c_uint32)]),
+    "vebs_gltf_file_get_mesh": (c_int32, [c_void_p, c_uint32, P(c_void_p)]),
+    "vebs_gltf_file_get_counts": (c_int32, [c_void_p, c_uint32, P(c_uint32), P(c_uint32)]),
+    "vebs_gltf_file_copy_morph_name": (c_int32, [c_void_p, c_uint32, c_uint32, c_char_p, c_uint32, P(c_uint32)]),
+    "vebs_gltf_file_copy_morph": (c_int32, [c_void_p, c_uint32, c_uint32, c_void_p, c_uint32, c_uint32, c_int32]),
+    "vebs_gltf_file_copy_weld_map": (c_int32, [c_void_p, c_uint32, c_void_p, c_uint32]),
+    "vebs_gltf_file_add_morph": (c_int32, [c_void_p, c_uint32, c_char_p, c_void_p, c_uint32, c_uint32, c_int32]),
+    "vebs_gltf_file_write": (c_int32, [c_void_p, c_char_p]),
+    "vebs_gltf_file_write_memory": (c_int32, [c_void_p, c_void_p, c_uint64, P(c_uint64)]),
 }
 n.declare(_PROTOTYPES)
 
@@ -126,3 +139,82 @@ def export_glb(path, base, shapes, vedges=None, name=None, normals=False, ctx=No
         if vedges is not None:
             g.set_lines("virtual edges", getattr(vedges, "pairs", vedges))
         g.write(path)
+
+
+
+class GltfFile(Handle):
+    """A glTF file read whole (.glb, or .gltf with its buffers beside it), its meshes welded for the
+    solve, written again with added morph targets and everything else kept (docs/gltf.md):
+
+        with vebs.GltfFile("character.glb") as f:
+            mesh = f.find_mesh("head")
+            face = f.mesh(mesh)
+            f.add_morph(mesh, "jawOpen", result)
+            f.write("character_with_shapes.glb")
+    """
+
+    _destroy = "vebs_gltf_file_destroy"
+
+    def __init__(self, path, ctx=None):
+        super().__init__(n.new_handle("vebs_gltf_file_read", context_arg(ctx), _path(path)))
+
+    @classmethod
+    def from_bytes(cls, data, ctx=None):
+        """A GLB (or a .gltf whose buffers are data: URIs) held in memory."""
+        return cls._wrap(n.new_handle("vebs_gltf_file_read_memory", context_arg(ctx), bytes(data), len(data)))
+
+    def find_mesh(self, name=None):
+        """The index of the mesh named `name` (None: the first mesh)."""
+        index = c_uint32()
+        n.call("vebs_gltf_file_find_mesh", self, None if name is None else _utf8(name), ctypes.byref(index))
+        return index.value
+
+    def mesh(self, mesh=0):
+        """The welded triangle mesh of meshes[mesh] (mesh-local coordinates) as a vebs.Mesh."""
+        from .mesh import Mesh
+        return Mesh._wrap(n.new_handle("vebs_gltf_file_get_mesh", self, mesh))
+
+    def _counts(self, mesh):
+        files, morphs = c_uint32(), c_uint32()
+        n.call("vebs_gltf_file_get_counts", self, mesh, ctypes.byref(files), ctypes.byref(morphs))
+        return files.value, morphs.value
+
+    def morph_names(self, mesh=0):
+        """The names of the mesh's morph targets as read."""
+        names = []
+        for k in range(self._counts(mesh)[1]):
+            length = c_uint32()
+            n.call("vebs_gltf_file_copy_morph_name", self, mesh, k, None, 0, ctypes.byref(length))
+            buf = ctypes.create_string_buffer(length.value + 1)
+            n.call("vebs_gltf_file_copy_morph_name", self, mesh, k, buf, length.value + 1, ctypes.byref(length))
+            names.append(buf.value.decode("utf-8"))
+        return names
+
+    def morph(self, mesh, morph):
+        """Morph target `morph`'s positions at the welded vertices, a new (n, 3) float64 array."""
+        count = self.mesh(mesh).vertex_count
+        out = np.empty((count, 3))
+        n.call("vebs_gltf_file_copy_morph", self, mesh, morph, out.ctypes.data, count, 24, 2)
+        return out
+
+    def weld_map(self, mesh=0):
+        """Per file vertex, the welded vertex it is a copy of (uint32 array)."""
+        out = np.empty(self._counts(mesh)[0], dtype=np.uint32)
+        n.call("vebs_gltf_file_copy_weld_map", self, mesh, out.ctypes.data, out.size)
+        return out
+
+    def add_morph(self, mesh, name, positions):
+        """Adds a morph target to meshes[mesh]: `positions` at the welded vertices (mesh-local)."""
+        keep, ptr, count, stride, kind = positions_arg(positions)
+        n.call("vebs_gltf_file_add_morph", self, mesh, _utf8(name), ptr, count, stride, kind)
+
+    def write(self, path):
+        """Writes the file as GLB with the added morph targets."""
+        n.call("vebs_gltf_file_write", self, _path(path))
+
+    def to_bytes(self):
+        size = c_uint64()
+        n.call("vebs_gltf_file_write_memory", self, None, 0, ctypes.byref(size))
+        buf = np.empty(size.value, dtype=np.uint8)
+        n.call("vebs_gltf_file_write_memory", self, buf.ctypes.data, buf.size, ctypes.byref(size))
+        return buf.tobytes()
