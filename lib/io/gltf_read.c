@@ -450,12 +450,56 @@ static int32_t accessor_head(const vebs_gltf_file *f, json_int_t index, const ch
     return VEBS_OK;
 }
 
+/* An accessor's layout, checked against its bufferView and buffer (data NULL: no bufferView, zeros). */
+typedef struct {
+    json_t *a;
+    char here[VEBS__GLTF_PATH];
+    uint64_t n, stride, element_bytes;
+    json_int_t type;
+    int normalized;
+    const uint8_t *data;
+} layout;
+
+static int32_t accessor_layout(const vebs_gltf_file *f, json_int_t index, const char *path, int components,
+                               uint64_t required, layout *l)
+{
+    int32_t status = accessor_head(f, index, path, components, &l->a, l->here, &l->n);
+    if (status != VEBS_OK)
+        return status;
+    if (required && l->n != required)
+        return vebs__fail(VEBS_ERROR_MISMATCH, "%s (accessor %lld): %llu elements, but %llu are needed", path,
+                          (long long)index, (unsigned long long)l->n, (unsigned long long)required);
+    json_int_t offset, view;
+    if ((status = vebs__gltf_integer(l->a, "componentType", -1, l->here, &l->type)) != VEBS_OK ||
+        (status = vebs__gltf_integer(l->a, "byteOffset", 0, l->here, &offset)) != VEBS_OK ||
+        (status = vebs__gltf_integer(l->a, "bufferView", INT32_MAX, l->here, &view)) != VEBS_OK)
+        return status;
+    if (component_size(l->type) == 0)
+        return vebs__fail(VEBS_ERROR_PARSE, "%s.componentType: %lld is not a glTF component type", l->here,
+                          (long long)l->type);
+    l->normalized = json_is_true(json_object_get(l->a, "normalized"));
+    if (l->normalized && (l->type == 5125 || l->type == 5126))
+        return vebs__fail(VEBS_ERROR_PARSE, "%s.normalized: true for componentType %lld (only 8- and 16-bit "
+                          "integers may be normalized)", l->here, (long long)l->type);
+    l->element_bytes = (uint64_t)components * component_size(l->type);
+    l->data = NULL;
+    /* Zeros (no bufferView) are read only where the count is fixed by another accessor (morph
+     * targets): elsewhere nothing in the file would bound what they make us allocate. */
+    if (view == INT32_MAX && required == 0)
+        return vebs__fail(VEBS_ERROR_PARSE, "%s (accessor %lld): no bufferView (an accessor of zeros is read only "
+                          "for morph targets)", path, (long long)index);
+    if (view != INT32_MAX)
+        return view_bytes(f, view, offset, l->n, l->element_bytes, 1, l->here, &l->data, &l->stride);
+    return VEBS_OK;
+}
+
 int32_t vebs__gltf_accessor_count(const vebs_gltf_file *f, json_int_t index, const char *path, int components,
                                   uint64_t *count)
 {
-    json_t *a;
-    char here[VEBS__GLTF_PATH];
-    return accessor_head(f, index, path, components, &a, here, count);
+    layout l;
+    int32_t status = accessor_layout(f, index, path, components, 0, &l);
+    *count = l.n;
+    return status;
 }
 
 /* Reads `count` elements of `components` of `type` from `data` (stride apart) into out. */
@@ -471,36 +515,19 @@ static void read_elements(const uint8_t *data, uint64_t stride, uint64_t count, 
 int32_t vebs__gltf_read_accessor(const vebs_gltf_file *f, json_int_t index, const char *path, int components,
                                  double *out, uint64_t *count)
 {
-    json_t *a;
-    char here[VEBS__GLTF_PATH];
-    uint64_t n;
-    int32_t status = accessor_head(f, index, path, components, &a, here, &n);
+    layout l;
+    int32_t status = accessor_layout(f, index, path, components, *count, &l);
     if (status != VEBS_OK)
         return status;
-    if (*count && n != *count)
-        return vebs__fail(VEBS_ERROR_MISMATCH, "%s (accessor %lld): %llu elements, but %llu are needed", path,
-                          (long long)index, (unsigned long long)n, (unsigned long long)*count);
-    json_int_t type, offset, view;
-    if ((status = vebs__gltf_integer(a, "componentType", -1, here, &type)) != VEBS_OK ||
-        (status = vebs__gltf_integer(a, "byteOffset", 0, here, &offset)) != VEBS_OK ||
-        (status = vebs__gltf_integer(a, "bufferView", INT32_MAX, here, &view)) != VEBS_OK)
-        return status;
-    if (component_size(type) == 0)
-        return vebs__fail(VEBS_ERROR_PARSE, "%s.componentType: %lld is not a glTF component type", here, (long long)type);
-    int normalized = json_is_true(json_object_get(a, "normalized"));
-    if (normalized && (type == 5125 || type == 5126))
-        return vebs__fail(VEBS_ERROR_PARSE, "%s.normalized: true for componentType %lld (only 8- and 16-bit "
-                          "integers may be normalized)", here, (long long)type);
-    uint64_t element_bytes = (uint64_t)components * component_size(type);
-    if (view == INT32_MAX) { /* no bufferView: zeros */
+    json_t *a = l.a;
+    const char *here = l.here;
+    uint64_t n = l.n, element_bytes = l.element_bytes;
+    json_int_t type = l.type;
+    int normalized = l.normalized;
+    if (l.data == NULL)
         memset(out, 0, n * components * sizeof *out);
-    } else {
-        const uint8_t *data;
-        uint64_t stride;
-        if ((status = view_bytes(f, view, offset, n, element_bytes, 1, here, &data, &stride)) != VEBS_OK)
-            return status;
-        read_elements(data, stride, n, components, type, normalized, out);
-    }
+    else
+        read_elements(l.data, l.stride, n, components, type, normalized, out);
     const json_t *sparse = json_object_get(a, "sparse");
     if (sparse) {
         char at[VEBS__GLTF_PATH];

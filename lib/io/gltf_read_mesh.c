@@ -132,6 +132,11 @@ static int32_t read_blocks(vebs_gltf_file *f, vebs__gltf_mesh *m, const json_t *
     if (morphs > 65535)
         return vebs__fail(VEBS_ERROR_TOO_LARGE, "%.60s.primitives[%u].targets: %zu morph targets", mesh_path,
                           m->block_primitive[0], morphs);
+    /* What the morph targets take (twice: per file vertex and welded) is bounded, as files can name
+     * many targets without data: 2^25 vertex positions, e.g. 300 targets of 110,000 vertices. */
+    if ((uint64_t)morphs * m->file_count > (1u << 25))
+        return vebs__fail(VEBS_ERROR_TOO_LARGE, "%.60s.primitives[%u].targets: %zu morph targets of %u vertices, "
+                          "more than the 2^25 positions read", mesh_path, m->block_primitive[0], morphs, m->file_count);
     m->morph_count = (uint32_t)morphs;
     c->morphs = morphs ? vebs__malloc_array(ctx, morphs * n3, sizeof(double)) : NULL;
     if (!m->file_positions || !c->normals || (morphs && !c->morphs))
