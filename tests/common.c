@@ -154,3 +154,25 @@ vebs_context *test_allocator_context(test_allocator *a, int32_t threads)
     CHECK_OK(vebs_context_set_i32(ctx, VEBS_CONTEXT_THREADS, threads));
     return ctx;
 }
+
+static void put_le32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v, p[1] = (uint8_t)(v >> 8), p[2] = (uint8_t)(v >> 16), p[3] = (uint8_t)(v >> 24);
+}
+
+uint8_t *test_make_glb(const char *json, const uint8_t *bin, uint32_t bin_size, uint64_t *size)
+{
+    uint32_t j = ((uint32_t)strlen(json) + 3) / 4 * 4, b = (bin_size + 3) / 4 * 4;
+    uint8_t *out = calloc(1, 28 + (size_t)j + b);
+    assert_non_null(out);
+    *size = 20 + j + (bin_size ? 8 + b : 0);
+    put_le32(out, 0x46546C67u), put_le32(out + 4, 2), put_le32(out + 8, (uint32_t)*size);
+    put_le32(out + 12, j), put_le32(out + 16, 0x4E4F534Au); /* "glTF", version 2; the JSON chunk */
+    memset(out + 20, ' ', j);
+    memcpy(out + 20, json, strlen(json));
+    if (bin_size) {
+        put_le32(out + 20 + j, b), put_le32(out + 24 + j, 0x004E4942u); /* "BIN\0" */
+        memcpy(out + 28 + j, bin, bin_size);
+    }
+    return out;
+}

@@ -42,6 +42,9 @@ double *test_positions(const vebs_mesh *mesh, uint32_t *count);
 /* A w x h grid of unit quads in z = 0 (counter-clockwise seen from +z), given as polygons, plus one
  * isolated vertex at (10, 10, 10) when `isolated`; fails the test on error. */
 vebs_mesh *test_quad_grid(uint32_t w, uint32_t h, int isolated);
+/* A GLB file (malloc'd, `*size` bytes) of the JSON text `json` (padded with spaces) and, when
+ * `bin_size` > 0, a BIN chunk of `bin` (padded with zeros): for tests that write glTF by hand. */
+uint8_t *test_make_glb(const char *json, const uint8_t *bin, uint32_t bin_size, uint64_t *size);
 /* FNV-1a hashing of outputs, to compare runs: test_fnv continues the hash `h` (start from
  * TEST_FNV_OFFSET) over `size` bytes of `data`. */
 #define TEST_FNV_OFFSET 0xcbf29ce484222325ull

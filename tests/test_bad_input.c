@@ -1022,6 +1022,70 @@ static void test_limits(void **state)
     vebs_context_destroy(ctx);
 }
 
+/* glTF files (issue 15): a truncated chunk, an accessor out of range, a buffer URI that leaves the
+ * folder, and counts of 2^31 elements, each refused with the JSON path or the chunk in the message,
+ * the count before anything of its size is allocated. */
+#define TRIANGLE_GLTF                                                                                   \
+    "{\"asset\":{\"version\":\"2.0\"},\"buffers\":[{\"byteLength\":48%s}],\"bufferViews\":[{\"buffer\":0,"       \
+    "\"byteLength\":36},{\"buffer\":0,\"byteOffset\":36,\"byteLength\":12}],\"accessors\":[{\"bufferView\":0,"      \
+    "\"componentType\":5126,\"count\":%s,\"type\":\"VEC3\"},{\"bufferView\":1,\"componentType\":5125,\"count\":%s,"  \
+    "\"type\":\"SCALAR\"}],\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":%s},\"indices\":1}]}]}"
+
+static int32_t read_glb(vebs_context *ctx, const char *uri, const char *count, const char *indices,
+                        const char *position, uint64_t cut)
+{
+    char json[1024];
+    snprintf(json, sizeof json, TRIANGLE_GLTF, uri, count, indices, position);
+    uint8_t bin[48] = {0};
+    const float x[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    const uint32_t t[3] = {0, 1, 2};
+    memcpy(bin, x, 36), memcpy(bin + 36, t, 12);
+    uint64_t size = 0;
+    uint8_t *glb = test_make_glb(json, bin, 48, &size);
+    vebs_gltf_file *f = (vebs_gltf_file *)0x1;
+    vebs_mesh *m = (vebs_mesh *)0x1;
+    int32_t status = vebs_gltf_file_read_memory(ctx, glb, size - cut, &f);
+    if (status == VEBS_OK) {
+        status = vebs_gltf_file_get_mesh(f, 0, &m);
+        assert_true(status == VEBS_OK || m == NULL);
+        vebs_mesh_destroy(status == VEBS_OK ? m : NULL);
+        vebs_gltf_file_destroy(f);
+    } else {
+        assert_null(f);
+    }
+    free(glb);
+    return status;
+}
+
+static void test_gltf_files(void **state)
+{
+    (void)state;
+    request_log l = {0, 0};
+    vebs_context *ctx = NULL;
+    CHECK_OK(vebs_context_create(&ctx));
+    CHECK_OK(vebs_context_set_allocator(ctx, log_malloc, log_realloc, log_free, &l));
+    CHECK_OK(read_glb(ctx, "", "3", "3", "0", 0));
+    /* a truncated chunk: the file ends inside the BIN chunk (its header says 48 bytes) */
+    EXPECT(read_glb(ctx, "", "3", "3", "0", 8), VEBS_ERROR_PARSE, "GLB header: length");
+    /* an accessor out of range */
+    EXPECT(read_glb(ctx, "", "3", "3", "7", 0), VEBS_ERROR_OUT_OF_RANGE,
+           "meshes[0].primitives[0].attributes.POSITION: accessor 7 out of range (the file has 2)");
+    /* a buffer URI that leaves the folder (a GLB's buffer 0 may not name a file; in memory none can be
+     * read, and the path check comes first) */
+    EXPECT(read_glb(ctx, ",\"uri\":\"../../etc/passwd\"", "3", "3", "0", 0), VEBS_ERROR_INVALID_ARGUMENT,
+           "buffers[0].uri: '../../etc/passwd' leaves the folder");
+    EXPECT(read_glb(ctx, ",\"uri\":\"%2e%2e/x.bin\"", "3", "3", "0", 0), VEBS_ERROR_INVALID_ARGUMENT, "leaves the folder");
+    EXPECT(read_glb(ctx, ",\"uri\":\"/etc/passwd\"", "3", "3", "0", 0), VEBS_ERROR_INVALID_ARGUMENT, "not a relative path");
+    /* counts of 2^31 and 2^32 - 1 elements: refused before anything of their size is allocated */
+    l.largest = 0;
+    EXPECT(read_glb(ctx, "", "2147483648", "3", "0", 0), VEBS_ERROR_TOO_LARGE, "accessors[0].count: 2147483648");
+    EXPECT(read_glb(ctx, "", "3", "4294967295", "0", 0), VEBS_ERROR_TOO_LARGE, "accessors[1].count: 4294967295");
+    /* 2^31 - 1 elements are within the limit, but not within the 36 bytes of the bufferView */
+    EXPECT(read_glb(ctx, "", "2147483647", "3", "0", 0), VEBS_ERROR_OUT_OF_RANGE, "bufferViews[0] holds 36");
+    assert_true(l.largest < 1 << 20);
+    vebs_context_destroy(ctx);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1041,6 +1105,7 @@ int main(void)
         cmocka_unit_test(test_destroyed_parents),
         cmocka_unit_test(test_not_positive_definite),
         cmocka_unit_test(test_limits),
+        cmocka_unit_test(test_gltf_files),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -89,19 +89,10 @@ static bytes export_glb(const vebs_mesh *mesh, const double *uvs, uint32_t uv_co
 static uint32_t le32(const uint8_t *p) { return p[0] | p[1] << 8 | p[2] << 16 | (uint32_t)p[3] << 24; }
 static void put32(uint8_t *p, uint32_t v) { p[0] = (uint8_t)v, p[1] = (uint8_t)(v >> 8), p[2] = (uint8_t)(v >> 16), p[3] = (uint8_t)(v >> 24); }
 
-/* A GLB of `json` (padded with spaces) and `bin` (when bin_size > 0, padded with zeros). */
 static bytes make_glb(const char *json, const uint8_t *bin, uint32_t bin_size)
 {
-    uint32_t j = ((uint32_t)strlen(json) + 3) / 4 * 4, b = (bin_size + 3) / 4 * 4;
-    bytes out = {calloc(1, 28 + j + b), 20 + j + (bin_size ? 8 + b : 0)};
-    put32(out.data, 0x46546C67u), put32(out.data + 4, 2), put32(out.data + 8, (uint32_t)out.size);
-    put32(out.data + 12, j), put32(out.data + 16, 0x4E4F534Au);
-    memset(out.data + 20, ' ', j);
-    memcpy(out.data + 20, json, strlen(json));
-    if (bin_size) {
-        put32(out.data + 20 + j, b), put32(out.data + 24 + j, 0x004E4942u);
-        memcpy(out.data + 28 + j, bin, bin_size);
-    }
+    bytes out;
+    out.data = test_make_glb(json, bin, bin_size, &out.size);
     return out;
 }
 

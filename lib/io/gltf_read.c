@@ -162,29 +162,32 @@ static int32_t load_buffer(vebs_gltf_file *f, uint32_t i, const uint8_t *bin, ui
             return status;
         f->buffer_data[i] = data, f->buffer_length[i] = size;
     } else {
-        if (gltf_path == NULL)
-            return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s: '%s' names a file, but the glTF was read from "
-                              "memory", path, text);
         char *relative = vebs__malloc(ctx, strlen(text) + 1);
+        if (relative == NULL)
+            return vebs__out_of_memory("a glTF buffer path");
+        status = relative_path(text, path, relative);
+        if (status == VEBS_OK && gltf_path == NULL)
+            status = vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s: '%s' names a file, but the glTF was read from "
+                                "memory", path, text);
+        if (status != VEBS_OK) {
+            vebs__free(ctx, relative);
+            return status;
+        }
         const char *slash = strrchr(gltf_path, '/');
         size_t folder = slash ? (size_t)(slash - gltf_path) + 1 : 0;
         char *full = vebs__malloc(ctx, folder + strlen(text) + 1);
-        if (relative == NULL || full == NULL) {
+        if (full == NULL) {
             vebs__free(ctx, relative);
-            vebs__free(ctx, full);
             return vebs__out_of_memory("a glTF buffer path");
         }
-        status = relative_path(text, path, relative);
-        if (status == VEBS_OK) {
-            memcpy(full, gltf_path, folder);
-            strcpy(full + folder, relative);
-            vebs__text_file file;
-            status = vebs__text_file_read(ctx, full, &file);
-            if (status != VEBS_OK)
-                status = vebs__fail_within(status, "%s", path);
-            else
-                f->owned[i] = (uint8_t *)file.text, f->buffer_data[i] = f->owned[i], f->buffer_length[i] = file.size;
-        }
+        memcpy(full, gltf_path, folder);
+        strcpy(full + folder, relative);
+        vebs__text_file file;
+        status = vebs__text_file_read(ctx, full, &file);
+        if (status != VEBS_OK)
+            status = vebs__fail_within(status, "%s", path);
+        else
+            f->owned[i] = (uint8_t *)file.text, f->buffer_data[i] = f->owned[i], f->buffer_length[i] = file.size;
         vebs__free(ctx, relative);
         vebs__free(ctx, full);
         if (status != VEBS_OK)
