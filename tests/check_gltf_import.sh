@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# glTF in, glTF out, with real clients (issue 15): Blender exports a template (the ICT neutral with
+# three shape keys) and a character (thin_cheek_a with a UV map and a material, and a second object)
+# as GLB (tests/gltf/blender_export.py); `vebs transfer --template T.glb --target C.glb --glb OUT.glb`
+# runs on those; Blender imports OUT.glb and finds all of the character and the new shape keys within
+# 1e-6 m of the library's results, computed apart: the welded head written as OBJ (Python, vebs.GltfFile)
+# and `vebs transfer --template T.glb --target head.obj --out DIR` (tests/gltf/blender_import_check.py).
+# The glTF-Validator then finds no error or warning in OUT.glb that C.glb does not have. Skipped (77)
+# without Blender or the ICT data, except in CI (CI=true); without node the validator part is skipped.
+set -euo pipefail
+src=$1 build=$2
+. "$src/tests/gltf/client_fixture.sh"
+client_required blender "apt-get install blender" command -v blender
+work=$build/check_gltf_import
+rm -rf "$work"; mkdir -p "$work"
+cli=${VEBS_CLI:-$build/vebs} ict=$VEBS_ICT_DIR/FaceXModel
+shapes=(jawOpen mouthSmile_L eyeBlink_L)
+paths=()
+for s in "${shapes[@]}"; do paths+=("$ict/$s.obj"); done
+blender -b --factory-startup --python-exit-code 1 --python "$src/tests/gltf/blender_export.py" -- \
+  "$work/T.glb" "$work/C.glb" "$ict/generic_neutral_mesh.obj" "$VEBS_ICT_DIR/targets/thin_cheek_a.obj" \
+  "${paths[@]}" > "$work/export.log" 2>&1 || { cat "$work/export.log"; exit 1; }
+grep '^Blender' "$work/export.log"
+"$cli" transfer --template "$work/T.glb" --target "$work/C.glb" --target-mesh Head --glb "$work/OUT.glb" \
+  > "$work/transfer.log" 2>&1 || { cat "$work/transfer.log"; exit 1; }
+# The reference: the welded head as OBJ (and its weld map), then the OBJ path of the same transfer.
+PYTHONPATH=$src/python /usr/bin/python3 - "$work" << 'PY'
+import sys
+import numpy as np
+import vebs
+work = sys.argv[1]
+with vebs.GltfFile(work + "/C.glb") as f:
+    head = f.find_mesh("Head")
+    f.mesh(head).save_obj(work + "/head.obj")
+    np.savetxt(work + "/weld.txt", f.weld_map(head), fmt="%d")
+PY
+"$cli" transfer --template "$work/T.glb" --target "$work/head.obj" --out "$work/ref" > "$work/ref.log" 2>&1 ||
+  { cat "$work/ref.log"; exit 1; }
+blender -b --factory-startup --python-exit-code 1 --python "$src/tests/gltf/blender_import_check.py" -- \
+  "$work/C.glb" "$work/OUT.glb" "$work/weld.txt" "$work/ref" "${shapes[@]}" > "$work/import.log" 2>&1 ||
+  { cat "$work/import.log"; exit 1; }
+grep -E '^(Head|Cube|Hat|jawOpen|mouthSmile_L|eyeBlink_L|Blender|FAIL)' "$work/import.log"
+if command -v node > /dev/null && command -v npm > /dev/null; then
+  bash "$src/tests/gltf/setup.sh" "$src" "$build"
+  node "$build/gltf-node/validate_compare.mjs" "$work/C.glb" "$work/OUT.glb"
+elif [ -n "${CI:-}" ]; then
+  echo "node and npm are required in CI (.ci/setup installs nodejs and npm)"; exit 1
+else
+  echo "glTF-Validator part skipped: node or npm is not installed"
+fi
