@@ -133,26 +133,39 @@ static void half_cylinder(uint32_t x, uint32_t y, double *p)
     p[0] = cos(a), p[1] = 0.5 * y, p[2] = sin(a);
 }
 
+/* The half cylinder of W x H quads with uvs one per vertex, except that the faces right of column 3
+ * use uvs of their own on it: a seam the export splits (H + 1 more written vertices). */
+enum { W = 6, H = 4 };
+typedef struct {
+    double p[3 * 64], uvs[2 * 64];
+    uint32_t idx[4 * 64], corner_uvs[4 * 64], n, faces;
+    vebs_mesh *mesh;
+} seam_sheet;
+
+static void seam_sheet_make(seam_sheet *s)
+{
+    s->n = s->faces = 0;
+    add_sheet(s->p, s->idx, &s->n, &s->faces, W, H, half_cylinder);
+    s->mesh = quads(s->p, s->n, s->idx, s->faces);
+    for (uint32_t v = 0; v < s->n; v++)
+        s->uvs[2 * v] = (v % (W + 1)) / (double)W, s->uvs[2 * v + 1] = (v / (W + 1)) / (double)H;
+    for (uint32_t y = 0; y <= H; y++)
+        s->uvs[2 * (s->n + y)] = 0.9, s->uvs[2 * (s->n + y) + 1] = y / (double)H;
+    for (uint32_t f = 0; f < s->faces; f++)
+        for (int c = 0; c < 4; c++) {
+            uint32_t v = s->idx[4 * f + c];
+            s->corner_uvs[4 * f + c] = f % W >= 3 && v % (W + 1) == 3 ? s->n + v / (W + 1) : v;
+        }
+}
+
 static void test_seam_welds(void **state)
 {
     (void)state;
-    enum { W = 6, H = 4 };
-    double p[3 * 64];
-    uint32_t idx[4 * 64], n = 0, faces = 0;
-    add_sheet(p, idx, &n, &faces, W, H, half_cylinder);
-    vebs_mesh *mesh = quads(p, n, idx, faces);
-    /* uvs: one per vertex, except that the faces right of column 3 use their own uvs on it: a seam */
-    double uvs[2 * 64];
-    uint32_t corner_uvs[4 * 64];
-    for (uint32_t v = 0; v < n; v++)
-        uvs[2 * v] = (v % (W + 1)) / (double)W, uvs[2 * v + 1] = (v / (W + 1)) / (double)H;
-    for (uint32_t y = 0; y <= H; y++)
-        uvs[2 * (n + y)] = 0.9, uvs[2 * (n + y) + 1] = y / (double)H;
-    for (uint32_t f = 0; f < faces; f++)
-        for (int c = 0; c < 4; c++) {
-            uint32_t v = idx[4 * f + c];
-            corner_uvs[4 * f + c] = f % W >= 3 && v % (W + 1) == 3 ? n + v / (W + 1) : v;
-        }
+    seam_sheet s;
+    seam_sheet_make(&s);
+    const double *p = s.p;
+    uint32_t n = s.n;
+    vebs_mesh *mesh = s.mesh;
     /* two morph targets: a bulge and a shift, the same on both sides of the seam */
     double morphs[2 * 3 * 64];
     for (uint32_t v = 0; v < n; v++)
@@ -161,7 +174,7 @@ static void test_seam_welds(void **state)
             morphs[3 * (n + v) + c] = p[3 * v + c] + (c == 1 ? 0.25 : 0);
         }
     uint32_t *map = NULL, written = 0;
-    bytes glb = export_glb(mesh, uvs, n + H + 1, corner_uvs, 4 * (uint64_t)faces, morphs, 2, 0, &map, &written);
+    bytes glb = export_glb(mesh, s.uvs, n + H + 1, s.corner_uvs, 4 * (uint64_t)s.faces, morphs, 2, 0, &map, &written);
     assert_int_equal(written, n + H + 1); /* the seam split H + 1 vertices */
     vebs_gltf_file *f = read_bytes(&glb);
     uint32_t index = 99, file_vertices = 0, morph_count = 0;
@@ -403,27 +416,15 @@ static bytes character(const bytes *plain, json_t **original)
 static void test_rewrite_keeps_everything(void **state)
 {
     (void)state;
-    enum { W = 6, H = 4 };
-    double p[3 * 64];
-    uint32_t idx[4 * 64], n = 0, faces = 0;
-    add_sheet(p, idx, &n, &faces, W, H, half_cylinder);
-    vebs_mesh *mesh = quads(p, n, idx, faces);
-    double uvs[2 * 64];
-    uint32_t corner_uvs[4 * 64];
-    for (uint32_t v = 0; v < n; v++)
-        uvs[2 * v] = (v % (W + 1)) / (double)W, uvs[2 * v + 1] = 0;
-    for (uint32_t y = 0; y <= H; y++)
-        uvs[2 * (n + y)] = 0.9, uvs[2 * (n + y) + 1] = y;
-    for (uint32_t f = 0; f < faces; f++)
-        for (int c = 0; c < 4; c++) {
-            uint32_t v = idx[4 * f + c];
-            corner_uvs[4 * f + c] = f % W >= 3 && v % (W + 1) == 3 ? n + v / (W + 1) : v;
-        }
+    seam_sheet s;
+    seam_sheet_make(&s);
     double morphs[2 * 3 * 64];
+    uint32_t n = s.n;
     for (uint32_t i = 0; i < 3 * n; i++)
-        morphs[i] = p[i] * 1.1, morphs[3 * n + i] = p[i] - 0.2;
+        morphs[i] = s.p[i] * 1.1, morphs[3 * n + i] = s.p[i] - 0.2;
+    vebs_mesh *mesh = s.mesh;
     uint32_t *map = NULL, written = 0;
-    bytes plain = export_glb(mesh, uvs, n + H + 1, corner_uvs, 4 * (uint64_t)faces, morphs, 2, 0, &map, &written);
+    bytes plain = export_glb(mesh, s.uvs, n + H + 1, s.corner_uvs, 4 * (uint64_t)s.faces, morphs, 2, 0, &map, &written);
     json_t *before = NULL;
     bytes input = character(&plain, &before);
     const uint8_t *old_bin;

@@ -66,6 +66,9 @@ int32_t vebs__gltf_integer(const json_t *object, const char *key, json_int_t fal
 /* Reads mesh `index` (gltf_read_mesh.c) into f->meshes, welded; returns the slot. */
 int32_t vebs__gltf_load_mesh(struct vebs_gltf_file *f, uint32_t index, vebs__gltf_mesh **out);
 void vebs__gltf_mesh_free(vebs_context *ctx, vebs__gltf_mesh *m);
+/* The start of every public call on a mesh of a file: clears the message, checks `f` (the message
+ * names `caller`) and loads the mesh. */
+int32_t vebs__gltf_file_mesh(struct vebs_gltf_file *f, uint32_t mesh, const char *caller, vebs__gltf_mesh **out);
 
 /* Welds the file vertices of `m` (gltf_weld.c): fills m->weld, m->first_file and returns the mesh
  * vertex count. `triangles` are in file vertices; `normals` (3 per file vertex) may be NULL, `morphs`

@@ -355,14 +355,20 @@ int32_t vebs__gltf_load_mesh(vebs_gltf_file *f, uint32_t index, vebs__gltf_mesh 
 
 /* ---- The public queries ------------------------------------------------------------------------- */
 
-VEBS_API int32_t vebs_gltf_file_get_mesh(vebs_gltf_file *f, uint32_t mesh, vebs_mesh **out)
+int32_t vebs__gltf_file_mesh(vebs_gltf_file *f, uint32_t mesh, const char *caller, vebs__gltf_mesh **out)
 {
     vebs__clear_error();
+    if (f == NULL)
+        return vebs__fail(VEBS_ERROR_INVALID_ARGUMENT, "%s: argument 'file' is NULL", caller);
+    return vebs__gltf_load_mesh(f, mesh, out);
+}
+
+VEBS_API int32_t vebs_gltf_file_get_mesh(vebs_gltf_file *f, uint32_t mesh, vebs_mesh **out)
+{
     VEBS__CHECK_NULL(out);
     *out = NULL;
-    VEBS__CHECK_NULL(f);
     vebs__gltf_mesh *m;
-    int32_t status = vebs__gltf_load_mesh(f, mesh, &m);
+    int32_t status = vebs__gltf_file_mesh(f, mesh, __func__, &m);
     if (status != VEBS_OK)
         return status;
     vebs__object_retain(&m->mesh->base);
@@ -373,10 +379,8 @@ VEBS_API int32_t vebs_gltf_file_get_mesh(vebs_gltf_file *f, uint32_t mesh, vebs_
 VEBS_API int32_t vebs_gltf_file_get_counts(vebs_gltf_file *f, uint32_t mesh, uint32_t *file_vertex_count,
                                            uint32_t *morph_count)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(f);
     vebs__gltf_mesh *m;
-    int32_t status = vebs__gltf_load_mesh(f, mesh, &m);
+    int32_t status = vebs__gltf_file_mesh(f, mesh, __func__, &m);
     if (status != VEBS_OK)
         return status;
     if (file_vertex_count)
@@ -389,11 +393,9 @@ VEBS_API int32_t vebs_gltf_file_get_counts(vebs_gltf_file *f, uint32_t mesh, uin
 VEBS_API int32_t vebs_gltf_file_copy_morph_name(vebs_gltf_file *f, uint32_t mesh, uint32_t morph, char *out,
                                                 uint32_t capacity, uint32_t *length)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(f);
     VEBS__CHECK_NULL(length);
     vebs__gltf_mesh *m;
-    int32_t status = vebs__gltf_load_mesh(f, mesh, &m);
+    int32_t status = vebs__gltf_file_mesh(f, mesh, __func__, &m);
     if (status != VEBS_OK)
         return status;
     if (morph >= m->morph_count)
@@ -413,10 +415,8 @@ VEBS_API int32_t vebs_gltf_file_copy_morph_name(vebs_gltf_file *f, uint32_t mesh
 VEBS_API int32_t vebs_gltf_file_copy_morph(vebs_gltf_file *f, uint32_t mesh, uint32_t morph, void *out,
                                            uint32_t count, uint32_t stride, int32_t type)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(f);
     vebs__gltf_mesh *m;
-    int32_t status = vebs__gltf_load_mesh(f, mesh, &m);
+    int32_t status = vebs__gltf_file_mesh(f, mesh, __func__, &m);
     if (status != VEBS_OK)
         return status;
     uint32_t n = m->mesh->topo->vertex_count;
@@ -434,11 +434,9 @@ VEBS_API int32_t vebs_gltf_file_copy_morph(vebs_gltf_file *f, uint32_t mesh, uin
 
 VEBS_API int32_t vebs_gltf_file_copy_weld_map(vebs_gltf_file *f, uint32_t mesh, uint32_t *out, uint32_t capacity)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(f);
     VEBS__CHECK_NULL(out);
     vebs__gltf_mesh *m;
-    int32_t status = vebs__gltf_load_mesh(f, mesh, &m);
+    int32_t status = vebs__gltf_file_mesh(f, mesh, __func__, &m);
     if (status != VEBS_OK)
         return status;
     if ((status = vebs__check_capacity(capacity, m->file_count, "file vertices")) != VEBS_OK)

@@ -31,11 +31,9 @@
 VEBS_API int32_t vebs_gltf_file_add_morph(vebs_gltf_file *f, uint32_t mesh, const char *name, const void *positions,
                                           uint32_t count, uint32_t stride, int32_t type)
 {
-    vebs__clear_error();
-    VEBS__CHECK_NULL(f);
     VEBS__CHECK_NULL(name);
     vebs__gltf_mesh *m;
-    int32_t status = vebs__gltf_load_mesh(f, mesh, &m);
+    int32_t status = vebs__gltf_file_mesh(f, mesh, __func__, &m);
     if (status != VEBS_OK)
         return status;
     vebs_context *ctx = f->base.ctx;

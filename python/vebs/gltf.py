@@ -47,6 +47,15 @@ def _utf8(text):
     return text.encode("utf-8")
 
 
+def _glb_bytes(write_memory, handle):
+    """The bytes a vebs_*_write_memory call writes: its size queried first."""
+    size = c_uint64()
+    n.call(write_memory, handle, None, 0, ctypes.byref(size))
+    buf = np.empty(size.value, dtype=np.uint8)
+    n.call(write_memory, handle, buf.ctypes.data, buf.size, ctypes.byref(size))
+    return buf.tobytes()
+
+
 class Gltf(Handle):
     """A GLB builder on the target's neutral mesh `base`:
 
@@ -123,11 +132,7 @@ class Gltf(Handle):
 
     def to_bytes(self):
         """The GLB file as bytes."""
-        size = c_uint64()
-        n.call("vebs_gltf_write_memory", self, None, 0, ctypes.byref(size))
-        buf = np.empty(size.value, dtype=np.uint8)
-        n.call("vebs_gltf_write_memory", self, buf.ctypes.data, buf.size, ctypes.byref(size))
-        return buf.tobytes()
+        return _glb_bytes("vebs_gltf_write_memory", self)
 
 
 def export_glb(path, base, shapes, vedges=None, name=None, normals=False, ctx=None):
@@ -213,8 +218,5 @@ class GltfFile(Handle):
         n.call("vebs_gltf_file_write", self, _path(path))
 
     def to_bytes(self):
-        size = c_uint64()
-        n.call("vebs_gltf_file_write_memory", self, None, 0, ctypes.byref(size))
-        buf = np.empty(size.value, dtype=np.uint8)
-        n.call("vebs_gltf_file_write_memory", self, buf.ctypes.data, buf.size, ctypes.byref(size))
-        return buf.tobytes()
+        """The GLB file with the added morph targets as bytes."""
+        return _glb_bytes("vebs_gltf_file_write_memory", self)
