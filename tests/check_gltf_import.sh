@@ -5,7 +5,8 @@
 # runs on those; Blender imports OUT.glb and finds all of the character and the new shape keys within
 # 1e-6 m of the library's results, computed apart: the welded head written as OBJ (Python, vebs.GltfFile)
 # and `vebs transfer --template T.glb --target head.obj --out DIR` (tests/gltf/blender_import_check.py).
-# The glTF-Validator then finds no error or warning in OUT.glb that C.glb does not have. Skipped (77)
+# An OBJ template onto a glTF character (mixed inputs) matches the OBJ path within 1e-6 m. The
+# glTF-Validator then finds no error or warning in OUT.glb that C.glb does not have. Skipped (77)
 # without Blender or the ICT data, except in CI (CI=true); without node the validator part is skipped.
 set -euo pipefail
 src=$1 build=$2
@@ -40,6 +41,39 @@ blender -b --factory-startup --python-exit-code 1 --python "$src/tests/gltf/blen
   "$work/C.glb" "$work/OUT.glb" "$work/weld.txt" "$work/ref" "${shapes[@]}" > "$work/import.log" 2>&1 ||
   { cat "$work/import.log"; exit 1; }
 grep -E '^(Head|Cube|Hat|jawOpen|mouthSmile_L|eyeBlink_L|Blender|FAIL)' "$work/import.log"
+# Mixed inputs: the OBJ template (the neutral and the three OBJs) onto a glTF character that keeps the
+# OBJ's vertex order (written by vebs's exporter with its uv: its seam copies follow their vertex, so the
+# weld numbers the vertices as the OBJ does; Blender's export orders them its own way, which needs a
+# correspondence). Reference: the same template onto the welded character written as OBJ.
+mkdir -p "$work/source"
+ln -sf "${paths[@]}" "$work/source/"
+PYTHONPATH=$src/python /usr/bin/python3 - "$work" "$VEBS_ICT_DIR/targets/thin_cheek_a.obj" << 'PY'
+import sys
+import vebs
+work, obj = sys.argv[1:]
+with vebs.Gltf(vebs.Mesh.load_obj(obj), name="thin_cheek_a", normals=True, unit_scale=0.01) as g:
+    g.set_texcoords_obj(obj)
+    g.write(work + "/C_vebs.glb")
+with vebs.GltfFile(work + "/C_vebs.glb") as f:
+    f.mesh(0).save_obj(work + "/C_vebs.obj")
+PY
+"$cli" transfer --source-rest "$ict/generic_neutral_mesh.obj" --source-dir "$work/source" --target "$work/C_vebs.glb" \
+  --glb "$work/OUT_mixed.glb" > "$work/mixed.log" 2>&1 || { cat "$work/mixed.log"; exit 1; }
+"$cli" transfer --source-rest "$ict/generic_neutral_mesh.obj" --source-dir "$work/source" --target "$work/C_vebs.obj" \
+  --out "$work/ref_mixed" > "$work/ref_mixed.log" 2>&1 || { cat "$work/ref_mixed.log"; exit 1; }
+PYTHONPATH=$src/python /usr/bin/python3 - "$work" "${shapes[@]}" << 'PY'
+import sys
+import numpy as np
+import vebs
+work, names = sys.argv[1], sys.argv[2:]
+with vebs.GltfFile(work + "/OUT_mixed.glb") as f:
+    got = f.morph_names(0)
+    assert sorted(got) == sorted(names), got
+    for k, name in enumerate(got):
+        d = np.abs(f.morph(0, k) - vebs.Mesh.load_obj(work + "/ref_mixed/" + name + ".obj").positions).max()
+        print(f"OBJ template onto a glTF character, {name}: {d:.3g} m from the OBJ path")
+        assert d <= 1e-6, name
+PY
 if command -v node > /dev/null && command -v npm > /dev/null; then
   bash "$src/tests/gltf/setup.sh" "$src" "$build"
   node "$build/gltf-node/validate_compare.mjs" "$work/C.glb" "$work/OUT.glb"
