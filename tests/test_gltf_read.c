@@ -597,6 +597,10 @@ static void test_errors(void **state)
     put32(t.data + 8, (uint32_t)good.size);
     expect_error(&t, VEBS_ERROR_PARSE, "GLB header: length");
     free(t.data);
+    bytes draco = make_glb("{\"asset\":{\"version\":\"2.0\"},\"extensionsRequired\":[\"KHR_draco_mesh_compression\"]}",
+                           NULL, 0);
+    expect_error(&draco, VEBS_ERROR_PARSE, "extensionsRequired[0]: KHR_draco_mesh_compression (compressed geometry)");
+    free(draco.data);
     bytes bad_json = make_glb("{\"asset\":{\"version\":\"2.0\"},", NULL, 0);
     expect_error(&bad_json, VEBS_ERROR_PARSE, "GLB chunk 0 (JSON): line 1");
     free(bad_json.data);

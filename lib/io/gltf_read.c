@@ -265,6 +265,14 @@ static int32_t parse(vebs_gltf_file *f, const char *gltf_path)
     const json_t *version = json_object_get(json_object_get(f->root, "asset"), "version");
     if (!json_is_string(version) || strncmp(json_string_value(version), "2.", 2) != 0)
         return vebs__fail(VEBS_ERROR_PARSE, "asset.version: missing or not \"2.x\" (only glTF 2 is read)");
+    /* Compressed geometry is not decoded: its accessors have no data of their own. */
+    const json_t *required = json_object_get(f->root, "extensionsRequired");
+    for (size_t i = 0; i < json_array_size(required); i++) {
+        const char *name = json_string_value(json_array_get(required, i));
+        if (name && (strcmp(name, "KHR_draco_mesh_compression") == 0 || strcmp(name, "EXT_meshopt_compression") == 0))
+            return vebs__fail(VEBS_ERROR_PARSE, "extensionsRequired[%zu]: %s (compressed geometry) is not read; export "
+                              "the file without compression", i, name);
+    }
     const json_t *buffers = json_object_get(f->root, "buffers");
     if (buffers && !json_is_array(buffers))
         return vebs__fail(VEBS_ERROR_PARSE, "buffers: not an array");

@@ -220,6 +220,15 @@ static int32_t read_triangles(vebs_gltf_file *f, vebs__gltf_mesh *m, const json_
         if (accessor != INT32_MAX) {
             if ((status = vebs__gltf_accessor_count(f, accessor, path, 1, &count)) != VEBS_OK)
                 break;
+            /* the spec's index types: unsigned 8-, 16- or 32-bit integers, not normalized */
+            const json_t *a = json_array_get(json_object_get(f->root, "accessors"), (size_t)accessor);
+            json_int_t type = json_integer_value(json_object_get(a, "componentType"));
+            if ((type != 5121 && type != 5123 && type != 5125) || json_is_true(json_object_get(a, "normalized"))) {
+                status = vebs__fail(VEBS_ERROR_PARSE, "%s (accessor %lld): componentType %lld%s; indices are unsigned "
+                                    "integers (5121, 5123, 5125), not normalized", path, (long long)accessor,
+                                    (long long)type, json_is_true(json_object_get(a, "normalized")) ? " normalized" : "");
+                break;
+            }
             if ((status = grow(ctx, (void **)&indices, &capacity, count ? count : 1, sizeof *indices)) != VEBS_OK ||
                 (status = vebs__gltf_read_accessor(f, accessor, path, 1, indices, &count)) != VEBS_OK)
                 break;
