@@ -700,6 +700,59 @@ static void test_ict_target(void **state)
     vebs_mesh_destroy(mesh);
 }
 
+/* ---- Allocation failures --------------------------------------------------------------------- */
+
+/* Read, weld, add a target and write on `ctx`: the first failing status, or VEBS_OK. */
+static int32_t read_add_write(vebs_context *ctx, const bytes *glb)
+{
+    vebs_gltf_file *f = NULL;
+    vebs_mesh *mesh = NULL;
+    double x[3 * 64];
+    uint64_t size = 0;
+    uint8_t out[1 << 14];
+    int32_t status = vebs_gltf_file_read_memory(ctx, glb->data, glb->size, &f);
+    if (status == VEBS_OK)
+        status = vebs_gltf_file_get_mesh(f, 0, &mesh);
+    if (status == VEBS_OK)
+        status = vebs_mesh_copy_positions(mesh, x, 35, 24, VEBS_TYPE_FLOAT64);
+    if (status == VEBS_OK)
+        status = vebs_gltf_file_add_morph(f, 0, "again", x, 35, 24, VEBS_TYPE_FLOAT64);
+    if (status == VEBS_OK)
+        status = vebs_gltf_file_write_memory(f, out, sizeof out, &size);
+    vebs_mesh_destroy(mesh);
+    vebs_gltf_file_destroy(f);
+    return status;
+}
+
+static void test_allocation_failures(void **state)
+{
+    (void)state;
+    seam_sheet s;
+    seam_sheet_make(&s);
+    double morphs[3 * 64];
+    for (uint32_t i = 0; i < 3 * s.n; i++)
+        morphs[i] = s.p[i] * 1.2;
+    bytes glb = export_glb(s.mesh, s.uvs, s.n + H + 1, s.corner_uvs, 4 * (uint64_t)s.faces, morphs, 1, 0, NULL, NULL);
+    test_allocator a;
+    test_allocator_init(&a, -1);
+    vebs_context *ctx = test_allocator_context(&a, 1);
+    CHECK_OK(read_add_write(ctx, &glb));
+    long calls = a.calls;
+    assert_true(calls > 10);
+    assert_int_equal(a.live, 0);
+    for (long k = 0; k < calls; k++) { /* every allocation failing in turn: a clean error, nothing held */
+        test_allocator_init(&a, k);
+        int32_t status = read_add_write(ctx, &glb);
+        if (status != VEBS_ERROR_OUT_OF_MEMORY)
+            fail_msg("allocation %ld of %ld failing gave %s: %s", k, calls, vebs_status_string(status),
+                     vebs_last_error_message());
+        assert_int_equal(a.live, 0);
+    }
+    vebs_context_destroy(ctx);
+    vebs_mesh_destroy(s.mesh);
+    free(glb.data);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -709,6 +762,7 @@ int main(void)
         cmocka_unit_test(test_quantized_sparse),
         cmocka_unit_test(test_rewrite_keeps_everything),
         cmocka_unit_test(test_errors),
+        cmocka_unit_test(test_allocation_failures),
         cmocka_unit_test(test_ict_target),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
