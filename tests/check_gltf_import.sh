@@ -4,8 +4,9 @@
 # as GLB (tests/gltf/blender_export.py); `vebs transfer --template T.glb --target C.glb --glb OUT.glb`
 # runs on those; Blender imports OUT.glb and finds all of the character and the new shape keys within
 # 1e-6 m of the library's results, computed apart: the welded head written as OBJ (Python, vebs.GltfFile)
-# and `vebs transfer --template T.glb --target head.obj --out DIR` (tests/gltf/blender_import_check.py).
-# An OBJ template onto a glTF character (mixed inputs) matches the OBJ path within 1e-6 m. The
+# and `vebs transfer --template T.glb --target head.obj --unit m --out DIR` (tests/gltf/blender_import_check.py).
+# Mixed inputs (an OBJ template in cm onto a glTF character; a glTF template onto an OBJ in m) agree
+# within 1e-6 m. The
 # glTF-Validator then finds no error or warning in OUT.glb that C.glb does not have. Skipped (77)
 # without Blender or the ICT data, except in CI (CI=true); without node the validator part is skipped.
 set -euo pipefail
@@ -35,32 +36,39 @@ with vebs.GltfFile(work + "/C.glb") as f:
     f.mesh(head).save_obj(work + "/head.obj")
     np.savetxt(work + "/weld.txt", f.weld_map(head), fmt="%d")
 PY
-"$cli" transfer --template "$work/T.glb" --target "$work/head.obj" --out "$work/ref" > "$work/ref.log" 2>&1 ||
+"$cli" transfer --template "$work/T.glb" --target "$work/head.obj" --unit m --out "$work/ref" > "$work/ref.log" 2>&1 ||
   { cat "$work/ref.log"; exit 1; }
 blender -b --factory-startup --python-exit-code 1 --python "$src/tests/gltf/blender_import_check.py" -- \
   "$work/C.glb" "$work/OUT.glb" "$work/weld.txt" "$work/ref" "${shapes[@]}" > "$work/import.log" 2>&1 ||
   { cat "$work/import.log"; exit 1; }
 grep -E '^(Head|Cube|Hat|jawOpen|mouthSmile_L|eyeBlink_L|Blender|FAIL)' "$work/import.log"
-# Mixed inputs: the OBJ template (the neutral and the three OBJs) onto a glTF character that keeps the
-# OBJ's vertex order (written by vebs's exporter with its uv: its seam copies follow their vertex, so the
-# weld numbers the vertices as the OBJ does; Blender's export orders them its own way, which needs a
-# correspondence). Reference: the same template onto the welded character written as OBJ.
+# Mixed inputs, both ways, on files that keep the OBJ's vertex order (written by vebs's exporter, whose
+# seam copies follow their vertex, so the weld numbers the vertices as the OBJ does; Blender's export
+# orders them its own way, which needs a correspondence): the OBJ template (centimetres) onto a glTF
+# character (metres), against a glTF template (the same neutral and shapes in metres) onto the
+# character as an OBJ in metres (--unit m). The CLI scales the template into the target's unit; the
+# two agree within 1e-6 m (the glTF template is float).
 mkdir -p "$work/source"
 ln -sf "${paths[@]}" "$work/source/"
-PYTHONPATH=$src/python /usr/bin/python3 - "$work" "$VEBS_ICT_DIR/targets/thin_cheek_a.obj" << 'PY'
-import sys
+PYTHONPATH=$src/python /usr/bin/python3 - "$work" "$VEBS_ICT_DIR/targets/thin_cheek_a.obj" \
+  "$ict/generic_neutral_mesh.obj" "${paths[@]}" << 'PY'
+import os, sys
 import vebs
-work, obj = sys.argv[1:]
+work, obj, neutral, shapes = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4:]
 with vebs.Gltf(vebs.Mesh.load_obj(obj), name="thin_cheek_a", normals=True, unit_scale=0.01) as g:
     g.set_texcoords_obj(obj)
     g.write(work + "/C_vebs.glb")
 with vebs.GltfFile(work + "/C_vebs.glb") as f:
     f.mesh(0).save_obj(work + "/C_vebs.obj")
+with vebs.Gltf(vebs.Mesh.load_obj(neutral), name="ict", unit_scale=0.01) as g:
+    for path in shapes:
+        g.add_morph(os.path.basename(path)[:-4], vebs.Mesh.load_obj(path).positions)
+    g.write(work + "/T_vebs.glb")
 PY
 "$cli" transfer --source-rest "$ict/generic_neutral_mesh.obj" --source-dir "$work/source" --target "$work/C_vebs.glb" \
   --glb "$work/OUT_mixed.glb" > "$work/mixed.log" 2>&1 || { cat "$work/mixed.log"; exit 1; }
-"$cli" transfer --source-rest "$ict/generic_neutral_mesh.obj" --source-dir "$work/source" --target "$work/C_vebs.obj" \
-  --out "$work/ref_mixed" > "$work/ref_mixed.log" 2>&1 || { cat "$work/ref_mixed.log"; exit 1; }
+"$cli" transfer --template "$work/T_vebs.glb" --target "$work/C_vebs.obj" --unit m --out "$work/ref_mixed" \
+  > "$work/ref_mixed.log" 2>&1 || { cat "$work/ref_mixed.log"; exit 1; }
 PYTHONPATH=$src/python /usr/bin/python3 - "$work" "${shapes[@]}" << 'PY'
 import sys
 import numpy as np
@@ -71,7 +79,7 @@ with vebs.GltfFile(work + "/OUT_mixed.glb") as f:
     assert sorted(got) == sorted(names), got
     for k, name in enumerate(got):
         d = np.abs(f.morph(0, k) - vebs.Mesh.load_obj(work + "/ref_mixed/" + name + ".obj").positions).max()
-        print(f"OBJ template onto a glTF character, {name}: {d:.3g} m from the OBJ path")
+        print(f"OBJ template (cm) onto a glTF character (m), {name}: {d:.3g} m from glTF template onto OBJ (m)")
         assert d <= 1e-6, name
 PY
 if command -v node > /dev/null && command -v npm > /dev/null; then

@@ -62,12 +62,39 @@ static int read_file(const char *command, vebs_context *ctx, const char *path, c
     return 0;
 }
 
+/* The rest mesh with its positions times in->template_scale. */
+static int scale_rest(const char *command, const cli_gltf_inputs *in, vebs_mesh **rest)
+{
+    uint32_t n = cli_vertex_count(*rest);
+    double *x = malloc(3 * (size_t)n * sizeof *x);
+    if (x == NULL)
+        return cli_usage_error(command, "out of memory");
+    vebs_mesh_copy_positions(*rest, x, n, 24, VEBS_TYPE_FLOAT64);
+    cli_gltf_scale_shapes(in, x, n);
+    vebs_mesh *scaled = NULL;
+    int32_t status = vebs_mesh_with_positions(*rest, x, n, 24, VEBS_TYPE_FLOAT64, &scaled);
+    free(x);
+    if (status < 0)
+        return cli_fail(command, "the template in the target's unit", status);
+    vebs_mesh_destroy(*rest);
+    *rest = scaled;
+    return 0;
+}
+
+void cli_gltf_scale_shapes(const cli_gltf_inputs *in, double *positions, size_t count)
+{
+    for (size_t i = 0; in->template_scale != 1 && i < 3 * count; i++)
+        positions[i] *= in->template_scale;
+}
+
 int cli_gltf_read_inputs(const char *command, vebs_context *ctx, const char *source_rest, const char *target,
-                         const cli_gltf_input_options *o, cli_gltf_inputs *in, vebs_mesh **rest,
-                         vebs_mesh **target_mesh)
+                         int32_t obj_unit_mm, const cli_gltf_input_options *o, cli_gltf_inputs *in,
+                         vebs_mesh **rest, vebs_mesh **target_mesh)
 {
     int32_t status;
     int code = 0;
+    double template_mm = o->template_path ? 1000 : obj_unit_mm, target_mm = cli_is_gltf(target) ? 1000 : obj_unit_mm;
+    in->template_scale = template_mm / target_mm;
     if (o->template_path)
         code = read_file(command, ctx, o->template_path, o->template_mesh, "--template-mesh", &in->template_file,
                          &in->template_mesh, rest);
@@ -76,11 +103,11 @@ int cli_gltf_read_inputs(const char *command, vebs_context *ctx, const char *sou
     if (code != 0)
         return code;
     if (cli_is_gltf(target))
-        return read_file(command, ctx, target, o->target_mesh, "--target-mesh", &in->target, &in->target_mesh,
+        code = read_file(command, ctx, target, o->target_mesh, "--target-mesh", &in->target, &in->target_mesh,
                          target_mesh);
-    if ((status = vebs_obj_read(ctx, target, target_mesh)) < 0)
-        return cli_fail(command, target, status);
-    return 0;
+    else if ((status = vebs_obj_read(ctx, target, target_mesh)) < 0)
+        code = cli_fail(command, target, status);
+    return code != 0 || in->template_scale == 1 ? code : scale_rest(command, in, rest);
 }
 
 int cli_gltf_template_names(const char *command, const cli_gltf_input_options *o, cli_gltf_inputs *in,

@@ -24,6 +24,7 @@ typedef struct {
 typedef struct {
     vebs_gltf_file *template_file, *target; /* NULL when that input is OBJ */
     uint32_t template_mesh, target_mesh;
+    double template_scale; /* target units per template unit: 1, or between metres (glTF) and --unit (OBJ) */
 } cli_gltf_inputs;
 
 #define CLI_GLTF_INPUT_OPTIONS(type, field)                                                              \
@@ -51,10 +52,15 @@ int cli_gltf_input_check(const char *command, const char *source_rest, int have_
                          const cli_gltf_input_options *o);
 
 /* Reads the template's rest (the glTF template's mesh, or the OBJ `source_rest`) and the target (the
- * glTF target's mesh, or the OBJ). Returns 0 or prints the error and returns the exit code. */
+ * glTF target's mesh, or the OBJ). glTF is in metres and an OBJ in `obj_unit_mm` millimetres (--unit):
+ * when one is glTF and the other OBJ, the rest is scaled into the target's unit (the transfer's
+ * displacement terms are not scale-free), and cli_gltf_scale_shapes scales the shapes alike. Returns
+ * 0 or prints the error and returns the exit code. */
 int cli_gltf_read_inputs(const char *command, vebs_context *ctx, const char *source_rest, const char *target,
-                         const cli_gltf_input_options *o, cli_gltf_inputs *in, vebs_mesh **rest,
-                         vebs_mesh **target_mesh);
+                         int32_t obj_unit_mm, const cli_gltf_input_options *o, cli_gltf_inputs *in,
+                         vebs_mesh **rest, vebs_mesh **target_mesh);
+/* Scales `count` packed template positions into the target's unit (nothing when the units agree). */
+void cli_gltf_scale_shapes(const cli_gltf_inputs *in, double *positions, size_t count);
 /* The glTF template's shapes: `*names` (NULL-terminated, malloc'd, each "<target name>.obj", the
  * name a result gets) and `*paths` (malloc'd, each the template's path), `*count` of them. */
 int cli_gltf_template_names(const char *command, const cli_gltf_input_options *o, cli_gltf_inputs *in,

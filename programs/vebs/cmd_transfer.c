@@ -164,8 +164,8 @@ static int load(run *r)
 {
     const options *o = &r->o;
     int32_t status;
-    int code = cli_gltf_read_inputs("transfer", r->ctx, o->source_rest, o->target, &o->in, &r->gltf, &r->source_rest,
-                                    &r->target);
+    int code = cli_gltf_read_inputs("transfer", r->ctx, o->source_rest, o->target, o->gltf.unit, &o->in, &r->gltf,
+                                    &r->source_rest, &r->target);
     if (code != 0)
         return code;
     int64_t ns = 0, nt = 0;
@@ -560,6 +560,7 @@ static int run_command(int argc, char **argv)
         goto done;
     if ((code = load(&r)) != 0 || (r.gltf.target && (code = glb_character(&r, 0)) != 0))
         goto done;
+    cli_gltf_scale_shapes(&r.gltf, r.source, (size_t)r.ns * r.shape_count); /* OBJ and glTF: one unit */
     r.seconds.load = cli_now() - start;
     double after_load = cli_now();
     if ((r.o.t.ve && (code = virtual_edges(&r)) != 0) || (code = transfer(&r)) != 0 ||
