@@ -24,7 +24,9 @@ blender -b --factory-startup --python-exit-code 1 --python "$src/tests/gltf/blen
   "${paths[@]}" > "$work/export.log" 2>&1 || { cat "$work/export.log"; exit 1; }
 grep '^Blender' "$work/export.log"
 "$cli" transfer --template "$work/T.glb" --target "$work/C.glb" --target-mesh Head --glb "$work/OUT.glb" \
-  > "$work/transfer.log" 2>&1 || { cat "$work/transfer.log"; exit 1; }
+  --report "$work/report.json" > "$work/transfer.log" 2>&1 || { cat "$work/transfer.log"; exit 1; }
+python3 -c "import json, sys; r = json.load(open(sys.argv[1])); assert r['inputs']['template'].endswith('T.glb') and \
+[s['name'] for s in r['shapes']] == ['jawOpen.obj', 'mouthSmile_L.obj', 'eyeBlink_L.obj'], r['inputs']" "$work/report.json"
 # The reference: the welded head as OBJ (and its weld map), then the OBJ path of the same transfer.
 PYTHONPATH=$src/python /usr/bin/python3 - "$work" << 'PY'
 import sys

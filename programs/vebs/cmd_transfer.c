@@ -445,7 +445,8 @@ static int write_report(const run *r)
     cli_json_string(&j, "command", "transfer");
     cli_json_integer(&j, "library_version", vebs_version_number());
     cli_json_object(&j, "inputs");
-    cli_json_string(&j, "source_rest", o->source_rest);
+    cli_json_string(&j, o->in.template_path ? "template" : "source_rest",
+                    o->in.template_path ? o->in.template_path : o->source_rest);
     cli_json_string(&j, "target", o->target);
     cli_json_integer(&j, "source_vertices", r->ns);
     cli_json_integer(&j, "target_vertices", r->nt);
