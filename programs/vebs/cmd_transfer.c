@@ -605,7 +605,9 @@ const cli_command cmd_transfer = {
     CLI_TABLE(OPTIONS),
     .description = "  transfers every source blendshape (the same topology as S0) onto the target T (the same\n"
                    "  topology) by deformation transfer with virtual-edge constraints, and writes DIR/<name>.obj\n"
-                   "  for each, written like T.obj. See docs/energy.md.\n",
+                   "  for each, written like T.obj. See docs/energy.md. The template may be a glTF file instead\n"
+                   "  (--template T.glb: its mesh and morph targets), the target a glTF character (C.glb), which\n"
+                   "  --glb OUT.glb writes again with the results added to its mesh (docs/gltf.md).\n",
     .notes = "  with --markers, intersecting pairs are counted against the target rest pose (the source's\n"
              "  triangles are not the target's), and --opening measures the result only\n",
     .unknown = "unknown option %s (see vebs transfer --help)",
