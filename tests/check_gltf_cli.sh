@@ -3,7 +3,8 @@
 # fuzz corpus): every misuse of --template, --template-mesh, --target-mesh, --out and the export
 # options is a usage error (exit 2) whose message names the flag, a result name that the character
 # already has is refused before the solve, and a glTF template with a glTF character writes a GLB
-# that holds the character's targets and the new ones (named by the template's) and reads back.
+# that holds the character's targets and the new ones (named by the template's), with no glTF-Validator
+# error or warning that the character lacks (its weight animation extended).
 set -euo pipefail
 src=$1 build=$2
 cli=${VEBS_CLI:-$build/vebs}
@@ -60,3 +61,10 @@ assert names == ["smile", "frown", "up", "side"], names
 assert all(len(p["targets"]) == 4 for p in doc["meshes"][0]["primitives"])
 print("glTF template onto a glTF character: targets", names)
 PY
+# The character has a weight animation: its extended sampler output must keep the file valid.
+if command -v node > /dev/null && command -v npm > /dev/null; then
+  bash "$src/tests/gltf/setup.sh" "$src" "$build"
+  node "$build/gltf-node/validate_compare.mjs" "$work/character.glb" "$work/out.glb"
+elif [ -n "${CI:-}" ]; then
+  fail "node and npm are required in CI (.ci/setup installs nodejs and npm)"
+fi
