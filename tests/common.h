@@ -45,6 +45,12 @@ vebs_mesh *test_quad_grid(uint32_t w, uint32_t h, int isolated);
 /* A GLB file (malloc'd, `*size` bytes) of the JSON text `json` (padded with spaces) and, when
  * `bin_size` > 0, a BIN chunk of `bin` (padded with zeros): for tests that write glTF by hand. */
 uint8_t *test_make_glb(const char *json, const uint8_t *bin, uint32_t bin_size, uint64_t *size);
+/* The product's virtual edges on `mesh` (vebs transfer's defaults: the automatic tau_d, thinning at
+ * 0.4 x the mean edge length). */
+vebs_vedges *test_default_vedges(vebs_context *ctx, const vebs_mesh *mesh);
+/* The ICT expressions `names` (FaceXModel/<name>.obj, `n` vertices each) one after another, packed
+ * xyz; malloc'd. */
+double *test_ict_shapes(const char *const *names, int count, uint32_t n);
 /* FNV-1a hashing of outputs, to compare runs: test_fnv continues the hash `h` (start from
  * TEST_FNV_OFFSET) over `size` bytes of `data`. */
 #define TEST_FNV_OFFSET 0xcbf29ce484222325ull
