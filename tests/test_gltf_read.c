@@ -118,6 +118,16 @@ static vebs_gltf_file *read_bytes(const bytes *b)
     return f;
 }
 
+/* The file `f` written as GLB into memory (malloc'd). */
+static bytes rewritten(const vebs_gltf_file *f)
+{
+    bytes out = {0};
+    CHECK_OK(vebs_gltf_file_write_memory(f, NULL, 0, &out.size));
+    out.data = malloc(out.size);
+    CHECK_OK(vebs_gltf_file_write_memory(f, out.data, out.size, &out.size));
+    return out;
+}
+
 static int64_t mesh_count(const vebs_mesh *m, int32_t key)
 {
     int64_t v = 0;
@@ -445,10 +455,7 @@ static void test_rewrite_keeps_everything(void **state)
     CHECK_OK(vebs_gltf_file_add_morph(f, 0, "press", added + 3 * n, n, 24, VEBS_TYPE_FLOAT64));
     assert_int_equal(vebs_gltf_file_add_morph(f, 0, "lift", added, n, 24, VEBS_TYPE_FLOAT64), VEBS_ERROR_INVALID_ARGUMENT);
     assert_int_equal(vebs_gltf_file_add_morph(f, 0, "shape0", added, n, 24, VEBS_TYPE_FLOAT64), VEBS_ERROR_INVALID_ARGUMENT);
-    bytes output = {0};
-    CHECK_OK(vebs_gltf_file_write_memory(f, NULL, 0, &output.size));
-    output.data = malloc(output.size);
-    CHECK_OK(vebs_gltf_file_write_memory(f, output.data, output.size, &output.size));
+    bytes output = rewritten(f);
     const uint8_t *new_bin;
     uint32_t new_bin_size;
     json_t *after = glb_json(&output, &new_bin, &new_bin_size);
@@ -638,10 +645,7 @@ static void test_errors(void **state)
             assert_int_equal(mesh_count(m, VEBS_MESH_TRIANGLE_COUNT), 1);
             vebs_mesh_destroy(m);
             /* written as GLB: the one buffer becomes the BIN chunk, its uri dropped */
-            bytes out = {0};
-            CHECK_OK(vebs_gltf_file_write_memory(f, NULL, 0, &out.size));
-            out.data = malloc(out.size);
-            CHECK_OK(vebs_gltf_file_write_memory(f, out.data, out.size, &out.size));
+            bytes out = rewritten(f);
             const uint8_t *bin;
             uint32_t bin_size;
             json_t *root = glb_json(&out, &bin, &bin_size);

@@ -319,12 +319,11 @@ VEBS_API int32_t vebs_gltf_file_read(vebs_context *ctx, const char *path, vebs_g
     VEBS__CHECK_NULL(out);
     *out = NULL;
     VEBS__CHECK_NULL(path);
-    vebs__text_file file;
-    int32_t status = vebs__text_file_read(ctx, path, &file);
-    if (status != VEBS_OK)
-        return status;
-    status = read_bytes(file.ctx, (uint8_t *)file.text, file.size, path, out);
-    return status == VEBS_OK ? VEBS_OK : vebs__fail_within(status, "%s", path);
+    vebs__text_file whole; /* binary too: its bytes and a NUL */
+    int32_t status = vebs__text_file_read(ctx, path, &whole); /* the message names the path */
+    if (status == VEBS_OK && (status = read_bytes(whole.ctx, (uint8_t *)whole.text, whole.size, path, out)) != VEBS_OK)
+        status = vebs__fail_within(status, "%s", path);
+    return status;
 }
 
 VEBS_API int32_t vebs_gltf_file_read_memory(vebs_context *ctx, const void *data, uint64_t size,
