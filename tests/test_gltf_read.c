@@ -541,6 +541,57 @@ static void test_rewrite_keeps_everything(void **state)
     vebs_mesh_destroy(mesh);
 }
 
+/* vebs's own export with lines and an animation: one sampler drives the face (mesh 0) and the lines
+ * (mesh 1). A target added to the face gets a sampler of its own; the lines keep theirs unchanged. */
+static void test_shared_sampler(void **state)
+{
+    (void)state;
+    seam_sheet s;
+    seam_sheet_make(&s);
+    vebs_gltf *g = NULL;
+    CHECK_OK(vebs_gltf_create(NULL, s.mesh, "face", &g));
+    double up[3 * 64];
+    for (uint32_t i = 0; i < 3 * s.n; i++)
+        up[i] = s.p[i] + (i % 3 == 2 ? 0.5 : 0);
+    CHECK_OK(vebs_gltf_add_morph(g, "up", up, s.n, 24, VEBS_TYPE_FLOAT64));
+    const uint32_t pairs[4] = {0, 1, 1, 2};
+    CHECK_OK(vebs_gltf_set_lines(g, "lines", pairs, 2));
+    const double times[2] = {0, 1}, weights[2] = {0, 1};
+    CHECK_OK(vebs_gltf_set_animation(g, "talk", times, 2, weights, 1));
+    bytes glb = {0};
+    CHECK_OK(vebs_gltf_write_memory(g, NULL, 0, &glb.size));
+    glb.data = malloc(glb.size);
+    CHECK_OK(vebs_gltf_write_memory(g, glb.data, glb.size, &glb.size));
+    vebs_gltf_destroy(g);
+    json_t *before = glb_json(&glb, NULL, NULL);
+    vebs_gltf_file *f = read_bytes(&glb);
+    vebs_mesh *mesh = NULL;
+    CHECK_OK(vebs_gltf_file_get_mesh(f, 0, &mesh));
+    double *x = test_positions(mesh, NULL);
+    CHECK_OK(vebs_gltf_file_add_morph(f, 0, "down", x, s.n, 24, VEBS_TYPE_FLOAT64));
+    bytes out = rewritten(f);
+    json_t *after = glb_json(&out, NULL, NULL);
+    json_t *old_animation = json_array_get(json_object_get(before, "animations"), 0);
+    json_t *animation = json_array_get(json_object_get(after, "animations"), 0);
+    json_t *samplers = json_object_get(animation, "samplers"), *channels = json_object_get(animation, "channels");
+    assert_int_equal(json_array_size(samplers), 2);
+    assert_true(json_equal(json_array_get(samplers, 0), json_array_get(json_object_get(old_animation, "samplers"), 0)));
+    for (size_t c = 0; c < json_array_size(channels); c++) {
+        json_t *channel = json_array_get(channels, c);
+        json_int_t node = json_integer_value(json_object_get(json_object_get(channel, "target"), "node"));
+        json_int_t sampler = json_integer_value(json_object_get(channel, "sampler"));
+        assert_int_equal(sampler, node == 0 ? 1 : 0); /* the face's own copy; the lines' old one */
+    }
+    json_t *output = json_array_get(json_object_get(after, "accessors"),
+                                    (size_t)json_integer_value(json_object_get(json_array_get(samplers, 1), "output")));
+    assert_int_equal(json_integer_value(json_object_get(output, "count")), 4); /* 2 frames x 2 targets */
+    json_decref(before), json_decref(after);
+    free(x), free(glb.data), free(out.data);
+    vebs_mesh_destroy(mesh);
+    vebs_gltf_file_destroy(f);
+    vebs_mesh_destroy(s.mesh);
+}
+
 /* ---- Errors name the JSON path or the chunk -------------------------------------------------- */
 
 static const char TRIANGLE_JSON[] =
@@ -765,6 +816,7 @@ int main(void)
         cmocka_unit_test(test_doubled_sheet_stays_apart),
         cmocka_unit_test(test_quantized_sparse),
         cmocka_unit_test(test_rewrite_keeps_everything),
+        cmocka_unit_test(test_shared_sampler),
         cmocka_unit_test(test_errors),
         cmocka_unit_test(test_allocation_failures),
         cmocka_unit_test(test_ict_target),

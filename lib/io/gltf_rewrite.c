@@ -12,7 +12,9 @@
  *   - mesh.extras.targetNames gets the new names (created with the file's names when absent);
  *   - mesh.weights and the weights of every node using the mesh get a 0 per added target;
  *   - an animation sampler driving the weights of such a node gets a new output accessor, its old
- *     values with a 0 per added target in every keyframe (three groups per keyframe for CUBICSPLINE).
+ *     values with a 0 per added target in every keyframe (three groups per keyframe for CUBICSPLINE);
+ *     a sampler that also drives something else (the lines of vebs's own export) is copied first, so
+ *     that the other keeps its values.
  * buffers[0].byteLength is the new length. Positions are mesh-local, as read. */
 #include "io/gltf_file.h"
 
@@ -261,6 +263,23 @@ static int32_t extend_mesh(const vebs_gltf_file *f, const vebs__gltf_mesh *m, ap
     return a->failed ? vebs__out_of_memory("the glTF rewrite") : VEBS_OK;
 }
 
+/* Nonzero when sampler `s` also drives something other than the weights of a node of mesh `mesh`. */
+static int sampler_shared(const json_t *channels, const json_t *nodes, json_int_t s, uint32_t mesh)
+{
+    for (size_t c = 0; c < json_array_size(channels); c++) {
+        const json_t *channel = json_array_get(channels, c), *target = json_object_get(channel, "target");
+        if (json_integer_value(json_object_get(channel, "sampler")) != s)
+            continue;
+        const json_t *what = json_object_get(target, "path");
+        const json_t *node = json_array_get(nodes, (size_t)json_integer_value(json_object_get(target, "node")));
+        const json_t *uses = json_object_get(node, "mesh");
+        if (!json_is_string(what) || strcmp(json_string_value(what), "weights") != 0 || !json_is_integer(uses) ||
+            json_integer_value(uses) != mesh)
+            return 1;
+    }
+    return 0;
+}
+
 /* Node weights and animation samplers of the nodes that use mesh m. */
 static int32_t extend_users(const vebs_gltf_file *f, const vebs__gltf_mesh *m, appendix *a, uint64_t base)
 {
@@ -273,6 +292,7 @@ static int32_t extend_users(const vebs_gltf_file *f, const vebs__gltf_mesh *m, a
             append_zeros(weights, m->added_count);
     }
     uint32_t old = m->morph_count;
+    size_t old_accessors = json_array_size(json_object_get(f->root, "accessors"));
     json_t *animations = json_object_get(a->root, "animations");
     for (size_t i = 0; i < json_array_size(animations); i++) {
         json_t *animation = json_array_get(animations, i), *channels = json_object_get(animation, "channels");
@@ -285,14 +305,22 @@ static int32_t extend_users(const vebs_gltf_file *f, const vebs__gltf_mesh *m, a
                 json_integer_value(json_object_get(json_array_get(nodes, (size_t)node), "mesh")) != m->index ||
                 !json_object_get(json_array_get(nodes, (size_t)node), "mesh"))
                 continue;
-            json_int_t s = json_integer_value(json_object_get(json_array_get(channels, c), "sampler"));
+            json_t *channel = json_array_get(channels, c);
+            json_int_t s = json_integer_value(json_object_get(channel, "sampler"));
             json_t *sampler = json_array_get(samplers, (size_t)s);
-            if (json_object_get(sampler, "vebs_extended")) /* this call's mark, removed below */
+            json_int_t output = json_integer_value(json_object_get(sampler, "output"));
+            if (!json_is_object(sampler) || (size_t)output >= old_accessors) /* two channels: extended already */
                 continue;
+            if (sampler_shared(channels, nodes, s, m->index)) { /* the other user keeps the old one */
+                sampler = json_deep_copy(sampler);
+                if (sampler == NULL || json_array_append_new(samplers, sampler) != 0)
+                    return vebs__out_of_memory("the glTF rewrite");
+                s = (json_int_t)json_array_size(samplers) - 1;
+                json_object_set_new(channel, "sampler", json_integer(s));
+            }
             char path[VEBS__GLTF_PATH];
             snprintf(path, sizeof path, "animations[%zu].samplers[%lld].output", i, (long long)s);
             uint64_t values = 0;
-            json_int_t output = json_integer_value(json_object_get(sampler, "output"));
             int32_t status = vebs__gltf_accessor_count(f, output, path, 1, &values);
             if (status != VEBS_OK)
                 return status;
@@ -317,10 +345,7 @@ static int32_t extend_users(const vebs_gltf_file *f, const vebs__gltf_mesh *m, a
             if (status != VEBS_OK)
                 return status;
             json_object_set_new(sampler, "output", json_integer(fresh));
-            json_object_set_new(sampler, "vebs_extended", json_true());
         }
-        for (size_t s = 0; s < json_array_size(samplers); s++)
-            json_object_del(json_array_get(samplers, s), "vebs_extended");
     }
     return a->failed ? vebs__out_of_memory("the glTF rewrite") : VEBS_OK;
 }
