@@ -3,6 +3,7 @@
  * the solves (one shape, a batch of shapes as one multi-right-hand-side solve, or given per-triangle
  * gradients). The energy and its normal equations are in assembly.c and docs/energy.md. */
 #include "transfer/solver.h"
+#include "transfer/onesided.h"
 
 #include "base/parallel.h"
 #include "base/params.h"
@@ -27,6 +28,7 @@ static void solver_free(vebs_solver *s)
 {
     vebs_context *ctx = s->base.ctx;
     vebs__system_free(ctx, s->system);
+    vebs__system_free(ctx, s->plain_system);
     vebs__free(ctx, s->pins);
     vebs__free(ctx, s->vedges);
     unprepare(s);
@@ -290,6 +292,7 @@ VEBS_API int32_t vebs_solver_create(vebs_context *ctx, const vebs_mesh *source_r
     s->alpha = 1;
     s->eps = 1e-3;
     s->mode = VEBS_VE_MODE_CLOSING_RELATIVE;
+    s->ve_floor = 0.8;
     s->align = VEBS_ALIGN_AUTO;
     s->state = VEBS__SOLVER_NOT_ASSEMBLED;
     int32_t status = estimate_alignment(s);
@@ -317,16 +320,17 @@ static void mark_stale(vebs_solver *s)
         s->state = VEBS__SOLVER_STALE;
 }
 
-/* alpha and eps enter the matrix, so a change makes an assembled solver stale; the mode enters only
- * the right-hand side. */
+/* alpha and eps enter the matrix, so a change makes an assembled solver stale; the mode and the floor
+ * enter only the solves (ONE_SIDED also needs the plain system: vebs_solver_set_i32). */
 static const vebs__param PARAMS[] = {
     {VEBS_SOLVER_ALPHA, VEBS__PARAM_F64, "VEBS_SOLVER_ALPHA", 0, PARAMETER_MAX, offsetof(vebs_solver, alpha), 1, NULL},
     {VEBS_SOLVER_EPS, VEBS__PARAM_F64, "VEBS_SOLVER_EPS", 0, PARAMETER_MAX, offsetof(vebs_solver, eps), 1, NULL},
-    {VEBS_SOLVER_VE_MODE, VEBS__PARAM_I32, "VEBS_SOLVER_VE_MODE", VEBS_VE_MODE_GRADIENT, VEBS_VE_MODE_CLOSING_RELATIVE,
+    {VEBS_SOLVER_VE_MODE, VEBS__PARAM_I32, "VEBS_SOLVER_VE_MODE", VEBS_VE_MODE_GRADIENT, VEBS_VE_MODE_ONE_SIDED,
      offsetof(vebs_solver, mode), 0,
-     "must be VEBS_VE_MODE_GRADIENT (1), _SOURCE_RELATIVE (2) or _CLOSING_RELATIVE (3)"},
+     "must be VEBS_VE_MODE_GRADIENT (1), _SOURCE_RELATIVE (2), _CLOSING_RELATIVE (3) or _ONE_SIDED (4)"},
     {VEBS_SOLVER_ALIGN, VEBS__PARAM_I32, "VEBS_SOLVER_ALIGN", VEBS_ALIGN_NONE, VEBS_ALIGN_ALWAYS,
      offsetof(vebs_solver, align), 1, "must be VEBS_ALIGN_NONE (0), VEBS_ALIGN_AUTO (1) or VEBS_ALIGN_ALWAYS (2)"},
+    {VEBS_SOLVER_VE_FLOOR, VEBS__PARAM_F64, "VEBS_SOLVER_VE_FLOOR", 0, 1, offsetof(vebs_solver, ve_floor), 0, NULL},
 };
 static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_solver", "solver", PARAMS, VEBS__PARAM_F64);
 
@@ -344,17 +348,31 @@ VEBS_API int32_t vebs_solver_set_f64(vebs_solver *solver, int32_t key, double va
     return status;
 }
 
+/* True when the solves need the plain system (ONE_SIDED with virtual edges in the system). */
+static int needs_plain(const vebs_solver *s, const vebs__system *sys)
+{
+    return s->mode == VEBS_VE_MODE_ONE_SIDED && sys && sys->edge_count > 0;
+}
+
 VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t value)
 {
     int changed = 0;
     int32_t status = vebs__param_set_i32(&TABLE, solver, key, value, &changed);
-    if (status != VEBS_OK || !changed)
+    if (status != VEBS_OK)
         return status;
+    if (!changed) {
+        /* The mode: ONE_SIDED needs the plain system, which an assembly in another mode did not make. */
+        if (needs_plain(solver, solver->system) && solver->plain_system == NULL)
+            mark_stale(solver);
+        return status;
+    }
     /* Only the alignment marks stale: the working target changes, and with it the whole matrix. */
     status = set_frame(solver);
     solver->state = VEBS__SOLVER_NOT_ASSEMBLED;
     vebs__system_free(solver->base.ctx, solver->system);
+    vebs__system_free(solver->base.ctx, solver->plain_system);
     solver->system = NULL;
+    solver->plain_system = NULL;
     return status;
 }
 
@@ -545,12 +563,18 @@ VEBS_API int32_t vebs_solver_assemble(vebs_solver *solver)
     if (solver->align != VEBS_ALIGN_NONE && solver->estimate_status != VEBS_OK)
         return vebs__fail(solver->estimate_status, "%s (or set VEBS_SOLVER_ALIGN to VEBS_ALIGN_NONE)",
                           solver->estimate_message);
-    vebs__system *sys = NULL;
+    vebs__system *sys = NULL, *plain = NULL;
     int32_t status = vebs__assemble(solver, &sys);
-    if (status != VEBS_OK)
+    if (status == VEBS_OK && needs_plain(solver, sys))
+        status = vebs__onesided_plain_system(solver, &plain);
+    if (status != VEBS_OK) {
+        vebs__system_free(solver->base.ctx, sys);
         return status;
+    }
     vebs__system_free(solver->base.ctx, solver->system);
+    vebs__system_free(solver->base.ctx, solver->plain_system);
     solver->system = sys;
+    solver->plain_system = plain;
     solver->state = VEBS__SOLVER_ASSEMBLED;
     if (solver->excluded_count > 0)
         return vebs__fail(VEBS_WARNING_DEGENERATE,
@@ -583,8 +607,9 @@ static int32_t check_request(const vebs_solver *s, const solve_request *r, uint3
     if (s->state == VEBS__SOLVER_NOT_ASSEMBLED)
         return vebs__fail(VEBS_ERROR_NOT_ASSEMBLED, "the solver is not assembled: call vebs_solver_assemble first");
     if (s->state == VEBS__SOLVER_STALE)
-        return vebs__fail(VEBS_ERROR_STALE, "alpha, eps, the virtual edges or the pins changed since the last "
-                                            "vebs_solver_assemble: assemble again");
+        return vebs__fail(VEBS_ERROR_STALE, "alpha, eps, the virtual edges or the pins changed, or the mode "
+                                            "became ONE_SIDED, since the last vebs_solver_assemble: assemble "
+                                            "again");
     uint32_t ns = s->source->topo->vertex_count, nt = s->target->topo->vertex_count;
     int32_t status = vebs__check_positions(r->source, source_count, r->source_stride, r->source_type,
                                            "source positions");
@@ -611,7 +636,7 @@ static int32_t check_request(const vebs_solver *s, const solve_request *r, uint3
     return VEBS_OK;
 }
 
-/* One worker's buffers for one shape at a time. */
+/* One worker's buffers for one shape at a time (and its right-hand sides' lanes). */
 typedef struct {
     double *source;       /* the shape's source positions (ns * 3) */
     double *displacement; /* the same minus the source rest */
@@ -629,8 +654,16 @@ typedef struct {
     double *result;     /* one shape's target positions (nt * 3) */
     uint32_t *position; /* per unknown: its row in the factor's permuted order (P^T), where its right-hand
                          * side is written and its solution read, so CHOLMOD permutes nothing */
+    double *floors;     /* ONE_SIDED: the floors of the chunk's shapes (edge_count each), else NULL */
     vebs__cholmod_work *work;
 } solve_buffers;
+
+/* The system whose right-hand sides are built and solved first: the plain one under ONE_SIDED (its
+ * solutions are then corrected against the full system), else the full one. */
+static const vebs__system *first_system(const vebs_solver *s)
+{
+    return needs_plain(s, s->system) ? s->plain_system : s->system;
+}
 
 static void free_buffers(const vebs_solver *s, solve_buffers *w)
 {
@@ -646,6 +679,7 @@ static void free_buffers(const vebs_solver *s, solve_buffers *w)
     vebs__free(s->base.ctx, w->pins);
     vebs__free(s->base.ctx, w->result);
     vebs__free(s->base.ctx, w->position);
+    vebs__free(s->base.ctx, w->floors);
     vebs__cholmod_work_destroy(w->work);
     memset(w, 0, sizeof *w);
 }
@@ -659,7 +693,7 @@ static int frame_turns(const vebs_solver *s)
 
 static int32_t alloc_buffers(const vebs_solver *s, const solve_request *r, uint32_t chunk, solve_buffers *w)
 {
-    const vebs__system *sys = s->system;
+    const vebs__system *sys = first_system(s);
     vebs_context *ctx = s->base.ctx;
     memset(w, 0, sizeof *w);
     size_t columns = 3 * (size_t)chunk, ns3 = 3 * (size_t)s->source->topo->vertex_count;
@@ -670,8 +704,11 @@ static int32_t alloc_buffers(const vebs_solver *s, const solve_request *r, uint3
     w->pins = vebs__malloc_array(ctx, columns * (s->pin_count ? s->pin_count : 1), sizeof(double));
     w->result = vebs__malloc_array(ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
     w->position = vebs__malloc_array(ctx, sys->unknown_count ? sys->unknown_count : 1, sizeof *w->position);
+    if (needs_plain(s, s->system))
+        w->floors = vebs__malloc_array(ctx, (size_t)chunk * s->system->edge_count, sizeof *w->floors);
     int32_t status = VEBS_OK;
-    if (!w->shape || !w->status || !w->b || !w->pins || !w->result || !w->position)
+    if (!w->shape || !w->status || !w->b || !w->pins || !w->result || !w->position ||
+        (needs_plain(s, s->system) && !w->floors))
         status = vebs__out_of_memory("a solve's buffers");
     int turned_gradients = r->gradients && frame_turns(s);
     for (uint32_t k = 0; status == VEBS_OK && k < w->workers; k++) {
@@ -682,7 +719,7 @@ static int32_t alloc_buffers(const vebs_solver *s, const solve_request *r, uint3
         if (!w->shape[k].source || !w->shape[k].displacement || (turned_gradients && !w->shape[k].gradients))
             status = vebs__out_of_memory("a solve's buffers");
         else
-            status = vebs__rhs_scratch_alloc(s, sys, &w->shape[k].rhs);
+            status = vebs__rhs_scratch_alloc(s, sys, chunk == 1, &w->shape[k].rhs);
     }
     if (status == VEBS_OK && sys->factor) {
         const int32_t *perm = vebs__cholmod_permutation(sys->factor);
@@ -813,51 +850,72 @@ static void phase_end(double *phase, double *mark)
     *mark = t;
 }
 
-/* Shape `first + j` into column block j of b: loaded, then its right-hand side; returns the loading's
- * status. `worker` picks the shape buffers, `parallel` whether the right-hand side uses all threads. */
-static int32_t build_shape(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first, uint32_t j,
-                           uint32_t worker, int32_t parallel)
+/* Shapes `first + j` .. `first + j + count - 1` (count <= VEBS__RHS_LANES) into column blocks j .. of
+ * b: each loaded (statuses into w->status) and put in its lane, then their right-hand sides, on the
+ * context's threads when `parallel` (one shape), else on the calling thread (rhs.c: in lanes, or one
+ * by one as each is loaded). `worker` picks the shape buffers. */
+static void build_shapes(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first, uint32_t j,
+                         uint32_t count, uint32_t worker, int32_t parallel)
 {
-    const vebs__system *sys = s->system;
+    const vebs__system *sys = first_system(s);
     size_t unknowns = sys->unknown_count;
-    vebs__shape shape;
-    double *pins = w->pins + 3 * (size_t)s->pin_count * j;
-    int32_t status = load_shape(s, r, first + j, &w->shape[worker], pins, &shape);
-    if (status == VEBS_OK)
-        vebs__rhs(s, sys, &shape, &w->shape[worker].rhs, parallel, w->position, w->b + 3 * unknowns * j, unknowns);
-    return status;
+    vebs__shape shapes[VEBS__RHS_LANES];
+    vebs__rhs_scratch *scratch = &w->shape[worker].rhs;
+    double *b = w->b + 3 * unknowns * j;
+    int32_t status = VEBS_OK, queued = 0;
+    for (uint32_t k = 0; k < count; k++) {
+        double *pins = w->pins + 3 * (size_t)s->pin_count * (j + k);
+        if ((w->status[j + k] = load_shape(s, r, first + j + k, &w->shape[worker], pins, &shapes[k])) != VEBS_OK) {
+            status = w->status[j + k];
+            continue;
+        }
+        /* ONE_SIDED: the floors now, while the worker's buffers hold this shape's displacements. */
+        if (w->floors)
+            vebs__onesided_floors(s, s->system, shapes[k].displacement, s->ve_floor,
+                                  w->floors + (size_t)s->system->edge_count * (j + k));
+        if (parallel)
+            vebs__rhs(s, sys, &shapes[k], scratch, 1, w->position, b, unknowns);
+        else
+            queued |= vebs__rhs_queue(s, sys, &shapes[k], k, count, scratch, w->position, b + 3 * unknowns * k,
+                                      unknowns);
+    }
+    if (status == VEBS_OK && queued)
+        vebs__rhs_lanes(s, sys, shapes, count, scratch, w->position, b, unknowns, 3 * unknowns);
 }
 
 typedef struct {
     const vebs_solver *s;
     const solve_request *r;
     solve_buffers *w;
-    uint32_t first;
+    uint32_t first, count, group; /* the chunk's shapes, and shapes a worker builds at once */
 } chunk_job;
 
-/* A chunk's shapes spread over the workers, one whole shape each at a time: one parallel loop per
- * chunk instead of three per shape, and every shape computed by the same serial code, so the bits do
- * not depend on which worker built it. */
+/* A chunk's shapes spread over the workers, `group` shapes in lanes at a time: one parallel loop per
+ * chunk, and every shape computed by the same serial code, so the bits do not depend on which worker
+ * or lane built it. */
 static void build_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
 {
     const chunk_job *job = arg;
-    for (uint32_t j = begin; j < end; j++)
-        job->w->status[j] = build_shape(job->s, job->r, job->w, job->first, j, worker, 0);
+    for (uint32_t g = begin; g < end; g++) {
+        uint32_t j = g * job->group, count = job->count - j < job->group ? job->count - j : job->group;
+        build_shapes(job->s, job->r, job->w, job->first, j, count, worker, 0);
+    }
 }
 
-/* The right-hand sides of shapes first .. first + count - 1. On a failure the first failing shape's is
- * returned; when it was found on another thread it is loaded again here, for its message. */
+/* The right-hand sides of shapes first .. first + count - 1: one shape alone on all threads, more in
+ * groups of up to VEBS__RHS_LANES, as many groups as workers at least. On a failure the first failing
+ * shape's status is returned; it is loaded again here, for its message (found on another thread). */
 static int32_t build_chunk(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first,
                            uint32_t count)
 {
-    if (w->workers == 1) {
-        int32_t status = VEBS_OK;
-        for (uint32_t j = 0; status == VEBS_OK && j < count; j++)
-            status = build_shape(s, r, w, first, j, 0, 1);
-        return status;
+    if (count == 1 && vebs__parallel_workers(s->base.ctx, 2, 1) > 1) {
+        build_shapes(s, r, w, first, 0, 1, 0, 1);
+    } else {
+        uint32_t group = (count + w->workers - 1) / w->workers;
+        group = group < VEBS__RHS_LANES ? group : VEBS__RHS_LANES;
+        chunk_job job = {s, r, w, first, count, group};
+        vebs__parallel_for(s->base.ctx, (count + group - 1) / group, 1, build_range, &job);
     }
-    chunk_job job = {s, r, w, first};
-    vebs__parallel_for(s->base.ctx, count, 1, build_range, &job);
     for (uint32_t j = 0; j < count; j++)
         if (w->status[j] != VEBS_OK) {
             vebs__shape shape;
@@ -887,6 +945,10 @@ static int32_t solve_shapes(const vebs_solver *s, const solve_request *r)
         if (status == VEBS_OK && unknowns > 0)
             status = vebs__cholmod_solve_permuted(w.work, w.b, 3 * count);
         phase_end(&ph->solve, &mark);
+        if (status == VEBS_OK && w.floors)
+            status = vebs__onesided_correct(s->base.ctx, s->system, s->target->positions, w.position, unknowns,
+                                            count, w.floors, w.b, NULL, &ph->onesided);
+        phase_end(&ph->correct, &mark);
         for (uint32_t j = 0; status == VEBS_OK && j < count; j++)
             status = store_shape(s, r, first + j, w.b + 3 * unknowns * j, unknowns, w.position,
                                  w.pins + 3 * (size_t)s->pin_count * j, w.result);

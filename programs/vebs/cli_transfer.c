@@ -11,6 +11,7 @@ const cli_choice CLI_VE_SWITCH[] = {{"on", 1}, {"off", 0}, {NULL, 0}};
 const cli_choice CLI_VE_MODES[] = {{"gradient", VEBS_VE_MODE_GRADIENT},
                                    {"source-relative", VEBS_VE_MODE_SOURCE_RELATIVE},
                                    {"closing-relative", VEBS_VE_MODE_CLOSING_RELATIVE},
+                                   {"one-sided", VEBS_VE_MODE_ONE_SIDED},
                                    {NULL, 0}};
 const cli_choice CLI_ALIGN_MODES[] = {
     {"auto", VEBS_ALIGN_AUTO}, {"none", VEBS_ALIGN_NONE}, {"always", VEBS_ALIGN_ALWAYS}, {NULL, 0}};
@@ -40,8 +41,10 @@ int cli_transfer_check(const char *command, const cli_transfer_options *o)
 
 const char *cli_ve_mode_name(int32_t mode)
 {
-    return mode == VEBS_VE_MODE_GRADIENT ? "gradient" : mode == VEBS_VE_MODE_SOURCE_RELATIVE ? "source-relative"
-                                                                                             : "closing-relative";
+    for (const cli_choice *c = CLI_VE_MODES; c->word; c++)
+        if (c->number == mode)
+            return c->word;
+    return "closing-relative";
 }
 
 int cli_transfer_vedges(const char *command, vebs_context *ctx, const vebs_mesh *target,
@@ -113,6 +116,8 @@ int cli_transfer_configure(const char *command, vebs_context *ctx, vebs_solver *
         (what = "--alpha", status = vebs_solver_set_f64(solver, VEBS_SOLVER_ALPHA, o->alpha)) < 0 ||
         (what = "--eps", status = vebs_solver_set_f64(solver, VEBS_SOLVER_EPS, o->eps)) < 0 ||
         (what = "--ve-mode", status = vebs_solver_set_i32(solver, VEBS_SOLVER_VE_MODE, o->mode)) < 0 ||
+        (what = "--ve-floor", status = o->have_floor ? vebs_solver_set_f64(solver, VEBS_SOLVER_VE_FLOOR, o->ve_floor)
+                                                     : VEBS_OK) < 0 ||
         (what = "virtual edges", status = vebs_solver_set_vedges(solver, o->ve ? ve : NULL)) < 0)
         return cli_fail(command, what, status);
     return o->pins ? read_pins(command, ctx, solver, o->pins, pin_count) : 0;
