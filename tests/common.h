@@ -42,6 +42,9 @@ double *test_positions(const vebs_mesh *mesh, uint32_t *count);
 /* A w x h grid of unit quads in z = 0 (counter-clockwise seen from +z), given as polygons, plus one
  * isolated vertex at (10, 10, 10) when `isolated`; fails the test on error. */
 vebs_mesh *test_quad_grid(uint32_t w, uint32_t h, int isolated);
+/* A GLB file (malloc'd, `*size` bytes) of the JSON text `json` (padded with spaces) and, when
+ * `bin_size` > 0, a BIN chunk of `bin` (padded with zeros): for tests that write glTF by hand. */
+uint8_t *test_make_glb(const char *json, const uint8_t *bin, uint32_t bin_size, uint64_t *size);
 /* The product's virtual edges on `mesh` (vebs transfer's defaults: the automatic tau_d, thinning at
  * 0.4 x the mean edge length). */
 vebs_vedges *test_default_vedges(vebs_context *ctx, const vebs_mesh *mesh);
