@@ -54,16 +54,18 @@ wall=$(echo "$(date +%s.%N) - $start" | bc)
 cp "$work/out" "$work/all.out"
 grep -q "20 identity components" "$work/out" || fail "the identity components are not reported as left out"
 [ -e "$work/all/identity000.obj" ] && fail "identity000 was transferred without being asked for"
-# The summary's stage times (load to write) add up to the wall time of the process as the shell sees
-# it, within 5%, on these 57 shapes (the process's start and end are outside them).
+# The summary's stage times (load to write) add up to its wall time (from the command's start to its
+# summary) within 5%, on these 57 shapes. The process's start and exit (loading the shared libraries,
+# freeing) are outside both; under load (CI runs this beside `stress`) they alone can pass 5% of the
+# shell's time, so that is only bounded from below: the summary's wall is at most the shell's.
 line=$(grep "^time .*load .* s: .* s of .* s wall" "$work/all.out") ||
   fail "the summary lacks the stage times: $(cat "$work/all.out")"
 echo "$line (the process: $wall s)"
 echo "$line" | awk -v wall="$wall" '{ for (i = 1; i <= NF; i++) if ($i == "load" || $i == "correspond" ||
       $i == "detect" || $i == "assemble" || $i == "solve" || $i == "write" || $i == "measure") sum += $(i + 1)
       n = split($0, w, " "); stages = w[n - 5]; total = w[n - 2] }
-    END { exit !(sum >= 0.999 * stages - 0.002 && sum <= 1.001 * stages + 0.002 && stages >= 0.95 * wall &&
-                 stages <= 1.05 * wall && total <= wall) }' ||
+    END { exit !(sum >= 0.999 * stages - 0.002 && sum <= 1.001 * stages + 0.002 && stages >= 0.95 * total &&
+                 stages <= 1.05 * total && total <= wall) }' ||
   fail "the stage times do not add up to the wall time within 5%"
 expect 0 "3 shapes" "$cli" transfer --source-rest "$rest" --source-dir "$ict/FaceXModel" --target "$target" \
   --out "$work/some" --ve off --include 'identity00[01]' --include jawOpen
