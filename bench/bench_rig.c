@@ -1,15 +1,20 @@
 /* Example-based facial rigging on the ICT head against the known answer (a person's true blendshapes
- * are B0 + (A_i - A0); 20 examples of 3 to 6 true offsets, noisy initial weights: tests/rig_examples.h):
- * - identity_b: RMS vertex error of plain transfer, virtual-edge transfer and the rig, over the shapes
- *   some example uses and the others, and the fitted weights' errors. The rig without virtual edges:
- *   the true weights held (with the default beta schedule and with beta ending at the issue's 0.1),
- *   the defaults (10 and 20 rounds), the vertex norm in the weight step, beta ending at 0.1; with
- *   virtual edges, the product setting, 10 and 20 rounds;
+ * are B0 + (A_i - A0); 20 examples of 3 to 6 true offsets, noisy initial weights: tests/rig_examples.h),
+ * on identity_b, on person_d (a third person of the ICT identity model, rig_examples_person with seed
+ * 19) and on thin_cheek_a:
+ * - identity_b and person_d: RMS vertex error of plain transfer, virtual-edge transfer and the rig,
+ *   over the shapes some example uses and the others, and the fitted weights' errors. The rig without
+ *   virtual edges: the true weights held (with the default beta schedule and with beta ending at the
+ *   issue's 0.1), the defaults (10 and 20 rounds), the vertex norm in the weight step, beta ending at
+ *   0.1; with virtual edges, the template's edge targets, the defaults, 10 and 20 rounds;
  * - the time of 20 rounds for 57 shapes and 20 examples with virtual edges, per round too (the machine
  *   is shared, so per-round times show the spread), also as a ratio to one batch transfer of the 57
  *   shapes; once as configured and once with OpenBLAS's own threads off;
  * - thin_cheek_a: skin against mouth-socket pairs the template shape lacks, for the true offset poses,
  *   both transfers and the rig with virtual edges.
+ * BENCH_RIG_QUICK=1: only the directions of issue 19 (the virtual edges' targets, DIRECTIONS) on the
+ * three targets, with the penetration counts on thin_cheek_a; BENCH_RIG_QUICK=2: only the time of 20
+ * rounds with the template's and the examples' targets on identity_b, alternately, medians of 3.
  * Virtual edges are vebs rig's defaults: the automatic tau_d, every detected edge.
  * Usage: bench_rig [ICT_DIR]  (or VEBS_ICT_DIR). Environment: BENCH_RIG_THREADS (default 0 = all). */
 #include "ict_expressions.h"
@@ -29,6 +34,8 @@
 #define EXAMPLES 20
 #define SEED 20100725u
 #define MAX_ROUNDS 64
+#define IDENTITIES 20
+#define PERSON_SEED 19u
 
 /* Per-round times from the progress hook: VEBS_STAGE_RIG reports after the transfer and each round. */
 typedef struct {
@@ -137,6 +144,8 @@ typedef struct {
     uint32_t n, nv;
     double *plain_rms, *ve_rms; /* per shape: the transfers' errors (for the unused shapes' ratio) */
     double plain_used;
+    int quiet; /* no per-round times; the largest weight error named */
+    char **names;
 } context;
 
 static void weight_errors(const context *c, const double *w, double *max_error, double *mean_error)
@@ -154,10 +163,12 @@ static void weight_errors(const context *c, const double *w, double *max_error, 
 typedef struct {
     int32_t rounds, held, norm;
     double beta_end;
+    int32_t ve_targets, ve_mode; /* VEBS_RIG_VE_TARGETS; the solver's VEBS_SOLVER_VE_MODE during the run */
+    double ve_floor, eta_end;
 } rig_settings;
 
 /* One rig run: its row of the accuracy table, and its times. Leaves the refined shapes in `out`. */
-static void rig_row(context *c, const char *label, vebs_solver *solver, const double *transfer_rms,
+static double rig_row(context *c, const char *label, vebs_solver *solver, const double *transfer_rms,
                     rig_settings settings, double batch_seconds, double **out)
 {
     int32_t rounds = settings.rounds, held = settings.held;
@@ -174,10 +185,21 @@ static void rig_row(context *c, const char *label, vebs_solver *solver, const do
         check(vebs_rig_set_f64(rig, VEBS_RIG_BETA_END, settings.beta_end), "beta_end");
     if (settings.norm)
         check(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, settings.norm), "weight norm");
+    if (settings.ve_targets)
+        check(vebs_rig_set_i32(rig, VEBS_RIG_VE_TARGETS, settings.ve_targets), "VE targets");
+    if (settings.ve_floor > 0)
+        check(vebs_rig_set_f64(rig, VEBS_RIG_VE_FLOOR, settings.ve_floor), "VE floor");
+    if (settings.eta_end > 0)
+        check(vebs_rig_set_f64(rig, VEBS_RIG_ETA_END, settings.eta_end), "eta_end");
+    int32_t mode = 0;
+    check(vebs_solver_get_i32(solver, VEBS_SOLVER_VE_MODE, &mode), "mode");
+    if (settings.ve_mode)
+        check(vebs_solver_set_i32(solver, VEBS_SOLVER_VE_MODE, settings.ve_mode), "mode");
     c->tl->count = 0;
     double t0 = now();
     check(vebs_rig_run(rig), "rig run");
     double seconds = now() - t0;
+    check(vebs_solver_set_i32(solver, VEBS_SOLVER_VE_MODE, mode), "mode");
     double *w = xmalloc((size_t)EXAMPLES * c->n * sizeof *w), residual = 0, wmax, wmean;
     for (uint32_t i = 0; i < c->n; i++)
         check(vebs_rig_copy_shape(rig, i, out[i], c->nv, 24, VEBS_TYPE_FLOAT64), "copy shape");
@@ -187,7 +209,15 @@ static void rig_row(context *c, const char *label, vebs_solver *solver, const do
     weight_errors(c, w, &wmax, &wmean);
     printf("%-30s %9.5f %9.5f %9.3f %9.3f %9.4f %9.4f %9.5f\n", label, e.used, e.unused, e.used / c->plain_used,
            e.unused_worst_ratio, wmax, wmean, residual);
-    if (!held && rounds >= 10) {
+    if (c->quiet) {
+        size_t worst = 0;
+        for (size_t k = 0; k < (size_t)EXAMPLES * c->n; k++)
+            if (fabs(w[k] - c->truth_w[k]) > fabs(w[worst] - c->truth_w[worst]))
+                worst = k;
+        printf("  largest weight error: example %zu, shape %s: true %.3f, guess %.3f, fitted %.3f\n", worst / c->n,
+               c->names[worst % c->n], c->truth_w[worst], c->initial_w[worst], w[worst]);
+    }
+    if (!held && rounds >= 10 && !c->quiet) {
         double transfer = c->tl->count > 1 ? c->tl->marks[1] - c->tl->marks[0] : 0;
         printf("  %d rounds, %u shapes, %d examples: %.2f s in all (start transfer %.2f s); per round (s):", rounds,
                c->n, EXAMPLES, seconds, transfer);
@@ -202,16 +232,77 @@ static void rig_row(context *c, const char *label, vebs_solver *solver, const do
     }
     free(w);
     vebs_rig_destroy(rig);
+    return seconds;
 }
 
-static void run_target(vebs_context *ctx, timeline *tl, const char *ict, const char *target_file, vebs_mesh *a0m,
-                       vebs_mesh **am, char **names, uint32_t n, uint32_t nv, int penetration)
+static int compare_doubles(const void *a, const void *b)
 {
-    char targets[1024];
-    snprintf(targets, sizeof targets, "%s/targets", ict);
-    vebs_mesh *b0m = load_obj(ctx, targets, target_file);
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* Time of 20 rounds with virtual edges, the template's targets (the method before issue 19) and the
+ * examples' (the default), alternately, REPEATS times each: medians and their ratio. */
+#define REPEATS 3
+static void timing_rows(context *c, vebs_solver *constrained, double ve_seconds, double **rig_out)
+{
+    double seconds[2][REPEATS];
+    static const int32_t targets[2] = {VEBS_RIG_VE_TEMPLATE, VEBS_RIG_VE_EXAMPLES};
+    static const char *const labels[2] = {"VE, template, 20 rounds", "VE, examples, 20 rounds"};
+    for (int k = 0; k < REPEATS; k++)
+        for (int t = 0; t < 2; t++)
+            seconds[t][k] = rig_row(c, labels[t], constrained, c->ve_rms,
+                                    (rig_settings){.rounds = 20, .ve_targets = targets[t]}, ve_seconds, rig_out);
+    for (int t = 0; t < 2; t++) {
+        printf("%s: %.2f", labels[t], seconds[t][0]);
+        for (int k = 1; k < REPEATS; k++)
+            printf(", %.2f", seconds[t][k]);
+        qsort(seconds[t], REPEATS, sizeof(double), compare_doubles);
+        printf(" s; median %.2f s\n", seconds[t][REPEATS / 2]);
+    }
+    printf("examples' targets / template's: %.3f (medians, same run; load average %.2f)\n",
+           seconds[1][REPEATS / 2] / seconds[0][REPEATS / 2], load_average());
+}
+
+/* Skin / mouth-socket pairs of the refined shapes: in all over the shapes whose template shape has
+ * none, the pairs they lack (*fresh), and every pair of mouthClose (*mouth_close, whose template has
+ * 251). */
+static void penetration_summary(ict_skin_socket *ss, const context *c, char **names, double *const *rig_out,
+                                uint64_t *fresh, uint64_t *mouth_close)
+{
+    *fresh = *mouth_close = 0;
+    for (uint32_t i = 0; i < c->n; i++) {
+        uint64_t template_pairs = skin_socket_all(ss, c->a[i]);
+        skin_socket_reference(ss, c->a[i]);
+        uint64_t k = skin_socket_new(ss, rig_out[i]);
+        if (template_pairs == 0)
+            *fresh += k;
+        if (strcmp(names[i], "mouthClose") == 0)
+            *mouth_close = skin_socket_all(ss, rig_out[i]);
+    }
+}
+
+/* The directions of issue 19 (BENCH_RIG_QUICK=1), each with virtual edges on: the virtual edges'
+ * targets from the template (the method before), from the rebuild's gradients (the solver's gradient
+ * mode), and from the examples with the default floor and two others. */
+typedef struct {
+    const char *label;
+    rig_settings settings;
+} direction;
+
+static const direction DIRECTIONS[] = {
+    {"VE, template targets (old)", {.rounds = 10, .ve_targets = VEBS_RIG_VE_TEMPLATE}},
+    {"VE, gradient-mode targets", {.rounds = 10, .ve_targets = VEBS_RIG_VE_TEMPLATE, .ve_mode = VEBS_VE_MODE_GRADIENT}},
+    {"VE, example targets (default)", {.rounds = 10}},
+    {"VE, example targets, floor 0.75", {.rounds = 10, .ve_floor = 0.75}},
+    {"VE, example targets, floor 0.25", {.rounds = 10, .ve_floor = 0.25}},
+};
+
+static void run_target(vebs_context *ctx, timeline *tl, vebs_mesh *b0m, const char *target_file, vebs_mesh *a0m,
+                       vebs_mesh **am, char **names, uint32_t n, uint32_t nv, int penetration, int quick)
+{
     context c = {ctx, tl, am, NULL, copy_positions(b0m, NULL), copy_positions(a0m, NULL), xmalloc(n * sizeof(double *)), NULL, NULL,
-                 calloc(n, 1), n, nv, xmalloc(n * sizeof(double)), xmalloc(n * sizeof(double)), 0};
+                 calloc(n, 1), n, nv, xmalloc(n * sizeof(double)), xmalloc(n * sizeof(double)), 0, quick, names};
     double *a_packed = xmalloc(3 * (size_t)nv * n * sizeof *a_packed), *packed = xmalloc(3 * (size_t)nv * n * sizeof *packed);
     for (uint32_t i = 0; i < n; i++) {
         c.a[i] = copy_positions(am[i], NULL);
@@ -281,32 +372,52 @@ static void run_target(vebs_context *ctx, timeline *tl, const char *ict, const c
     printf("%-30s %9.5f %9.5f %9.3f %9s %9.4f %9.4f\n", "plain transfer (init. weights)", e_plain.used, e_plain.unused,
            1.0, "", wmax, wmean);
     printf("%-30s %9.5f %9.5f %9.3f %9.3f\n", "VE transfer", e_ve.used, e_ve.unused, e_ve.used / e_plain.used, 1.0);
-    if (!penetration) {
+    if (quick == 2) {
+        if (!penetration)
+            timing_rows(&c, constrained, ve_seconds, rig_out);
+    } else if (quick) {
+        ict_skin_socket ss;
+        if (penetration)
+            check(ict_skin_socket_init(&ss, ctx, b0m, nv), "skin and mouth socket");
+        for (size_t d = 0; d < sizeof DIRECTIONS / sizeof DIRECTIONS[0]; d++) {
+            rig_row(&c, DIRECTIONS[d].label, constrained, c.ve_rms, DIRECTIONS[d].settings, ve_seconds, rig_out);
+            if (penetration) {
+                uint64_t fresh = 0, mouth_close = 0;
+                penetration_summary(&ss, &c, names, rig_out, &fresh, &mouth_close);
+                printf("  skin/socket pairs the template lacks (shapes whose template has none): %llu; mouthClose: %llu\n",
+                       (unsigned long long)fresh, (unsigned long long)mouth_close);
+            }
+        }
+        if (penetration)
+            ict_skin_socket_free(&ss);
+    } else if (!penetration) {
         /* The true weights held: what the blendshape step alone reaches with the default schedule, and
          * with beta ending at the issue's 0.1. */
-        rig_row(&c, "no VE, true w held", plain, c.plain_rms, (rig_settings){10, 1, 0, 0}, plain_seconds, rig_out);
-        rig_row(&c, "no VE, true w held, b->0.1", plain, c.plain_rms, (rig_settings){10, 1, 0, 0.1}, plain_seconds,
+        rig_row(&c, "no VE, true w held", plain, c.plain_rms, (rig_settings){.rounds = 10, .held = 1}, plain_seconds, rig_out);
+        rig_row(&c, "no VE, true w held, b->0.1", plain, c.plain_rms, (rig_settings){.rounds = 10, .held = 1, .beta_end = 0.1}, plain_seconds,
                 rig_out);
-        rig_row(&c, "no VE, defaults", plain, c.plain_rms, (rig_settings){10, 0, 0, 0}, plain_seconds, rig_out);
-        rig_row(&c, "no VE, 20 rounds", plain, c.plain_rms, (rig_settings){20, 0, 0, 0}, plain_seconds, rig_out);
-        rig_row(&c, "no VE, vertex norm", plain, c.plain_rms, (rig_settings){10, 0, VEBS_RIG_NORM_VERTICES, 0},
+        rig_row(&c, "no VE, defaults", plain, c.plain_rms, (rig_settings){.rounds = 10}, plain_seconds, rig_out);
+        rig_row(&c, "no VE, 20 rounds", plain, c.plain_rms, (rig_settings){.rounds = 20}, plain_seconds, rig_out);
+        rig_row(&c, "no VE, vertex norm", plain, c.plain_rms, (rig_settings){.rounds = 10, .norm = VEBS_RIG_NORM_VERTICES},
                 plain_seconds, rig_out);
         rig_row(&c, "no VE, vertex norm, b->0.1", plain, c.plain_rms,
-                (rig_settings){10, 0, VEBS_RIG_NORM_VERTICES, 0.1}, plain_seconds, rig_out);
-        rig_row(&c, "no VE, b->0.1", plain, c.plain_rms, (rig_settings){10, 0, 0, 0.1}, plain_seconds, rig_out);
-        rig_row(&c, "VE, defaults", constrained, c.ve_rms, (rig_settings){10, 0, 0, 0}, ve_seconds, rig_out);
-        rig_row(&c, "VE, 20 rounds", constrained, c.ve_rms, (rig_settings){20, 0, 0, 0}, ve_seconds, rig_out);
+                (rig_settings){.rounds = 10, .norm = VEBS_RIG_NORM_VERTICES, .beta_end = 0.1}, plain_seconds, rig_out);
+        rig_row(&c, "no VE, b->0.1", plain, c.plain_rms, (rig_settings){.rounds = 10, .beta_end = 0.1}, plain_seconds, rig_out);
+        rig_row(&c, "VE, template targets", constrained, c.ve_rms,
+                (rig_settings){.rounds = 10, .ve_targets = VEBS_RIG_VE_TEMPLATE}, ve_seconds, rig_out);
+        rig_row(&c, "VE, defaults", constrained, c.ve_rms, (rig_settings){.rounds = 10}, ve_seconds, rig_out);
+        rig_row(&c, "VE, 20 rounds", constrained, c.ve_rms, (rig_settings){.rounds = 20}, ve_seconds, rig_out);
         /* OpenBLAS's worker threads spin between its multithreaded calls (the solver's), taking a core
          * from the rig's own workers on this 2-core machine: the same run with them off. */
         int blas_threads = openblas_get_num_threads();
         openblas_set_num_threads(1);
-        rig_row(&c, "same, OpenBLAS 1 thread", constrained, c.ve_rms, (rig_settings){20, 0, 0, 0}, ve_seconds,
+        rig_row(&c, "same, OpenBLAS 1 thread", constrained, c.ve_rms, (rig_settings){.rounds = 20}, ve_seconds,
                 rig_out);
         openblas_set_num_threads(blas_threads);
         printf("(worst unus.: the largest ratio of an unused shape's error to its transfer's with the same\n"
                " solver, plain or VE; residual: the examples' RMS distance from their fitted blends)\n");
     } else {
-        rig_row(&c, "VE, defaults", constrained, c.ve_rms, (rig_settings){10, 0, 0, 0}, ve_seconds, rig_out);
+        rig_row(&c, "VE, defaults", constrained, c.ve_rms, (rig_settings){.rounds = 10}, ve_seconds, rig_out);
         /* Per shape: the template shape's own skin-socket pairs, and the pairs of the true offset pose,
          * of both transfers and of the rig that the template shape lacks (same topology, so pairs compare
          * by triangle indices); for the rig also all its pairs (a shape whose template has pairs may have
@@ -352,7 +463,6 @@ static void run_target(vebs_context *ctx, timeline *tl, const char *ict, const c
     vebs_solver_destroy(constrained);
     vebs_vedges_destroy(ve);
     vebs_corr_destroy(corr);
-    vebs_mesh_destroy(b0m);
 }
 
 int main(int argc, char **argv)
@@ -390,8 +500,42 @@ int main(int argc, char **argv)
         am[i] = load_obj(ctx, model, file);
     }
     printf("bench_rig: ICT head, %u vertices, %u template shapes, threads setting %d\n", nv, n, threads);
-    run_target(ctx, &tl, ict, "identity_b.obj", a0m, am, names, n, nv, 0);
-    run_target(ctx, &tl, ict, "thin_cheek_a.obj", a0m, am, names, n, nv, 1);
+    const char *quick_text = getenv("BENCH_RIG_QUICK");
+    int quick = quick_text && atoi(quick_text);
+    char targets[1024];
+    snprintf(targets, sizeof targets, "%s/targets", ict);
+    vebs_mesh *b0m = load_obj(ctx, targets, "identity_b.obj");
+    run_target(ctx, &tl, b0m, "identity_b.obj", a0m, am, names, n, nv, 0, quick);
+    vebs_mesh_destroy(b0m);
+    if (quick == 2) {
+        for (uint32_t i = 0; i < n; i++)
+            vebs_mesh_destroy(am[i]);
+        free(am);
+        ict_expressions_free(names, n);
+        vebs_mesh_destroy(a0m);
+        vebs_context_destroy(ctx);
+        return 0;
+    }
+    /* A third person of the identity model (rig_examples.h), the 20 components with a fixed seed. */
+    double *a0 = copy_positions(a0m, NULL), *person = xmalloc(3 * (size_t)nv * sizeof *person);
+    double *identities[IDENTITIES];
+    for (int k = 0; k < IDENTITIES; k++) {
+        char file[64];
+        snprintf(file, sizeof file, "identity%03d.obj", k);
+        vebs_mesh *mesh = load_obj(ctx, model, file);
+        identities[k] = copy_positions(mesh, NULL);
+        vebs_mesh_destroy(mesh);
+    }
+    rig_examples_person(PERSON_SEED, a0, (const double *const *)identities, IDENTITIES, nv, person);
+    check(vebs_mesh_with_positions(a0m, person, nv, 24, VEBS_TYPE_FLOAT64, &b0m), "person");
+    run_target(ctx, &tl, b0m, "person_d (identity model, seed 19)", a0m, am, names, n, nv, 0, quick);
+    vebs_mesh_destroy(b0m);
+    for (int k = 0; k < IDENTITIES; k++)
+        free(identities[k]);
+    free(a0), free(person);
+    b0m = load_obj(ctx, targets, "thin_cheek_a.obj");
+    run_target(ctx, &tl, b0m, "thin_cheek_a.obj", a0m, am, names, n, nv, 1, quick);
+    vebs_mesh_destroy(b0m);
     for (uint32_t i = 0; i < n; i++)
         vebs_mesh_destroy(am[i]);
     free(am);

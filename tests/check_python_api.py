@@ -218,6 +218,8 @@ PINS = {
     ("rig", "PARAMETERS"): "VEBS_RIG_{}",
     ("rig", "WEIGHT_NORMS"): "VEBS_RIG_NORM_{}",
     ("rig", "WEIGHT_NORM"): "VEBS_RIG_WEIGHT_NORM",
+    ("rig", "VE_TARGETS"): "VEBS_RIG_VE_{}",
+    ("rig", "VE_TARGET"): "VEBS_RIG_VE_TARGETS",
     ("rig", "I64_QUERIES"): "VEBS_RIG_{}",
     ("rig", "F64_QUERIES"): "VEBS_RIG_{}",
     ("solver", "MODES"): "VEBS_VE_MODE_{}",

@@ -9,6 +9,7 @@
 #ifndef VEBS_RIG_EXAMPLES_H
 #define VEBS_RIG_EXAMPLES_H
 
+#include <math.h>
 #include <stdint.h>
 #include <string.h>
 
@@ -46,6 +47,22 @@ static void rig_examples_pose(const double *b0, const double *a0, const double *
         if (w[i] != 0)
             for (size_t k = 0; k < size; k++)
                 out[k] += w[i] * (a[i][k] - a0[k]);
+}
+
+/* Another person of the ICT identity model: A0 + sum_k z_k (I_k - A0) over the `count` identity
+ * components I_k (packed positions), z_k standard normal (Box-Muller from the seed), into `out`. */
+static void rig_examples_person(uint64_t seed, const double *a0, const double *const *identities, uint32_t count,
+                                uint32_t vertex_count, double *out)
+{
+    uint64_t state = seed;
+    size_t size = 3 * (size_t)vertex_count;
+    memcpy(out, a0, size * sizeof *out);
+    for (uint32_t k = 0; k < count; k++) {
+        double u = 1 - test_rand_uniform(&state), v = test_rand_uniform(&state);
+        double z = sqrt(-2 * log(u)) * cos(6.283185307179586 * v);
+        for (size_t q = 0; q < size; q++)
+            out[q] += z * (identities[k][q] - a0[q]);
+    }
 }
 
 #endif

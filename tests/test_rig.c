@@ -358,6 +358,206 @@ static void test_fit_matches_direct_solve(void **state)
     sheet_free(&s);
 }
 
+/* Virtual edges across the sheet (host pairs): vertex v with the vertex two rows up and one column
+ * on, for every third v that has one. */
+static vebs_solver *sheet_vedge_solver(const sheet *s, uint32_t *edge_count)
+{
+    uint32_t pairs[2 * GRID_W * GRID_H], count = 0;
+    for (uint32_t y = 0; y + 2 <= GRID_H; y++)
+        for (uint32_t x = 0; x + 1 <= GRID_W; x++) {
+            uint32_t v = y * (GRID_W + 1) + x;
+            if (v % 3 == 0)
+                pairs[2 * count] = v, pairs[2 * count++ + 1] = v + 2 * (GRID_W + 1) + 1;
+        }
+    vebs_vedges *ve = NULL;
+    vebs_solver *solver = NULL;
+    CHECK_OK(vebs_vedges_from_pairs(NULL, s->b0, pairs, count, &ve));
+    CHECK_OK(vebs_solver_create(NULL, s->a0, s->b0, s->corr, &solver));
+    CHECK_OK(vebs_solver_set_vedges(solver, ve));
+    CHECK_OK(vebs_solver_assemble(solver));
+    vebs_vedges_destroy(ve);
+    *edge_count = count;
+    return solver;
+}
+
+/* The mean length of the sheet's edges on B0, every undirected edge once. */
+static double sheet_mean_edge(const sheet *s)
+{
+    double sum = 0;
+    uint32_t count = 0;
+    for (uint32_t t = 0; t < s->nt; t++)
+        for (int k = 0; k < 3; k++) {
+            uint32_t a = s->triangles[3 * t + k], b = s->triangles[3 * t + (k + 1) % 3], seen = 0;
+            for (uint32_t u = 0; u < t && !seen; u++)
+                for (int q = 0; q < 3; q++) {
+                    uint32_t c = s->triangles[3 * u + q], d = s->triangles[3 * u + (q + 1) % 3];
+                    seen |= (c == a && d == b) || (c == b && d == a);
+                }
+            for (int q = 0; q < k && !seen; q++) {
+                uint32_t c = s->triangles[3 * t + q], d = s->triangles[3 * t + (q + 1) % 3];
+                seen |= (c == a && d == b) || (c == b && d == a);
+            }
+            if (seen)
+                continue;
+            const double *pa = s->pb0 + 3 * a, *pb = s->pb0 + 3 * b;
+            sum += sqrt((pa[0] - pb[0]) * (pa[0] - pb[0]) + (pa[1] - pb[1]) * (pa[1] - pb[1]) +
+                        (pa[2] - pb[2]) * (pa[2] - pb[2]));
+            count++;
+        }
+    return sum / count;
+}
+
+/* The edge fit (lib/rig/rig_edges.c) in both forms is the minimiser of its energy: per edge, the
+ * gradient sum_j w_ji (sum_k w_jk o_k - y_j) + beta c_i (o_i - p_i) vanishes for every used shape,
+ * with p_i the solver's own closing-relative offset for the template shape, c_i from |p_i| / h, and
+ * y_j the example's edge change, all computed here; a shape no example uses keeps p_i. The rebuild's
+ * targets then keep the floor: (e0 + o) . u is at least f min(r, 1) (e0 . u) where the template's gap
+ * stays open along u, the mean of the rest normals (computed here), and is moved along u only. */
+static void test_edge_fit_optimality(void **state)
+{
+    (void)state;
+    sheet s;
+    sheet_init(&s, 1);
+    uint32_t edge_count = 0;
+    vebs_solver *solver = sheet_vedge_solver(&s, &edge_count);
+    const vebs__system *sys = solver->system;
+    assert_int_equal(sys->edge_count, edge_count);
+    double h = sheet_mean_edge(&s), beta = 0.3;
+    /* The priors: the solver's target offsets g_e - e0 for every template shape. */
+    double *prior = malloc(3 * (size_t)edge_count * SHAPES * sizeof *prior);
+    double *displacement = malloc(3 * (size_t)s.nv * sizeof *displacement);
+    assert_non_null(prior), assert_non_null(displacement);
+    for (uint32_t i = 0; i < SHAPES; i++) {
+        for (size_t k = 0; k < 3 * (size_t)s.nv; k++)
+            displacement[k] = s.pa[i][k] - s.pa0[k];
+        vebs__shape shape = {s.pa[i], displacement, NULL, NULL, NULL};
+        vebs__vedge_offsets(solver, sys, &shape, NULL, prior + 3 * (size_t)edge_count * i);
+    }
+    /* Unit area-weighted normals of B0. */
+    double *normals = calloc(3 * (size_t)s.nv, sizeof *normals);
+    assert_non_null(normals);
+    for (uint32_t t = 0; t < s.nt; t++) {
+        const double *p0 = s.pb0 + 3 * s.triangles[3 * t], *p1 = s.pb0 + 3 * s.triangles[3 * t + 1];
+        const double *p2 = s.pb0 + 3 * s.triangles[3 * t + 2];
+        double e1[3] = {p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]}, e2[3] = {p2[0] - p0[0], p2[1] - p0[1], p2[2] - p0[2]};
+        double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+        for (int k = 0; k < 3; k++)
+            for (int c = 0; c < 3; c++)
+                normals[3 * s.triangles[3 * t + k] + c] += n[c];
+    }
+    for (uint32_t v = 0; v < s.nv; v++) {
+        double *n = normals + 3 * v, l = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+        n[0] /= l, n[1] /= l, n[2] /= l;
+    }
+    static const uint32_t counts[2] = {4, 9};
+    static const int32_t forms[2] = {VEBS__RIG_DUAL, VEBS__RIG_PRIMAL};
+    for (int f = 0; f < 2; f++) {
+        uint32_t m = counts[f];
+        double *w = malloc((size_t)m * SHAPES * sizeof *w), *positions = NULL;
+        double *o = malloc(3 * (size_t)edge_count * SHAPES * sizeof *o), *targets = malloc(3 * (size_t)edge_count * sizeof *targets);
+        assert_non_null(w), assert_non_null(o), assert_non_null(targets);
+        example_weights(21 + f, m, w);
+        vebs_mesh **ex = make_examples(&s, w, m, 0.05, &positions);
+        vebs_rig *rig = NULL;
+        CHECK_OK(vebs_rig_create(NULL, solver, (const vebs_mesh *const *)s.shapes, SHAPES, (const vebs_mesh *const *)ex,
+                                 m, w, (uint64_t)m * SHAPES, &rig));
+        for (size_t k = 0; k < (size_t)m * SHAPES; k++)
+            if (w[k] != 0)
+                w[k] = fmin(1, w[k] * 1.1);
+        vebs__rig_elements set;
+        vebs__rig_edge_elements(rig, &set);
+        vebs__rig_fit fit;
+        CHECK_OK(vebs__rig_fit_elements(rig, &set, w, beta, &fit));
+        assert_int_equal(fit.form, forms[f]);
+        for (uint32_t e = 0; e < edge_count; e++)
+            for (uint32_t i = 0; i < SHAPES; i++)
+                vebs__rig_offset(rig, &fit, e, i, o + 3 * ((size_t)edge_count * i + e));
+        double worst = 0, scale = 0;
+        for (uint32_t e = 0; e < edge_count; e++) {
+            uint32_t a = sys->edges[2 * e], b = sys->edges[2 * e + 1];
+            for (uint32_t i = 0; i < SHAPES; i++) {
+                const double *oi = o + 3 * ((size_t)edge_count * i + e), *pi = prior + 3 * ((size_t)edge_count * i + e);
+                double used = 0, delta = sqrt(pi[0] * pi[0] + pi[1] * pi[1] + pi[2] * pi[2]) / h;
+                double c = pow((1 + delta) / (0.1 + delta), 2);
+                for (uint32_t j = 0; j < m; j++)
+                    used += w[(size_t)j * SHAPES + i] != 0;
+                for (int q = 0; q < 3; q++) {
+                    if (used == 0) {
+                        worst = fmax(worst, fabs(oi[q] - pi[q]));
+                        continue;
+                    }
+                    double g = beta * c * (oi[q] - pi[q]);
+                    for (uint32_t j = 0; j < m; j++) {
+                        const double *x = positions + (size_t)j * 3 * s.nv;
+                        double y = (x[3 * a + q] - x[3 * b + q]) - (s.pb0[3 * a + q] - s.pb0[3 * b + q]), blend = 0;
+                        for (uint32_t k = 0; k < SHAPES; k++)
+                            blend += w[(size_t)j * SHAPES + k] * o[3 * ((size_t)edge_count * k + e) + q];
+                        g += w[(size_t)j * SHAPES + i] * (blend - y);
+                        scale = fmax(scale, fabs(y));
+                    }
+                    worst = fmax(worst, fabs(g));
+                }
+            }
+        }
+        assert_true(scale > 0.01);
+        if (worst > 1e-12 * scale + 1e-15)
+            fail_msg("form %d: the edge fit's gradient is %g (scale %g)", forms[f], worst, scale);
+        /* The floor, with f high enough to bind somewhere. */
+        CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_VE_FLOOR, 1));
+        uint32_t moved = 0;
+        for (uint32_t i = 0; i < SHAPES; i++) {
+            vebs__rig_edge_targets(rig, &fit, i, targets);
+            for (uint32_t e = 0; e < edge_count; e++) {
+                uint32_t a = sys->edges[2 * e], b = sys->edges[2 * e + 1];
+                const double *oi = o + 3 * ((size_t)edge_count * i + e), *ti = targets + 3 * (size_t)e;
+                double u[3], sa = 0, sb = 0, l = 0, rest = 0, before = 0, after = 0, now = 0, shift[3];
+                for (int q = 0; q < 3; q++) {
+                    double e0 = s.pb0[3 * a + q] - s.pb0[3 * b + q];
+                    sa += e0 * normals[3 * a + q], sb += e0 * normals[3 * b + q];
+                }
+                for (int q = 0; q < 3; q++) {
+                    u[q] = (sa < 0 ? -1 : 1) * normals[3 * a + q] + (sb < 0 ? -1 : 1) * normals[3 * b + q];
+                    l += u[q] * u[q];
+                }
+                for (int q = 0; q < 3; q++) {
+                    u[q] /= sqrt(l);
+                    rest += (s.pb0[3 * a + q] - s.pb0[3 * b + q]) * u[q];
+                    before += (s.pa0[3 * a + q] - s.pa0[3 * b + q]) * u[q];
+                    after += (s.pa[i][3 * a + q] - s.pa[i][3 * b + q]) * u[q];
+                    now += (s.pb0[3 * a + q] - s.pb0[3 * b + q] + ti[q]) * u[q];
+                    shift[q] = ti[q] - oi[q];
+                }
+                int unused = fit.row_of[i] == UINT32_MAX, open = before > 0 && after > 0;
+                double least = rest * fmin(after / before, 1);
+                double along = shift[0] * u[0] + shift[1] * u[1] + shift[2] * u[2];
+                double cross[3] = {shift[1] * u[2] - shift[2] * u[1], shift[2] * u[0] - shift[0] * u[2],
+                                   shift[0] * u[1] - shift[1] * u[0]};
+                double across = sqrt(cross[0] * cross[0] + cross[1] * cross[1] + cross[2] * cross[2]);
+                if (unused || !open) {
+                    assert_true(max_abs_difference(ti, oi, 3) == 0);
+                    continue;
+                }
+                assert_true(now >= least - 1e-12);
+                assert_true(along >= 0 && across <= 1e-12);
+                if (along > 0) {
+                    assert_true(fabs(now - least) <= 1e-12);
+                    moved++;
+                }
+            }
+        }
+        print_message("form %d: edge fit gradient %.3g (scale %.3g); the floor moved %u targets\n", forms[f], worst, scale,
+                      moved);
+        assert_true(moved > 0);
+        vebs__rig_fit_free(rig, &fit);
+        vebs_rig_destroy(rig);
+        free_examples(ex, m, positions);
+        free(w), free(o), free(targets);
+    }
+    free(prior), free(displacement), free(normals);
+    vebs_solver_destroy(solver);
+    sheet_free(&s);
+}
+
 /* The weight step's rows (lib/rig/rig_weights.c), found here from the triangles: for the edge norm every
  * undirected edge once (a, b), for the vertex norm every vertex (v, none). `rows` holds 2 per row. */
 static uint32_t weight_rows(const sheet *s, int32_t norm, uint32_t *rows)
@@ -955,6 +1155,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_fit_matches_direct_solve),
+        cmocka_unit_test(test_edge_fit_optimality),
         cmocka_unit_test(test_one_round),
         cmocka_unit_test(test_schedule_last_round),
         cmocka_unit_test(test_zero_rounds_is_transfer),

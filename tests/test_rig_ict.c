@@ -89,14 +89,44 @@ typedef struct {
     vebs_solver *plain, *constrained;
 } target_set;
 
+#define IDENTITIES 20
+#define PERSON_SEED 19u
+#define PERSON "person_d"
+
+/* A target: an ICT file, or PERSON, the third person of the identity model (rig_examples_person with
+ * the identity components and PERSON_SEED, as bench_rig draws it). */
+static vebs_mesh *target_mesh(const char *file)
+{
+    if (strcmp(file, PERSON) != 0) {
+        char relative[256];
+        snprintf(relative, sizeof relative, "targets/%s", file);
+        char *path = test_ict_path(relative);
+        vebs_mesh *mesh = test_load_obj(path);
+        free(path);
+        return mesh;
+    }
+    double *identities[IDENTITIES], *person = malloc(3 * (size_t)T.nv * sizeof *person);
+    assert_non_null(person);
+    char *dir = test_ict_path("FaceXModel"), path[4096];
+    for (int k = 0; k < IDENTITIES; k++) {
+        snprintf(path, sizeof path, "%s/identity%03d.obj", dir, k);
+        vebs_mesh *mesh = test_load_obj(path);
+        identities[k] = test_positions(mesh, NULL);
+        vebs_mesh_destroy(mesh);
+    }
+    rig_examples_person(PERSON_SEED, T.a0, (const double *const *)identities, IDENTITIES, T.nv, person);
+    vebs_mesh *mesh = NULL;
+    CHECK_OK(vebs_mesh_with_positions(T.a0m, person, T.nv, 24, VEBS_TYPE_FLOAT64, &mesh));
+    for (int k = 0; k < IDENTITIES; k++)
+        free(identities[k]);
+    free(person), free(dir);
+    return mesh;
+}
+
 static void target_load(target_set *s, const char *file, int with_vedges)
 {
     memset(s, 0, sizeof *s);
-    char relative[256];
-    snprintf(relative, sizeof relative, "targets/%s", file);
-    char *path = test_ict_path(relative);
-    s->b0m = test_load_obj(path);
-    free(path);
+    s->b0m = target_mesh(file);
     s->b0 = test_positions(s->b0m, NULL);
     s->truth_w = malloc((size_t)EXAMPLES * T.n * sizeof *s->truth_w);
     s->initial_w = malloc((size_t)EXAMPLES * T.n * sizeof *s->initial_w);
@@ -126,10 +156,9 @@ static void target_load(target_set *s, const char *file, int with_vedges)
         CHECK_OK(vebs_solver_create(T.ctx, T.a0m, s->b0m, s->corr, &s->constrained));
         CHECK_OK(vebs_solver_set_vedges(s->constrained, s->ve));
         CHECK_OK(vebs_solver_assemble(s->constrained));
-    } else {
-        CHECK_OK(vebs_solver_create(T.ctx, T.a0m, s->b0m, s->corr, &s->plain));
-        CHECK_OK(vebs_solver_assemble(s->plain));
     }
+    CHECK_OK(vebs_solver_create(T.ctx, T.a0m, s->b0m, s->corr, &s->plain));
+    CHECK_OK(vebs_solver_assemble(s->plain));
 }
 
 static void target_free(target_set *s)
@@ -234,13 +263,17 @@ static double examples_residual(const target_set *s, double *const *shapes, cons
     return sqrt(sum / ((double)EXAMPLES * T.nv));
 }
 
-/* The setting: noisy initial weights, the default schedules (10 rounds). */
-static void test_noisy_weights(void **state)
+/* The issue's setting: noisy initial weights, the default schedules (10 rounds), on `file`, with the
+ * rig's virtual edges or without. The used shapes' mean error must be below `used_bound` times plain
+ * transfer's, every weight within `weight_bound` of the truth, the unused shapes no worse than
+ * `unused_bound` times their plain transfer's, and the examples fitted better than by the transfer
+ * with the initial weights. */
+static void check_noisy_weights(const char *file, int with_vedges, double used_bound, double weight_bound,
+                                double unused_bound)
 {
-    (void)state;
     target_set s;
-    target_load(&s, "identity_b.obj", 0);
-    vebs_rig *rig = make_rig(&s, s.plain, s.initial_w);
+    target_load(&s, file, with_vedges);
+    vebs_rig *rig = make_rig(&s, with_vedges ? s.constrained : s.plain, s.initial_w);
     CHECK_OK(vebs_rig_run(rig));
     errors e = compare_with_transfer(&s, rig);
     double *shapes[MAX_SHAPES] = {NULL}, *w = malloc((size_t)EXAMPLES * T.n * sizeof *w);
@@ -260,15 +293,13 @@ static void test_noisy_weights(void **state)
     double worst_w = 0;
     for (size_t k = 0; k < (size_t)EXAMPLES * T.n; k++)
         worst_w = fmax(worst_w, fabs(w[k] - s.truth_w[k]));
-    print_message("noisy weights, defaults: used shapes %.5f (plain transfer %.5f, x%.3f), unused %.5f (%.5f, worst "
-                  "x%.4f); examples' residual %.5f -> %.5f; largest weight error %.3f\n",
-                  e.rig_used, e.plain_used, e.rig_used / e.plain_used, e.rig_unused, e.plain_unused,
-                  e.worst_unused_ratio, before, after, worst_w);
-    /* Measured: 0.561 of plain transfer's error, largest weight error 0.073 (the initial guesses are
-     * up to 0.198 off); the vertex norm leaves it at 0.32 (docs/rig.md). */
-    assert_true(e.rig_used < 0.6 * e.plain_used);
-    assert_true(worst_w < 0.1);
-    assert_true(e.worst_unused_ratio <= 1.0);
+    print_message("%s, %s, noisy weights, defaults: used shapes %.5f (plain transfer %.5f, x%.3f), unused %.5f "
+                  "(%.5f, worst x%.4f); examples' residual %.5f -> %.5f; largest weight error %.3f\n",
+                  file, with_vedges ? "virtual edges" : "no virtual edges", e.rig_used, e.plain_used,
+                  e.rig_used / e.plain_used, e.rig_unused, e.plain_unused, e.worst_unused_ratio, before, after, worst_w);
+    assert_true(e.rig_used < used_bound * e.plain_used);
+    assert_true(worst_w < weight_bound);
+    assert_true(e.worst_unused_ratio <= unused_bound);
     assert_true(after < before);
     assert_true(fabs(after - reported) <= 1e-9 * after);
     for (uint32_t i = 0; i < T.n; i++)
@@ -276,6 +307,15 @@ static void test_noisy_weights(void **state)
     free(w);
     vebs_rig_destroy(rig);
     target_free(&s);
+}
+
+/* Without virtual edges on identity_b. Measured: 0.561 of plain transfer's error, largest weight
+ * error 0.073 (the initial guesses are up to 0.198 off); the vertex norm leaves it at 0.32
+ * (docs/rig.md). */
+static void test_noisy_weights(void **state)
+{
+    (void)state;
+    check_noisy_weights("identity_b.obj", 0, 0.6, 0.1, 1.0);
 }
 
 /* Virtual edges on the thin-cheeked target: the refined shapes add no skin / mouth-socket pairs. */

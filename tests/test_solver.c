@@ -596,7 +596,7 @@ static void test_modes_by_hand(void **state)
     /* The library returns g - e0 (it solves for displacements); e0 = (1, 0, -1) is added back here. */
     const double e0[3] = {1, 0, -1};
     double pose[18], displacement[18], g[3];
-    vebs__shape shape = {pose, displacement, NULL, NULL};
+    vebs__shape shape = {pose, displacement, NULL, NULL, NULL};
     struct {
         double shift[3];  /* translation of the upper triangle */
         double source_relative[3], closing_relative[3];

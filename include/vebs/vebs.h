@@ -926,11 +926,20 @@ typedef struct vebs_rig vebs_rig;
 #define VEBS_RIG_THETA 8       /**< f64: exponent theta of c_i (0..16; default 2) */
 #define VEBS_RIG_WEIGHT_NORM 9 /**< i32: the weight step's norm: VEBS_RIG_NORM_EDGES (default) or
                                     VEBS_RIG_NORM_VERTICES */
+#define VEBS_RIG_VE_TARGETS 10 /**< i32: where the rebuild's virtual-edge targets come from:
+                                    VEBS_RIG_VE_TEMPLATE or VEBS_RIG_VE_EXAMPLES */
+#define VEBS_RIG_VE_FLOOR 11   /**< f64: with VEBS_RIG_VE_EXAMPLES, the least fraction of its rest length
+                                    an edge's target keeps along its rest direction (0..1) */
 /** Norms of the rig's weight step (pinned): sums over the target's edges of the squared change of the
  * edge vector, or over its vertices of the squared displacement, both over h^2 (h: the target's mean
  * edge length). */
 #define VEBS_RIG_NORM_EDGES 1
 #define VEBS_RIG_NORM_VERTICES 2
+/** Sources of the rig's virtual-edge targets (pinned): the template shape's gap motion, as in the
+ * transfer, or a per-edge fit to the examples' gap vectors (the template's as its prior), kept above
+ * VEBS_RIG_VE_FLOOR. */
+#define VEBS_RIG_VE_TEMPLATE 1
+#define VEBS_RIG_VE_EXAMPLES 2
 /** Rig queries (pinned). */
 #define VEBS_RIG_SHAPE_COUNT 32   /**< i64: template blendshapes n */
 #define VEBS_RIG_EXAMPLE_COUNT 33 /**< i64: example poses m */

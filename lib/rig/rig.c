@@ -7,6 +7,7 @@
 #include "base/parallel.h"
 #include "base/params.h"
 #include "geometry/local_frames.h"
+#include "geometry/normals.h"
 #include "numeric/lapack.h"
 
 #include <cblas.h>
@@ -51,6 +52,7 @@ static void rig_free(vebs_rig *rig)
     vebs__free(ctx, rig->pair_maps);
     vebs__free(ctx, rig->pair_identity);
     vebs__free(ctx, rig->moving);
+    vebs__free(ctx, rig->target_normals);
     vebs_solver_destroy(rig->solver);
     vebs__free(ctx, rig);
     vebs__context_release(ctx);
@@ -84,6 +86,10 @@ static int32_t keep_meshes(vebs_context *ctx, const vebs_mesh *const *meshes, ui
     return VEBS_OK;
 }
 
+static void frame_prior(const vebs_rig *rig, const vebs__rig_elements *set, uint32_t t, uint32_t shape, double *p,
+                        double *c);
+static void frame_residuals(const vebs_rig *rig, const vebs__rig_elements *set, uint32_t t, double *r);
+
 /* What the prior needs from the rest meshes and the template (see vebs_rig's fields). */
 static int32_t prepare_frames(vebs_rig *rig)
 {
@@ -101,9 +107,12 @@ static int32_t prepare_frames(vebs_rig *rig)
     rig->pair_maps = vebs__malloc_array(ctx, 9 * (pairs ? pairs : 1), sizeof(double));
     rig->pair_identity = vebs__malloc_array(ctx, pairs ? pairs : 1, 1);
     rig->moving = vebs__malloc_array(ctx, (size_t)rig->shape_count * st->triangle_count, 1);
+    rig->target_normals = vebs__malloc_array(ctx, 3 * (size_t)tt->vertex_count, sizeof(double));
+    rig->frames = (vebs__rig_elements){tt->triangle_count, 9, rig->target_ok, NULL, frame_prior, frame_residuals};
     int32_t status = VEBS_OK;
     if (!source_inverses || !source_ok || !vertex_moves || !rig->source_frames || !rig->target_frames ||
-        !rig->target_inverses || !rig->target_ok || !rig->pair_maps || !rig->pair_identity || !rig->moving)
+        !rig->target_inverses || !rig->target_ok || !rig->pair_maps || !rig->pair_identity || !rig->moving ||
+        !rig->target_normals)
         status = vebs__out_of_memory("the rig's rest frames");
     if (status == VEBS_OK) {
         vebs__local_frames(vebs__solver_source(solver)->positions, st->triangles, st->triangle_count,
@@ -119,6 +128,13 @@ static int32_t prepare_frames(vebs_rig *rig)
                     vebs__mul3(source_inverses + 9 * (size_t)s, rig->target_frames + 9 * (size_t)t,
                                rig->pair_maps + 9 * (size_t)k);
             }
+        }
+        vebs__vertex_normals(vebs__solver_target(solver)->positions, tt->vertex_count, tt->triangles,
+                             tt->triangle_count, rig->target_normals);
+        for (uint32_t v = 0; v < tt->vertex_count; v++) {
+            double *n = rig->target_normals + 3 * (size_t)v, length = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+            for (int c = 0; c < 3; c++)
+                n[c] = length > 0 ? n[c] / length : 0;
         }
         const double *a0 = vebs__solver_source(solver)->positions;
         for (uint32_t i = 0; i < rig->shape_count; i++) {
@@ -182,6 +198,7 @@ VEBS_API int32_t vebs_rig_create(vebs_context *ctx, const vebs_solver *solver, c
     rig->beta_start = 0.5, rig->beta_end = 0.002;
     rig->eta_start = 10, rig->eta_end = 1;
     rig->kappa = 0.1, rig->theta = 2;
+    rig->ve_targets = VEBS_RIG_VE_EXAMPLES, rig->ve_floor = 0.5;
     rig->rounds_run = -1;
     int32_t status = keep_meshes(ctx, shapes, shape_count, vebs__solver_source(solver), "template shape",
                                  "solver's source rest", &rig->shapes);
@@ -227,6 +244,9 @@ static const vebs__param PARAMS[] = {
     {VEBS_RIG_THETA, VEBS__PARAM_F64, "VEBS_RIG_THETA", 0, 16, offsetof(vebs_rig, theta), 0, NULL},
     {VEBS_RIG_WEIGHT_NORM, VEBS__PARAM_I32, "VEBS_RIG_WEIGHT_NORM", VEBS_RIG_NORM_EDGES, VEBS_RIG_NORM_VERTICES,
      offsetof(vebs_rig, weight_norm), 0, "must be VEBS_RIG_NORM_EDGES (1) or VEBS_RIG_NORM_VERTICES (2)"},
+    {VEBS_RIG_VE_TARGETS, VEBS__PARAM_I32, "VEBS_RIG_VE_TARGETS", VEBS_RIG_VE_TEMPLATE, VEBS_RIG_VE_EXAMPLES,
+     offsetof(vebs_rig, ve_targets), 0, "must be VEBS_RIG_VE_TEMPLATE (1) or VEBS_RIG_VE_EXAMPLES (2)"},
+    {VEBS_RIG_VE_FLOOR, VEBS__PARAM_F64, "VEBS_RIG_VE_FLOOR", 0, 1, offsetof(vebs_rig, ve_floor), 0, NULL},
 };
 static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_rig", "rig", PARAMS, VEBS__PARAM_F64);
 
@@ -296,8 +316,10 @@ VEBS_API int32_t vebs_rig_get_i64(const vebs_rig *rig, int32_t key, int64_t *val
  * delta = |M(A_i) - M(A0)|_F measures how much the template moves there, and
  * c = ((1 + delta) / (kappa + delta))^theta weighs the prior: (1 / kappa)^theta where the template
  * is still, towards 1 where it moves a lot. */
-static void rig_prior(const vebs_rig *rig, uint32_t t, uint32_t shape, double *p, double *c)
+static void frame_prior(const vebs_rig *rig, const vebs__rig_elements *set, uint32_t t, uint32_t shape, double *p,
+                        double *c)
 {
+    (void)set;
     const vebs_solver *solver = rig->solver;
     const double *ai = rig->shapes[shape]->positions, *m0 = rig->target_frames + 9 * (size_t)t;
     const uint32_t *source_triangles = vebs__solver_source(solver)->topo->triangles;
@@ -325,8 +347,28 @@ static void rig_prior(const vebs_rig *rig, uint32_t t, uint32_t shape, double *p
     for (int q = 0; q < 9; q++)
         p[q] = sum[q] / pairs - m0[q];
     delta /= pairs;
+    *c = vebs__rig_stiffness(rig, delta);
+}
+
+/* R_j = M(S_j) - M(B0) on target triangle t. */
+static void frame_residuals(const vebs_rig *rig, const vebs__rig_elements *set, uint32_t t, double *r)
+{
+    const uint32_t *tri = vebs__solver_target(rig->solver)->topo->triangles + 3 * (size_t)t;
+    const double *m0 = rig->target_frames + 9 * (size_t)t;
+    uint32_t m = rig->example_count;
+    (void)set;
+    for (uint32_t j = 0; j < m; j++) {
+        double frame[9];
+        vebs__local_frame(rig->examples[j]->positions, tri, frame);
+        for (int q = 0; q < 9; q++)
+            r[(size_t)q * m + j] = frame[q] - m0[q];
+    }
+}
+
+double vebs__rig_stiffness(const vebs_rig *rig, double delta)
+{
     double ratio = (1 + delta) / (rig->kappa + delta);
-    *c = rig->theta == 2 ? ratio * ratio : pow(ratio, rig->theta);
+    return rig->theta == 2 ? ratio * ratio : pow(ratio, rig->theta);
 }
 
 /* ---- Blendshape step: the per-triangle fit --------------------------------------------------- */
@@ -355,9 +397,9 @@ static void rig_prior(const vebs_rig *rig, uint32_t t, uint32_t shape, double *p
  * sparse product pay only with indexing. */
 
 typedef struct {
-    double *p;      /* |U| x 9: the priors of the used shapes (row u at 9 u) */
+    double *p;      /* |U| x width: the priors of the used shapes (row u at width u) */
     double *lambda; /* |U| */
-    double *r;      /* m x 9, column-major: R_j entry q at r[q * m + j] */
+    double *r;      /* m x width, column-major: R_j entry q at r[q * m + j] */
     double *scaled; /* m x |U|, column-major: W_U L^-1/2 (dual) */
     double *a;      /* rows x rows, column-major: the system matrix (lower triangle) */
 } fit_scratch;
@@ -376,33 +418,27 @@ static void fit_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
     const fit_job *job = arg;
     const vebs_rig *rig = job->rig;
     const vebs__rig_fit *fit = job->fit;
+    const vebs__rig_elements *set = fit->set;
     const fit_scratch *s = job->scratch + worker;
-    const uint32_t *triangles = vebs__solver_target(rig->solver)->topo->triangles;
-    uint32_t m = rig->example_count, rows = fit->rows, nu = fit->used_count;
+    uint32_t m = rig->example_count, rows = fit->rows, nu = fit->used_count, width = set->width;
     for (uint32_t t = begin; t < end; t++) {
-        double *x = fit->solution + 9 * (size_t)rows * t;
-        if (!rig->target_ok[t]) {
-            memset(x, 0, 9 * (size_t)rows * sizeof *x);
+        double *x = fit->solution + width * (size_t)rows * t;
+        if (set->ok && !set->ok[t]) {
+            memset(x, 0, width * (size_t)rows * sizeof *x);
             continue;
         }
-        const double *m0 = rig->target_frames + 9 * (size_t)t;
-        const uint32_t *tri = triangles + 3 * (size_t)t;
         for (uint32_t u = 0; u < nu; u++) {
             double c;
-            rig_prior(rig, t, fit->used[u], s->p + 9 * (size_t)u, &c);
+            set->prior(rig, set, t, fit->used[u], s->p + width * (size_t)u, &c);
             s->lambda[u] = fit->beta * c;
         }
-        for (uint32_t j = 0; j < m; j++) {
-            double frame[9];
-            vebs__local_frame(rig->examples[j]->positions, tri, frame);
-            for (int q = 0; q < 9; q++)
-                s->r[(size_t)q * m + j] = frame[q] - m0[q];
-        }
-        int mi = (int)m, nui = (int)nu;
+        set->residuals(rig, set, t, s->r);
+        int mi = (int)m, nui = (int)nu, wi = (int)width;
         if (fit->form == VEBS__RIG_DUAL) {
             /* Right-hand side Q = R - W_U P_U; matrix I + W_U L^-1 W_U^T = I + (W_U L^-1/2)(W_U L^-1/2)^T. */
-            memcpy(x, s->r, 9 * (size_t)m * sizeof *x);
-            cblas_dgemm(CblasColMajor, CblasNoTrans, CblasTrans, mi, 9, nui, -1.0, job->dense, mi, s->p, 9, 1.0, x, mi);
+            memcpy(x, s->r, width * (size_t)m * sizeof *x);
+            cblas_dgemm(CblasColMajor, CblasNoTrans, CblasTrans, mi, wi, nui, -1.0, job->dense, mi, s->p, wi, 1.0, x,
+                        mi);
             for (uint32_t u = 0; u < nu; u++) {
                 double scale = 1 / sqrt(s->lambda[u]);
                 for (uint32_t j = 0; j < m; j++)
@@ -414,16 +450,17 @@ static void fit_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
             cblas_dsyrk(CblasColMajor, CblasLower, CblasNoTrans, mi, nui, 1.0, s->scaled, mi, 1.0, s->a, mi);
         } else {
             /* Right-hand side W_U^T R + L P_U, matrix W_U^T W_U + L. */
-            cblas_dgemm(CblasColMajor, CblasTrans, CblasNoTrans, nui, 9, mi, 1.0, job->dense, mi, s->r, mi, 0.0, x, nui);
+            cblas_dgemm(CblasColMajor, CblasTrans, CblasNoTrans, nui, wi, mi, 1.0, job->dense, mi, s->r, mi, 0.0, x,
+                        nui);
             memcpy(s->a, job->gram, (size_t)nu * nu * sizeof *s->a);
             for (uint32_t u = 0; u < nu; u++) {
-                for (int q = 0; q < 9; q++)
-                    x[(size_t)q * nu + u] += s->lambda[u] * s->p[9 * (size_t)u + q];
+                for (uint32_t q = 0; q < width; q++)
+                    x[(size_t)q * nu + u] += s->lambda[u] * s->p[width * (size_t)u + q];
                 s->a[(size_t)u * nu + u] += s->lambda[u];
             }
         }
-        int n = (int)rows, nrhs = 9, info = 0;
-        dposv_("L", &n, &nrhs, s->a, &n, x, &n, &info, 1);
+        int n = (int)rows, info = 0;
+        dposv_("L", &n, &wi, s->a, &n, x, &n, &info, 1);
         if (info != 0 && job->failed[worker] == UINT32_MAX)
             job->failed[worker] = t;
     }
@@ -496,15 +533,23 @@ static int32_t fit_layout(const vebs_rig *rig, const double *weights, vebs__rig_
 
 int32_t vebs__rig_fit_frames(const vebs_rig *rig, const double *weights, double beta, vebs__rig_fit *fit)
 {
+    return vebs__rig_fit_elements(rig, &rig->frames, weights, beta, fit);
+}
+
+int32_t vebs__rig_fit_elements(const vebs_rig *rig, const vebs__rig_elements *set, const double *weights,
+                               double beta, vebs__rig_fit *fit)
+{
     vebs_context *ctx = rig->base.ctx;
-    uint32_t triangles = vebs__solver_target(rig->solver)->topo->triangle_count, m = rig->example_count;
+    uint32_t triangles = set->count, m = rig->example_count, width = set->width;
     memset(fit, 0, sizeof *fit);
     fit->beta = beta;
+    fit->set = set;
     double *dense = NULL, *gram = NULL;
     int32_t status = fit_layout(rig, weights, fit, &dense, &gram);
     uint32_t rows = fit->rows, nu = fit->used_count;
     if (status == VEBS_OK) {
-        fit->solution = vebs__malloc_array(ctx, 9 * (size_t)(rows ? rows : 1) * triangles, sizeof *fit->solution);
+        fit->solution = vebs__malloc_array(ctx, width * (size_t)(rows ? rows : 1) * (triangles ? triangles : 1),
+                                           sizeof *fit->solution);
         if (fit->solution == NULL)
             status = vebs__out_of_memory("the blendshape step's per-triangle solutions");
     }
@@ -522,9 +567,9 @@ int32_t vebs__rig_fit_frames(const vebs_rig *rig, const double *weights, double 
         status = vebs__out_of_memory("the blendshape step's scratch");
     for (uint32_t w = 0; status == VEBS_OK && w < workers; w++) {
         failed[w] = UINT32_MAX;
-        scratch[w].p = vebs__malloc_array(ctx, 9 * (size_t)nu, sizeof(double));
+        scratch[w].p = vebs__malloc_array(ctx, width * (size_t)nu, sizeof(double));
         scratch[w].lambda = vebs__malloc_array(ctx, nu, sizeof(double));
-        scratch[w].r = vebs__malloc_array(ctx, 9 * (size_t)m, sizeof(double));
+        scratch[w].r = vebs__malloc_array(ctx, width * (size_t)m, sizeof(double));
         scratch[w].scaled = vebs__malloc_array(ctx, (size_t)m * nu, sizeof(double));
         scratch[w].a = vebs__malloc_array(ctx, (size_t)rows * rows, sizeof(double));
         if (!scratch[w].p || !scratch[w].lambda || !scratch[w].r || !scratch[w].scaled || !scratch[w].a)
@@ -538,9 +583,9 @@ int32_t vebs__rig_fit_frames(const vebs_rig *rig, const double *weights, double 
             first = failed[w] < first ? failed[w] : first;
         if (first != UINT32_MAX)
             status = vebs__fail(VEBS_ERROR_NUMERICAL,
-                                "the blendshape fit of target triangle %u is not positive definite to working "
+                                "the blendshape fit of %s %u is not positive definite to working "
                                 "precision (extreme positions or parameters?)",
-                                first);
+                                set->edges ? "virtual edge" : "target triangle", first);
     }
     for (uint32_t w = 0; scratch && w < workers; w++) {
         vebs__free(ctx, scratch[w].p);
@@ -558,17 +603,18 @@ int32_t vebs__rig_fit_frames(const vebs_rig *rig, const double *weights, double 
     return status;
 }
 
-void vebs__rig_offset(const vebs_rig *rig, const vebs__rig_fit *fit, uint32_t t, uint32_t shape, double *d)
+void vebs__rig_offset(const vebs_rig *rig, const vebs__rig_fit *fit, uint32_t e, uint32_t shape, double *d)
 {
-    uint32_t row = fit->row_of[shape], rows = fit->rows;
-    const double *x = fit->solution + 9 * (size_t)rows * t;
+    const vebs__rig_elements *set = fit->set;
+    uint32_t row = fit->row_of[shape], rows = fit->rows, width = set->width;
+    const double *x = fit->solution + width * (size_t)rows * e;
     if (row != UINT32_MAX && fit->form == VEBS__RIG_PRIMAL) {
-        for (int q = 0; q < 9; q++)
+        for (uint32_t q = 0; q < width; q++)
             d[q] = x[(size_t)q * rows + row];
         return;
     }
     double c;
-    rig_prior(rig, t, shape, d, &c);
+    set->prior(rig, set, e, shape, d, &c);
     if (row == UINT32_MAX)
         return;
     /* Dual: D_i = P_i + l_i^-1 sum_j w_ji Z_j. */
@@ -576,7 +622,7 @@ void vebs__rig_offset(const vebs_rig *rig, const vebs__rig_fit *fit, uint32_t t,
     for (uint32_t k = fit->column_start[shape]; k < fit->column_start[shape + 1]; k++) {
         double w = fit->column_weight[k] * inverse;
         const double *z = x + fit->column_example[k];
-        for (int q = 0; q < 9; q++)
+        for (uint32_t q = 0; q < width; q++)
             d[q] += w * z[(size_t)q * rows];
     }
 }
@@ -622,6 +668,7 @@ typedef struct {
     double *source;        /* REBUILD_CHUNK template shapes, packed */
     double *out;           /* REBUILD_CHUNK target shapes, packed */
     double *gradients;     /* REBUILD_CHUNK x triangles x 9 */
+    double *edge_offsets;  /* REBUILD_CHUNK x virtual edges x 3, with VEBS_RIG_VE_EXAMPLES */
     uint8_t *prior_only;   /* per shape: its current B_i was rebuilt from the prior alone */
     uint32_t *chunk;       /* REBUILD_CHUNK shape indices */
 } run_state;
@@ -634,6 +681,7 @@ static void run_state_free(const vebs_rig *rig, run_state *r)
     vebs__free(ctx, r->source);
     vebs__free(ctx, r->out);
     vebs__free(ctx, r->gradients);
+    vebs__free(ctx, r->edge_offsets);
     vebs__free(ctx, r->prior_only);
     vebs__free(ctx, r->chunk);
     memset(r, 0, sizeof *r);
@@ -689,18 +737,40 @@ static int32_t transfer_all(const vebs_rig *rig, run_state *r)
     return status;
 }
 
-/* Step 2a: fit the frames, then rebuild every shape whose frames can have changed: a shape some
- * example uses, or one not yet rebuilt from its prior (a shape no example uses has D_i = P_i in every
- * round, so its rebuild would repeat). Adds the squared vertex change to *change2. */
+/* Whether the rebuild's virtual-edge targets come from the edge fit: VEBS_RIG_VE_EXAMPLES, a system
+ * with virtual edges, and a mode whose targets follow the template's points (the gradient mode's
+ * follow the rebuild's gradients already). */
+static int edges_from_examples(const vebs_rig *rig)
+{
+    const vebs__system *sys = vebs__solver_system(rig->solver);
+    return rig->ve_targets == VEBS_RIG_VE_EXAMPLES && sys->edge_count > 0 &&
+           vebs__solver_mode(rig->solver) != VEBS_VE_MODE_GRADIENT;
+}
+
+/* Step 2a: fit the frames (and with edges_from_examples the virtual edges), then rebuild every shape
+ * whose frames can have changed: a shape some example uses, or one not yet rebuilt from its prior (a
+ * shape no example uses has D_i = P_i in every round, so its rebuild would repeat). Adds the squared
+ * vertex change to *change2. */
 static int32_t blendshape_step(const vebs_rig *rig, run_state *r, double beta, double *change2)
 {
     const vebs_solver *solver = rig->solver;
-    uint32_t ns = vebs__solver_source(solver)->topo->vertex_count, nt = vebs__solver_target(solver)->topo->vertex_count;
     uint32_t triangles = vebs__solver_target(solver)->topo->triangle_count;
-    vebs__rig_fit fit;
+    int with_edges = edges_from_examples(rig);
+    vebs__rig_elements edges;
+    vebs__rig_fit fit, edge_fit;
+    memset(&edge_fit, 0, sizeof edge_fit);
     int32_t status = vebs__rig_fit_frames(rig, r->weights, beta, &fit);
     if (status != VEBS_OK)
         return status;
+    if (with_edges) {
+        vebs__rig_edge_elements(rig, &edges);
+        status = vebs__rig_fit_elements(rig, &edges, r->weights, beta, &edge_fit);
+        if (status != VEBS_OK) {
+            vebs__rig_fit_free(rig, &fit);
+            return status;
+        }
+    }
+    size_t edge_size = with_edges ? 3 * (size_t)edges.count : 0;
     uint32_t next = 0;
     while (status >= 0) {
         uint32_t count = 0;
@@ -711,16 +781,19 @@ static int32_t blendshape_step(const vebs_rig *rig, run_state *r, double beta, d
             break;
         gradient_job job = {rig, &fit, r->chunk, count, r->gradients};
         vebs__parallel_for(rig->base.ctx, triangles, 1024, gradient_range, &job);
+        for (uint32_t s = 0; with_edges && s < count; s++)
+            vebs__rig_edge_targets(rig, &edge_fit, r->chunk[s], r->edge_offsets + s * edge_size);
         load_sources(rig, r, count);
-        status = vebs_solver_solve_gradients(solver, count, r->gradients, triangles, r->source, ns,
-                                             24 * (uint64_t)ns, 24, VEBS_TYPE_FLOAT64, NULL, r->out, nt,
-                                             24 * (uint64_t)nt, 24, VEBS_TYPE_FLOAT64);
+        status = vebs__solver_solve_targets(solver, count, r->gradients, with_edges ? r->edge_offsets : NULL,
+                                            r->source, r->out);
         if (status >= 0)
             status = store_results(rig, r, count, change2);
         for (uint32_t s = 0; status >= 0 && s < count; s++)
             r->prior_only[r->chunk[s]] = fit.row_of[r->chunk[s]] == UINT32_MAX;
     }
     vebs__rig_fit_free(rig, &fit);
+    if (with_edges)
+        vebs__rig_fit_free(rig, &edge_fit);
     return status;
 }
 
@@ -773,7 +846,11 @@ static int32_t run_state_alloc(const vebs_rig *rig, run_state *r)
     r->gradients = vebs__malloc_array(ctx, REBUILD_CHUNK * 9 * triangles, sizeof *r->gradients);
     r->prior_only = vebs__calloc(ctx, n, 1);
     r->chunk = vebs__malloc_array(ctx, REBUILD_CHUNK, sizeof *r->chunk);
-    if (!r->results || !r->weights || !r->source || !r->out || !r->gradients || !r->prior_only || !r->chunk) {
+    if (edges_from_examples(rig))
+        r->edge_offsets = vebs__malloc_array(ctx, REBUILD_CHUNK * 3 * (size_t)vebs__solver_system(solver)->edge_count,
+                                             sizeof *r->edge_offsets);
+    if (!r->results || !r->weights || !r->source || !r->out || !r->gradients || !r->prior_only || !r->chunk ||
+        (edges_from_examples(rig) && !r->edge_offsets)) {
         run_state_free(rig, r);
         return vebs__out_of_memory("the rig's run buffers");
     }

@@ -6,6 +6,23 @@
 
 #include "transfer/solver.h"
 
+struct vebs_rig;
+
+/* The elements a blendshape-step fit runs over: the target triangles (their frames, 9 entries) or
+ * the solver's virtual edges (their edge vectors, 3 entries). Per element e and shape i, prior()
+ * gives the template's prediction P_i of the offset from the rest and its stiffness c_i; residuals()
+ * gives R_j = (example j's element) - (B0's) for every example j (column-major: entry q of example j
+ * at r[q * m + j]). Elements with ok[e] == 0 are not fitted (NULL: all are). */
+typedef struct vebs__rig_elements {
+    uint32_t count;
+    uint32_t width;
+    const uint8_t *ok;
+    const uint32_t *edges; /* the virtual edges' (a, b), for the edge set */
+    void (*prior)(const struct vebs_rig *rig, const struct vebs__rig_elements *set, uint32_t e, uint32_t shape,
+                  double *p, double *c);
+    void (*residuals)(const struct vebs_rig *rig, const struct vebs__rig_elements *set, uint32_t e, double *r);
+} vebs__rig_elements;
+
 struct vebs_rig {
     vebs__object base; /* the count and the context */
     vebs_solver *solver;         /* retained: source rest A0, target rest B0, correspondence */
@@ -15,8 +32,8 @@ struct vebs_rig {
     uint32_t example_count;      /* m */
     double *initial_weights;     /* m x n, example after example */
     /* Parameters. */
-    int32_t rounds, weight_norm;
-    double tolerance, beta_start, beta_end, eta_start, eta_end, kappa, theta;
+    int32_t rounds, weight_norm, ve_targets;
+    double tolerance, beta_start, beta_end, eta_start, eta_end, kappa, theta, ve_floor;
     /* Fixed at creation: local frames (geometry/local_frames.h) M(A0) of the source rest triangles, M(B0) of
      * the target rest triangles and their inverses, the target triangles the fit covers (in the
      * transfer term and with an invertible frame); per valid correspondence pair k (the solver's
@@ -29,6 +46,8 @@ struct vebs_rig {
     double *pair_maps;
     uint8_t *pair_identity;
     uint8_t *moving;             /* n x source triangles */
+    vebs__rig_elements frames;   /* the target triangles, as fit elements */
+    double *target_normals;      /* unit area-weighted vertex normals of B0 (0 for a vertex in no triangle) */
     /* Results of the last successful run (NULL before). */
     vebs_mesh **results;         /* B_1 .. B_n */
     double *weights;             /* m x n */
@@ -36,12 +55,13 @@ struct vebs_rig {
     double change, residual_rms;
 };
 
-/* The fit of one blendshape step: for weights W (m x n) and beta, per target triangle the minimiser
- * of the frame energy, stored compactly (rig.c explains the two forms). */
+/* The fit of one blendshape step: for weights W (m x n) and beta, per element the minimiser of the
+ * element energy, stored compactly (rig.c explains the two forms). */
 #define VEBS__RIG_PRIMAL 1 /* rows = the used shapes: their offsets D_i */
 #define VEBS__RIG_DUAL 2   /* rows = the examples: Z = (I + W L^-1 W^T)^-1 (R - W P) */
 typedef struct vebs__rig_fit {
     int32_t form;
+    const vebs__rig_elements *set;
     uint32_t rows;        /* 0 when no shape is used */
     double beta;
     uint32_t *row_of;     /* per shape: its row (primal) or 0 (dual), UINT32_MAX when no example uses it */
@@ -51,17 +71,29 @@ typedef struct vebs__rig_fit {
     uint32_t *column_start; /* n + 1 */
     uint32_t *column_example;
     double *column_weight;
-    double *solution;     /* per target triangle t: rows x 9, column-major, at 9 * rows * t */
+    double *solution;     /* per element e: rows x width, column-major, at width * rows * e */
 } vebs__rig_fit;
 
-/* The blendshape step's fit for `weights` (m x n, example after example) and `beta`, on the rig
- * context's threads. Returns VEBS_ERROR_NUMERICAL (naming the triangle) if a per-triangle system is
- * not positive definite to working precision. Free with vebs__rig_fit_free. */
+/* The prior's stiffness c = ((1 + delta) / (kappa + delta))^theta for a template change delta. */
+double vebs__rig_stiffness(const vebs_rig *rig, double delta);
+/* The blendshape step's fit over the elements `set` for `weights` (m x n, example after example)
+ * and `beta`, on the rig context's threads. Returns VEBS_ERROR_NUMERICAL (naming the element) if a
+ * per-element system is not positive definite to working precision. Free with vebs__rig_fit_free. */
+int32_t vebs__rig_fit_elements(const vebs_rig *rig, const vebs__rig_elements *set, const double *weights,
+                               double beta, vebs__rig_fit *fit);
+/* The same over the target triangles' frames (rig->frames). */
 int32_t vebs__rig_fit_frames(const vebs_rig *rig, const double *weights, double beta, vebs__rig_fit *fit);
 void vebs__rig_fit_free(const vebs_rig *rig, vebs__rig_fit *fit);
-/* The fitted frame offset D_i of shape `shape` on target triangle `t` (9 values, row-major), for a
- * triangle the fit covers (rig->target_ok[t]). */
-void vebs__rig_offset(const vebs_rig *rig, const vebs__rig_fit *fit, uint32_t t, uint32_t shape, double *d);
+/* The fitted offset D_i of shape `shape` on element `e` (width values; a frame's row-major), for an
+ * element the fit covers (ok). */
+void vebs__rig_offset(const vebs_rig *rig, const vebs__rig_fit *fit, uint32_t e, uint32_t shape, double *d);
+/* The virtual edges of the rig's solver as fit elements (rig_edges.c): the prior is the solver mode's
+ * target from the template shape, as in the transfer. The solver must be assembled. */
+void vebs__rig_edge_elements(const vebs_rig *rig, vebs__rig_elements *set);
+/* The rebuild's virtual-edge offsets g_e - e0 (3 per system edge) of shape `shape` from the edge fit:
+ * the fitted offset kept above the floor (rig->ve_floor) for a shape some example uses, the prior
+ * otherwise. */
+void vebs__rig_edge_targets(const vebs_rig *rig, const vebs__rig_fit *fit, uint32_t shape, double *offsets);
 /* The weight step (rig_weights.c) for the current blendshapes `shapes` (n, B0's topology) and `eta`:
  * replaces `weights` (m x n, example after example; also the warm start) by the minimisers and puts
  * the largest change in *change. On failure `weights` may be partly replaced. */

@@ -137,7 +137,7 @@ static void vedge_offsets_range(void *arg, uint32_t begin, uint32_t end, uint32_
 {
     const rhs_job *j = arg;
     const vebs_solver *s = j->s;
-    const double *x0 = s->target->positions, *rest = s->rest_points;
+    const double *x0 = s->target->positions;
     (void)worker;
     for (uint32_t e = begin; e < end; e++) {
         uint32_t a = j->sys->edges[2 * (size_t)e], b = j->sys->edges[2 * (size_t)e + 1];
@@ -153,26 +153,35 @@ static void vedge_offsets_range(void *arg, uint32_t begin, uint32_t end, uint32_
                               (sa[3 * r + 2] + sb[3 * r + 2]) * e0[2]);
             continue;
         }
-        double da[3], db[3], u0[3], d[3];
+        double da[3], db[3];
         vebs__corr_point(s->corr, j->shape->displacement, a, da);
         vebs__corr_point(s->corr, j->shape->displacement, b, db);
-        for (int c = 0; c < 3; c++) {
-            u0[c] = rest[3 * (size_t)a + c] - rest[3 * (size_t)b + c];
-            d[c] = da[c] - db[c];
-        }
-        double u0u0 = u0[0] * u0[0] + u0[1] * u0[1] + u0[2] * u0[2];
-        double e0e0 = e0[0] * e0[0] + e0[1] * e0[1] + e0[2] * e0[2];
-        double ratio = u0u0 > e0e0 ? sqrt(e0e0 / u0u0) : 1;
-        double du = d[0] * u0[0] + d[1] * u0[1] + d[2] * u0[2];
-        for (int c = 0; c < 3; c++) {
-            if (s->mode == VEBS_VE_MODE_SOURCE_RELATIVE) {
-                g[c] = ratio * d[c];
-            } else if (du < 0) {
-                double along = du / u0u0 * u0[c];
-                g[c] = ratio * along + (d[c] - along);
-            } else {
-                g[c] = d[c];
-            }
+        vebs__vedge_offset(s, s->mode, a, b, da, db, g);
+    }
+}
+
+void vebs__vedge_offset(const vebs_solver *s, int32_t mode, uint32_t a, uint32_t b, const double *da,
+                        const double *db, double *g)
+{
+    const double *x0 = s->target->positions, *rest = s->rest_points;
+    double e0[3], u0[3], d[3];
+    for (int c = 0; c < 3; c++) {
+        e0[c] = x0[3 * (size_t)a + c] - x0[3 * (size_t)b + c];
+        u0[c] = rest[3 * (size_t)a + c] - rest[3 * (size_t)b + c];
+        d[c] = da[c] - db[c];
+    }
+    double u0u0 = u0[0] * u0[0] + u0[1] * u0[1] + u0[2] * u0[2];
+    double e0e0 = e0[0] * e0[0] + e0[1] * e0[1] + e0[2] * e0[2];
+    double ratio = u0u0 > e0e0 ? sqrt(e0e0 / u0u0) : 1;
+    double du = d[0] * u0[0] + d[1] * u0[1] + d[2] * u0[2];
+    for (int c = 0; c < 3; c++) {
+        if (mode == VEBS_VE_MODE_SOURCE_RELATIVE) {
+            g[c] = ratio * d[c];
+        } else if (du < 0) {
+            double along = du / u0u0 * u0[c];
+            g[c] = ratio * along + (d[c] - along);
+        } else {
+            g[c] = d[c];
         }
     }
 }
@@ -193,7 +202,7 @@ void vebs__default_pin(const vebs_solver *s, const double *displacement, uint32_
 }
 
 /* Row r (vertex v) of b - H x0: sum over v's corners of their transfer terms + sum over v's edges of
- * +-w_e (g_e - e0) + w delta_v - sum over pinned columns H_rp (x_p - x0_p). One row per index, summed
+ * +-w_e (g_e - e0) (the shape's given offsets, or the mode's) + w delta_v - sum over pinned columns H_rp (x_p - x0_p). One row per index, summed
  * in a fixed order, so the result does not depend on the thread count. */
 /* Row r after its corners' sum `acc`: the edges', the anchor's and the pinned columns' terms, then
  * the row written out. */
@@ -201,7 +210,8 @@ static void finish_row(const rhs_job *j, uint32_t r, double *acc)
 {
     const vebs_solver *s = j->s;
     const vebs__system *sys = j->sys;
-    const double *offsets = j->scratch->edge_offsets, *x0 = s->target->positions;
+    const double *offsets = j->shape->edge_offsets ? j->shape->edge_offsets : j->scratch->edge_offsets;
+    const double *x0 = s->target->positions;
     uint32_t v = sys->vertex_of[r];
     for (uint32_t i = sys->vertex_edge_start[v]; i < sys->vertex_edge_start[v + 1]; i++) {
         uint32_t e = sys->vertex_edges[i] / 2;
@@ -254,7 +264,8 @@ void vebs__rhs(const vebs_solver *s, const vebs__system *sys, const vebs__shape 
     rhs_job rows = {s, sys, shape, scratch, NULL, b, position, column_stride};
     if (parallel) {
         vebs__parallel_for(s->base.ctx, m, 4096, triangle_terms_range, &j);
-        vebs__parallel_for(s->base.ctx, sys->edge_count, 512, vedge_offsets_range, &j);
+        if (shape->edge_offsets == NULL)
+            vebs__parallel_for(s->base.ctx, sys->edge_count, 512, vedge_offsets_range, &j);
         vebs__parallel_for(s->base.ctx, sys->unknown_count, 2048, rhs_range, &rows);
         return;
     }
@@ -269,7 +280,8 @@ void vebs__rhs(const vebs_solver *s, const vebs__system *sys, const vebs__shape 
             sum[0] += terms[3 * i], sum[1] += terms[3 * i + 1], sum[2] += terms[3 * i + 2];
         }
     }
-    vedge_offsets_range(&j, 0, sys->edge_count, 0);
+    if (shape->edge_offsets == NULL)
+        vedge_offsets_range(&j, 0, sys->edge_count, 0);
     for (uint32_t r = 0; r < sys->unknown_count; r++)
         finish_row(&rows, r, sums + 3 * (size_t)sys->vertex_of[r]);
 }

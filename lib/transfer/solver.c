@@ -401,6 +401,7 @@ VEBS_API int32_t vebs_solver_assemble(vebs_solver *solver)
 typedef struct {
     uint32_t shape_count;
     const double *gradients;          /* NULL, or 9 per target triangle per shape */
+    const double *edge_offsets;       /* NULL, or g_e - e0: 3 per system edge per shape */
     const unsigned char *source;
     uint64_t source_shape_stride;
     uint32_t source_stride;
@@ -540,6 +541,7 @@ static int32_t load_shape(const vebs_solver *s, const solve_request *r, uint32_t
     shape->source = w->source;
     shape->displacement = w->displacement;
     shape->gradients = r->gradients ? r->gradients + 9 * (size_t)m * index : NULL;
+    shape->edge_offsets = r->edge_offsets ? r->edge_offsets + 3 * (size_t)s->system->edge_count * index : NULL;
     shape->pins = pins;
     if (shape->gradients)
         for (size_t i = 0; i < 9 * (size_t)m; i++)
@@ -701,7 +703,7 @@ VEBS_API int32_t vebs_solver_solve(const vebs_solver *solver, const void *source
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(solver);
-    solve_request r = {1, NULL, source_positions, 0, source_stride, source_type, pin_positions,
+    solve_request r = {1, NULL, NULL, source_positions, 0, source_stride, source_type, pin_positions,
                        out, 0, out_stride, out_type, 0};
     int32_t status = check_request(solver, &r, source_count, out_capacity, 0);
     return status == VEBS_OK ? solve_shapes(solver, &r) : status;
@@ -715,7 +717,7 @@ VEBS_API int32_t vebs_solver_solve_batch(const vebs_solver *solver, uint32_t sha
 {
     vebs__clear_error();
     VEBS__CHECK_NULL(solver);
-    solve_request r = {shape_count, NULL, source_positions, source_shape_stride, source_stride, source_type,
+    solve_request r = {shape_count, NULL, NULL, source_positions, source_shape_stride, source_stride, source_type,
                        pin_positions, out, out_shape_stride, out_stride, out_type, 1};
     if (shape_count == 0)
         return VEBS_OK;
@@ -734,10 +736,20 @@ VEBS_API int32_t vebs_solver_solve_gradients(const vebs_solver *solver, uint32_t
     vebs__clear_error();
     VEBS__CHECK_NULL(solver);
     VEBS__CHECK_NULL(gradients);
-    solve_request r = {shape_count, gradients, source_positions, source_shape_stride, source_stride, source_type,
+    solve_request r = {shape_count, gradients, NULL, source_positions, source_shape_stride, source_stride, source_type,
                        pin_positions, out, out_shape_stride, out_stride, out_type, 1};
     if (shape_count == 0)
         return VEBS_OK;
     int32_t status = check_request(solver, &r, source_count, out_capacity, triangle_count);
     return status == VEBS_OK ? solve_shapes(solver, &r) : status;
+}
+
+int32_t vebs__solver_solve_targets(const vebs_solver *solver, uint32_t shape_count, const double *gradients,
+                                   const double *edge_offsets, const double *source_positions, double *out)
+{
+    uint32_t ns = solver->source->topo->vertex_count, nt = solver->target->topo->vertex_count;
+    solve_request r = {shape_count, gradients, edge_offsets, (const unsigned char *)source_positions, 24 * (uint64_t)ns, 24,
+                       VEBS_TYPE_FLOAT64, NULL, (unsigned char *)out, 24 * (uint64_t)nt, 24, VEBS_TYPE_FLOAT64, 1};
+    int32_t status = check_request(solver, &r, ns, nt, solver->target->topo->triangle_count);
+    return status == VEBS_OK && shape_count > 0 ? solve_shapes(solver, &r) : status;
 }

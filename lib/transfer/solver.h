@@ -75,6 +75,10 @@ static inline uint32_t vebs__solver_pair_source(const vebs_solver *s, uint32_t k
 static inline double vebs__solver_target_weight(const vebs_solver *s, uint32_t t) { return s->target_weight[t]; }
 static inline double vebs__solver_mean_edge(const vebs_solver *s) { return s->mean_edge; }
 static inline int32_t vebs__solver_state(const vebs_solver *s) { return s->state; }
+static inline int32_t vebs__solver_mode(const vebs_solver *s) { return s->mode; }
+static inline const vebs_corr *vebs__solver_corr(const vebs_solver *s) { return s->corr; }
+/* The assembled system (its virtual edges: edge_count, edges), or NULL before assembly. */
+static inline const vebs__system *vebs__solver_system(const vebs_solver *s) { return s->system; }
 
 /* Builds and factorizes the normal equations for the solver's current settings; on success the
  * solver's system is replaced. Reports progress in VEBS_STAGE_ASSEMBLE. */
@@ -87,6 +91,7 @@ typedef struct vebs__shape {
     const double *displacement; /* the same minus the source rest positions */
     const double *gradients;    /* NULL, or 9 per target triangle in place of the source's */
     const double *pins;         /* 3 per pin: the pinned vertices' positions */
+    const double *edge_offsets; /* NULL, or g_e - e0 per system edge (3 each) in place of the mode's */
 } vebs__shape;
 
 /* Per-call scratch of a right-hand side: sized by vebs__rhs_scratch_alloc for the current mode. */
@@ -104,6 +109,10 @@ void vebs__rhs_scratch_free(const vebs_solver *solver, vebs__rhs_scratch *s);
 void vebs__gradient_offsets(const vebs_solver *solver, const vebs__shape *shape, double *offsets);
 /* g_e - e0 for every virtual edge of the system, for the solver's mode (3 per edge); the gradient mode
  * reads D_t from `gradient_offsets`. */
+/* g_e - e0 of one edge (a, b) for the source-relative and closing-relative modes, from the
+ * displacements da, db of the corresponding source points of a and b (rhs.c states the formulas). */
+void vebs__vedge_offset(const vebs_solver *solver, int32_t mode, uint32_t a, uint32_t b, const double *da,
+                        const double *db, double *offset);
 void vebs__vedge_offsets(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
                          double *gradient_offsets, double *offsets);
 /* b - H x0 for one shape (the system is solved for u = x - x0): column c (x, y, z) at
@@ -125,6 +134,12 @@ typedef struct vebs__solve_phases {
     uint64_t shapes, chunks;
 } vebs__solve_phases;
 vebs__solve_phases *vebs__solve_phases_this_thread(void);
+
+/* vebs_solver_solve_gradients with given virtual-edge offsets g_e - e0 (3 per system edge per shape,
+ * in the system's edge order) in place of the mode's; packed float64 positions. For the
+ * rig, whose edge targets come from its examples. */
+int32_t vebs__solver_solve_targets(const vebs_solver *solver, uint32_t shape_count, const double *gradients,
+                                   const double *edge_offsets, const double *source_positions, double *out);
 
 /* Default value of a pinned vertex v: its rest position plus its source point's displacement. */
 void vebs__default_pin(const vebs_solver *solver, const double *displacement, uint32_t v, double *xyz);

@@ -36,7 +36,10 @@
       "prior weight of the weight step (default 10 -> 1); both geometric over the rounds, linear when a " \
       "start or end is 0")                                                                               \
     X(KAPPA, "--kappa", "K", "kappa", NULL)                                                              \
-    X(THETA, "--theta", "T", "theta", "the prior's stiffness c = ((1 + d) / (K + d))^T (default 0.1, 2)")
+    X(THETA, "--theta", "T", "theta", "the prior's stiffness c = ((1 + d) / (K + d))^T (default 0.1, 2)")      \
+    X(VE_FLOOR, "--ve-floor", "F", "ve_floor",                                                           \
+      "with --ve-targets examples: a virtual edge keeps at least F of the gap its template keeps, "       \
+      "relative to the rest (default 0.5)")
 
 enum {
 #define RIG_INDEX(id, option, letter, report, text) RIG_##id,
@@ -57,13 +60,14 @@ static const struct {
 typedef struct {
     const char *source_rest, *source_dir, *target, *examples, *weights, *out, *report;
     cli_transfer_options transfer;
-    int32_t rounds, weight_norm;
-    int have_rounds, have_weight_norm;
+    int32_t rounds, weight_norm, ve_targets;
+    int have_rounds, have_weight_norm, have_ve_targets;
     double values[RIG_OPTION_COUNT];
     int given[RIG_OPTION_COUNT];
 } options;
 
 static const cli_choice WEIGHT_NORMS[] = {{"edges", VEBS_RIG_NORM_EDGES}, {"vertices", VEBS_RIG_NORM_VERTICES}, {NULL, 0}};
+static const cli_choice VE_TARGETS[] = {{"template", VEBS_RIG_VE_TEMPLATE}, {"examples", VEBS_RIG_VE_EXAMPLES}, {NULL, 0}};
 
 static const cli_option OPTIONS[] = {
     {.kind = CLI_TEXT, .name = "--source-rest", .value = "A0.obj", .flags = CLI_REQUIRED,
@@ -99,6 +103,11 @@ static const cli_option OPTIONS[] = {
              "positions), in units of its mean edge length",
      .offset = offsetof(options, weight_norm), .given = CLI_GIVEN(options, have_weight_norm),
      .choices = WEIGHT_NORMS, .invalid = "--weight-norm is edges or vertices, not '%s'"},
+    {.kind = CLI_CHOICE, .name = "--ve-targets", .value = "S",
+     .help = "where the virtual edges' targets come from: examples (fitted to the examples' gaps, "
+             "default) or template (the template shape's gap motion, as in the transfer)",
+     .offset = offsetof(options, ve_targets), .given = CLI_GIVEN(options, have_ve_targets),
+     .choices = VE_TARGETS, .invalid = "--ve-targets is examples or template, not '%s'"},
     {.kind = CLI_HEADING, .value = "transfer options", .help = "transfer options:"},
     CLI_TRANSFER_OPTIONS(options, transfer),
 };
@@ -308,6 +317,8 @@ static int rig(run *r)
         return cli_fail(COMMAND, "--rounds", status);
     if (o->have_weight_norm && (status = vebs_rig_set_i32(r->rig, VEBS_RIG_WEIGHT_NORM, o->weight_norm)) < 0)
         return cli_fail(COMMAND, "--weight-norm", status);
+    if (o->have_ve_targets && (status = vebs_rig_set_i32(r->rig, VEBS_RIG_VE_TARGETS, o->ve_targets)) < 0)
+        return cli_fail(COMMAND, "--ve-targets", status);
     for (size_t k = 0; k < RIG_OPTION_COUNT; k++)
         if (o->given[k] && (status = vebs_rig_set_f64(r->rig, RIG_OPTIONS[k].key, o->values[k])) < 0)
             return cli_fail(COMMAND, RIG_OPTIONS[k].name, status);
@@ -434,6 +445,9 @@ static int write_report(run *r)
     int32_t norm = 0;
     vebs_rig_get_i32(r->rig, VEBS_RIG_WEIGHT_NORM, &norm);
     cli_json_string(&j, "weight_norm", norm == VEBS_RIG_NORM_VERTICES ? "vertices" : "edges");
+    int32_t targets = 0;
+    vebs_rig_get_i32(r->rig, VEBS_RIG_VE_TARGETS, &targets);
+    cli_json_string(&j, "ve_targets", targets == VEBS_RIG_VE_TEMPLATE ? "template" : "examples");
     for (size_t k = 0; k < RIG_OPTION_COUNT; k++) {
         double value = 0;
         vebs_rig_get_f64(r->rig, RIG_OPTIONS[k].key, &value);

@@ -26,10 +26,14 @@ AVAILABLE = n.declare(_PROTOTYPES, optional=True) == set(_PROTOTYPES)
 
 # Parameters (pinned numbers of vebs.h): name -> (key, is_real)
 PARAMETERS = {"rounds": (1, False), "tolerance": (2, True), "beta_start": (3, True), "beta_end": (4, True),
-              "eta_start": (5, True), "eta_end": (6, True), "kappa": (7, True), "theta": (8, True)}
+              "eta_start": (5, True), "eta_end": (6, True), "kappa": (7, True), "theta": (8, True),
+              "ve_floor": (11, True)}
 #: Norms of the weight step (pinned numbers of vebs.h), over the target's edges or its vertices.
 WEIGHT_NORMS = {"edges": 1, "vertices": 2}
 WEIGHT_NORM = 9
+#: Sources of the virtual-edge targets (pinned numbers of vebs.h): the examples' gaps or the template's.
+VE_TARGETS = {"template": 1, "examples": 2}
+VE_TARGET = 10
 I64_QUERIES = {"shape_count": 32, "example_count": 33, "rounds_run": 34}
 F64_QUERIES = {"change": 35, "residual_rms": 36}
 
@@ -44,8 +48,9 @@ class Rig(Handle):
 
     `template_shapes` and `examples` are lists of Mesh (the template's and the target's topology);
     `initial_weights` is (examples, shapes) in [0, 1]. Parameters (rounds, tolerance, beta_start,
-    beta_end, eta_start, eta_end, kappa, theta, and weight_norm: "edges" (default) or "vertices", the
-    norm of the weight step) and queries (shape_count, example_count, rounds_run, change,
+    beta_end, eta_start, eta_end, kappa, theta, ve_floor, weight_norm: "edges" (default) or "vertices",
+    the norm of the weight step, and ve_targets: "examples" (default) or "template", where the virtual
+    edges' targets come from) and queries (shape_count, example_count, rounds_run, change,
     residual_rms) are attributes."""
 
     _destroy = "vebs_rig_destroy"
@@ -88,6 +93,8 @@ class Rig(Handle):
 
     weight_norm = enum_property("vebs_rig_get_i32", "vebs_rig_set_i32", WEIGHT_NORM, WEIGHT_NORMS, "weight norm",
                                 "The weight step's norm as its name (\"edges\" or \"vertices\").")
+    ve_targets = enum_property("vebs_rig_get_i32", "vebs_rig_set_i32", VE_TARGET, VE_TARGETS, "virtual-edge targets",
+                               "Where the virtual edges' targets come from (\"examples\" or \"template\").")
 
     def run(self):
         """Runs the method from the start; returns the status (0, or VEBS_WARNING_NOT_CONVERGED (2)
