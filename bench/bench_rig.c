@@ -6,7 +6,8 @@
  *   over the shapes some example uses and the others, and the fitted weights' errors. The rig without
  *   virtual edges: the true weights held (with the default beta schedule and with beta ending at the
  *   issue's 0.1), the defaults (10 and 20 rounds), the vertex norm in the weight step, beta ending at
- *   0.1; with virtual edges, the template's edge targets, the defaults, 10 and 20 rounds;
+ *   0.1; with virtual edges, the defaults (the template's edge targets), 10 and 20 rounds, and the
+ *   examples' edge targets;
  * - the time of 20 rounds for 57 shapes and 20 examples with virtual edges, per round too (the machine
  *   is shared, so per-round times show the spread), also as a ratio to one batch transfer of the 57
  *   shapes; once as configured and once with OpenBLAS's own threads off;
@@ -284,7 +285,7 @@ static void penetration_summary(ict_skin_socket *ss, const context *c, char **na
 
 /* The directions of issue 19 (BENCH_RIG_QUICK=1), each with virtual edges on: the virtual edges'
  * targets from the template (the method before), from the rebuild's gradients (the solver's gradient
- * mode), and from the examples with the default floor and two others. */
+ * mode), and from the examples with the default floor 0.5 and two others. */
 typedef struct {
     const char *label;
     rig_settings settings;
@@ -293,9 +294,9 @@ typedef struct {
 static const direction DIRECTIONS[] = {
     {"VE, template targets (old)", {.rounds = 10, .ve_targets = VEBS_RIG_VE_TEMPLATE}},
     {"VE, gradient-mode targets", {.rounds = 10, .ve_targets = VEBS_RIG_VE_TEMPLATE, .ve_mode = VEBS_VE_MODE_GRADIENT}},
-    {"VE, example targets (default)", {.rounds = 10}},
-    {"VE, example targets, floor 0.75", {.rounds = 10, .ve_floor = 0.75}},
-    {"VE, example targets, floor 0.25", {.rounds = 10, .ve_floor = 0.25}},
+    {"VE, example targets, floor 0.5", {.rounds = 10, .ve_targets = VEBS_RIG_VE_EXAMPLES}},
+    {"VE, example targets, floor 0.75", {.rounds = 10, .ve_targets = VEBS_RIG_VE_EXAMPLES, .ve_floor = 0.75}},
+    {"VE, example targets, floor 0.25", {.rounds = 10, .ve_targets = VEBS_RIG_VE_EXAMPLES, .ve_floor = 0.25}},
 };
 
 static void run_target(vebs_context *ctx, timeline *tl, vebs_mesh *b0m, const char *target_file, vebs_mesh *a0m,
@@ -403,8 +404,8 @@ static void run_target(vebs_context *ctx, timeline *tl, vebs_mesh *b0m, const ch
         rig_row(&c, "no VE, vertex norm, b->0.1", plain, c.plain_rms,
                 (rig_settings){.rounds = 10, .norm = VEBS_RIG_NORM_VERTICES, .beta_end = 0.1}, plain_seconds, rig_out);
         rig_row(&c, "no VE, b->0.1", plain, c.plain_rms, (rig_settings){.rounds = 10, .beta_end = 0.1}, plain_seconds, rig_out);
-        rig_row(&c, "VE, template targets", constrained, c.ve_rms,
-                (rig_settings){.rounds = 10, .ve_targets = VEBS_RIG_VE_TEMPLATE}, ve_seconds, rig_out);
+        rig_row(&c, "VE, example targets", constrained, c.ve_rms,
+                (rig_settings){.rounds = 10, .ve_targets = VEBS_RIG_VE_EXAMPLES}, ve_seconds, rig_out);
         rig_row(&c, "VE, defaults", constrained, c.ve_rms, (rig_settings){.rounds = 10}, ve_seconds, rig_out);
         rig_row(&c, "VE, 20 rounds", constrained, c.ve_rms, (rig_settings){.rounds = 20}, ve_seconds, rig_out);
         /* OpenBLAS's worker threads spin between its multithreaded calls (the solver's), taking a core
@@ -501,41 +502,34 @@ int main(int argc, char **argv)
     }
     printf("bench_rig: ICT head, %u vertices, %u template shapes, threads setting %d\n", nv, n, threads);
     const char *quick_text = getenv("BENCH_RIG_QUICK");
-    int quick = quick_text && atoi(quick_text);
+    int quick = quick_text ? atoi(quick_text) : 0;
     char targets[1024];
     snprintf(targets, sizeof targets, "%s/targets", ict);
     vebs_mesh *b0m = load_obj(ctx, targets, "identity_b.obj");
     run_target(ctx, &tl, b0m, "identity_b.obj", a0m, am, names, n, nv, 0, quick);
     vebs_mesh_destroy(b0m);
-    if (quick == 2) {
-        for (uint32_t i = 0; i < n; i++)
-            vebs_mesh_destroy(am[i]);
-        free(am);
-        ict_expressions_free(names, n);
-        vebs_mesh_destroy(a0m);
-        vebs_context_destroy(ctx);
-        return 0;
+    if (quick != 2) {
+        /* A third person of the identity model (rig_examples.h), the 20 components with a fixed seed. */
+        double *a0 = copy_positions(a0m, NULL), *person = xmalloc(3 * (size_t)nv * sizeof *person);
+        double *identities[IDENTITIES];
+        for (int k = 0; k < IDENTITIES; k++) {
+            char file[64];
+            snprintf(file, sizeof file, "identity%03d.obj", k);
+            vebs_mesh *mesh = load_obj(ctx, model, file);
+            identities[k] = copy_positions(mesh, NULL);
+            vebs_mesh_destroy(mesh);
+        }
+        rig_examples_person(PERSON_SEED, a0, (const double *const *)identities, IDENTITIES, nv, person);
+        check(vebs_mesh_with_positions(a0m, person, nv, 24, VEBS_TYPE_FLOAT64, &b0m), "person");
+        run_target(ctx, &tl, b0m, "person_d (identity model, seed 19)", a0m, am, names, n, nv, 0, quick);
+        vebs_mesh_destroy(b0m);
+        for (int k = 0; k < IDENTITIES; k++)
+            free(identities[k]);
+        free(a0), free(person);
+        b0m = load_obj(ctx, targets, "thin_cheek_a.obj");
+        run_target(ctx, &tl, b0m, "thin_cheek_a.obj", a0m, am, names, n, nv, 1, quick);
+        vebs_mesh_destroy(b0m);
     }
-    /* A third person of the identity model (rig_examples.h), the 20 components with a fixed seed. */
-    double *a0 = copy_positions(a0m, NULL), *person = xmalloc(3 * (size_t)nv * sizeof *person);
-    double *identities[IDENTITIES];
-    for (int k = 0; k < IDENTITIES; k++) {
-        char file[64];
-        snprintf(file, sizeof file, "identity%03d.obj", k);
-        vebs_mesh *mesh = load_obj(ctx, model, file);
-        identities[k] = copy_positions(mesh, NULL);
-        vebs_mesh_destroy(mesh);
-    }
-    rig_examples_person(PERSON_SEED, a0, (const double *const *)identities, IDENTITIES, nv, person);
-    check(vebs_mesh_with_positions(a0m, person, nv, 24, VEBS_TYPE_FLOAT64, &b0m), "person");
-    run_target(ctx, &tl, b0m, "person_d (identity model, seed 19)", a0m, am, names, n, nv, 0, quick);
-    vebs_mesh_destroy(b0m);
-    for (int k = 0; k < IDENTITIES; k++)
-        free(identities[k]);
-    free(a0), free(person);
-    b0m = load_obj(ctx, targets, "thin_cheek_a.obj");
-    run_target(ctx, &tl, b0m, "thin_cheek_a.obj", a0m, am, names, n, nv, 1, quick);
-    vebs_mesh_destroy(b0m);
     for (uint32_t i = 0; i < n; i++)
         vebs_mesh_destroy(am[i]);
     free(am);

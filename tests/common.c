@@ -53,6 +53,14 @@ vebs_mesh *test_load_obj(const char *path)
     return mesh;
 }
 
+vebs_mesh *test_load_ict_obj(const char *relative)
+{
+    char *path = test_ict_path(relative);
+    vebs_mesh *mesh = test_load_obj(path);
+    free(path);
+    return mesh;
+}
+
 char *test_tmp_path(const char *name)
 {
     const char *dir = getenv("VEBS_TEST_TMP");

@@ -35,6 +35,8 @@ int test_ict_program_skipped(void);
 char *test_ict_path(const char *relative);
 /* Reads an OBJ, failing the test on error. */
 vebs_mesh *test_load_obj(const char *path);
+/* Reads an OBJ under the ICT folder (test_ict_path), failing the test on error. */
+vebs_mesh *test_load_ict_obj(const char *relative);
 /* A writable scratch folder for this test program (created on demand); returns a new string. */
 char *test_tmp_path(const char *name);
 /* Copies all positions of a mesh as packed doubles (malloc'd). */

@@ -997,7 +997,7 @@ static void test_parameters(void **state)
     } real[] = {
         {VEBS_RIG_TOLERANCE, 0, 0, 1e9},       {VEBS_RIG_BETA_START, 0.5, 1e-9, 1e9}, {VEBS_RIG_BETA_END, 0.002, 1e-9, 1e9},
         {VEBS_RIG_ETA_START, 10, 0, 1e12},     {VEBS_RIG_ETA_END, 1, 0, 1e12},        {VEBS_RIG_KAPPA, 0.1, 1e-9, 1e9},
-        {VEBS_RIG_THETA, 2, 0, 16},
+        {VEBS_RIG_THETA, 2, 0, 16},            {VEBS_RIG_VE_FLOOR, 0.5, 0, 1},
     };
     for (size_t k = 0; k < sizeof real / sizeof real[0]; k++) {
         double v = -1, lo = -1, hi = -1;
@@ -1029,6 +1029,14 @@ static void test_parameters(void **state)
     CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, VEBS_RIG_NORM_VERTICES));
     CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_WEIGHT_NORM, &norm));
     assert_int_equal(norm, VEBS_RIG_NORM_VERTICES);
+    int32_t targets = 0;
+    CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_VE_TARGETS, &targets));
+    assert_int_equal(targets, VEBS_RIG_VE_TEMPLATE);
+    assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_VE_TARGETS, 3), VEBS_ERROR_INVALID_ARGUMENT);
+    assert_true(strstr(vebs_last_error_message(), "VEBS_RIG_VE_TARGETS") != NULL);
+    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_VE_TARGETS, VEBS_RIG_VE_EXAMPLES));
+    CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_VE_TARGETS, &targets));
+    assert_int_equal(targets, VEBS_RIG_VE_EXAMPLES);
     assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_KAPPA, 1), VEBS_ERROR_UNKNOWN_KEY);
     assert_int_equal(vebs_rig_set_f64(rig, VEBS_RIG_ROUNDS, 1), VEBS_ERROR_UNKNOWN_KEY);
     assert_int_equal(vebs_rig_set_f64(rig, VEBS_RIG_CHANGE, 1), VEBS_ERROR_UNKNOWN_KEY);

@@ -6,9 +6,12 @@
  *   shapes below 0.6 of plain transfer's, brings every weight within 0.1 of the truth (the guesses
  *   are up to 0.2 off), leaves the unused shapes no worse, and fits the examples better than the
  *   transfer with the initial weights did.
- * - With virtual edges on the thin-cheeked target, no refined shape has a skin against mouth-socket
- *   pair its template shape lacks (a shape whose template has such pairs has no more than it), though
- *   the examples themselves penetrate.
+ * - With virtual edges whose targets are fitted to the examples (VEBS_RIG_VE_EXAMPLES), on identity_b
+ *   and on a third person of the identity model, the measured levels of issue 19 (below its goals).
+ * - With virtual edges on the thin-cheeked target, with the template's targets and with the
+ *   examples', no refined shape has a skin against mouth-socket pair its template shape lacks (a
+ *   shape whose template has such pairs has no more than it), though the examples themselves
+ *   penetrate.
  * - `vebs rig` end to end: OBJs and weights.csv equal the library's results for the same options
  *   (--weight-norm vertices too), absent W.csv rows and columns read as 0, bad files are refused with
  *   the line named and a bad --weight-norm as a usage error. */
@@ -100,10 +103,7 @@ static vebs_mesh *target_mesh(const char *file)
     if (strcmp(file, PERSON) != 0) {
         char relative[256];
         snprintf(relative, sizeof relative, "targets/%s", file);
-        char *path = test_ict_path(relative);
-        vebs_mesh *mesh = test_load_obj(path);
-        free(path);
-        return mesh;
+        return test_load_ict_obj(relative);
     }
     double *identities[IDENTITIES], *person = malloc(3 * (size_t)T.nv * sizeof *person);
     assert_non_null(person);
@@ -195,12 +195,13 @@ static vebs_rig *make_rig(const target_set *s, const vebs_solver *solver, const 
 }
 
 /* Mean per-shape RMS error against the truth of the rig's shapes and of plain transfer, over the used
- * and the unused shapes, and each unused shape's ratio to its plain transfer. */
+ * and the unused shapes, and each unused shape's ratio to its transfer by the rig's solver (plain, or
+ * with the virtual edges). */
 typedef struct {
     double rig_used, rig_unused, plain_used, plain_unused, worst_unused_ratio;
 } errors;
 
-static errors compare_with_transfer(const target_set *s, const vebs_rig *rig)
+static errors compare_with_transfer(const target_set *s, const vebs_rig *rig, const vebs_solver *rig_solver)
 {
     errors e = {0, 0, 0, 0, 0};
     double *shape = malloc(3 * (size_t)T.nv * sizeof *shape), *transfer = malloc(3 * (size_t)T.nv * sizeof *transfer);
@@ -213,10 +214,15 @@ static errors compare_with_transfer(const target_set *s, const vebs_rig *rig)
         double r = truth_rms(s, i, shape), p = truth_rms(s, i, transfer);
         if (s->used[i]) {
             e.rig_used += r, e.plain_used += p, used++;
-        } else {
-            e.rig_unused += r, e.plain_unused += p;
-            e.worst_unused_ratio = fmax(e.worst_unused_ratio, r / p);
+            continue;
         }
+        e.rig_unused += r, e.plain_unused += p;
+        if (rig_solver != s->plain) {
+            CHECK_OK(vebs_solver_solve(rig_solver, T.a[i], T.nv, 24, VEBS_TYPE_FLOAT64, NULL, transfer, T.nv, 24,
+                                       VEBS_TYPE_FLOAT64));
+            p = truth_rms(s, i, transfer);
+        }
+        e.worst_unused_ratio = fmax(e.worst_unused_ratio, r / p);
     }
     e.rig_used /= used, e.plain_used /= used;
     e.rig_unused /= T.n - used, e.plain_unused /= T.n - used;
@@ -237,7 +243,7 @@ static void test_known_weights(void **state)
     for (int k = 0; k < 4; k++)
         CHECK_OK(vebs_rig_set_f64(rig, keys[k], values[k]));
     CHECK_OK(vebs_rig_run(rig));
-    errors e = compare_with_transfer(&s, rig);
+    errors e = compare_with_transfer(&s, rig, s.plain);
     print_message("known weights: used shapes %.5f (plain transfer %.5f, x%.3f), unused %.5f (%.5f, worst x%.4f)\n",
                   e.rig_used, e.plain_used, e.rig_used / e.plain_used, e.rig_unused, e.plain_unused,
                   e.worst_unused_ratio);
@@ -264,18 +270,20 @@ static double examples_residual(const target_set *s, double *const *shapes, cons
 }
 
 /* The issue's setting: noisy initial weights, the default schedules (10 rounds), on `file`, with the
- * rig's virtual edges or without. The used shapes' mean error must be below `used_bound` times plain
+ * rig's virtual edges (their targets from `ve_targets`) or without. The used shapes' mean error must be below `used_bound` times plain
  * transfer's, every weight within `weight_bound` of the truth, the unused shapes no worse than
- * `unused_bound` times their plain transfer's, and the examples fitted better than by the transfer
+ * `unused_bound` times their transfer's (by the same solver), and the examples fitted better than by the transfer
  * with the initial weights. */
 static void check_noisy_weights(const char *file, int with_vedges, double used_bound, double weight_bound,
-                                double unused_bound)
+                                double unused_bound, int32_t ve_targets)
 {
     target_set s;
     target_load(&s, file, with_vedges);
-    vebs_rig *rig = make_rig(&s, with_vedges ? s.constrained : s.plain, s.initial_w);
+    const vebs_solver *solver = with_vedges ? s.constrained : s.plain;
+    vebs_rig *rig = make_rig(&s, solver, s.initial_w);
+    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_VE_TARGETS, ve_targets));
     CHECK_OK(vebs_rig_run(rig));
-    errors e = compare_with_transfer(&s, rig);
+    errors e = compare_with_transfer(&s, rig, solver);
     double *shapes[MAX_SHAPES] = {NULL}, *w = malloc((size_t)EXAMPLES * T.n * sizeof *w);
     assert_non_null(w);
     for (uint32_t i = 0; i < T.n; i++) {
@@ -294,7 +302,7 @@ static void check_noisy_weights(const char *file, int with_vedges, double used_b
     for (size_t k = 0; k < (size_t)EXAMPLES * T.n; k++)
         worst_w = fmax(worst_w, fabs(w[k] - s.truth_w[k]));
     print_message("%s, %s, noisy weights, defaults: used shapes %.5f (plain transfer %.5f, x%.3f), unused %.5f "
-                  "(%.5f, worst x%.4f); examples' residual %.5f -> %.5f; largest weight error %.3f\n",
+                  "(%.5f; the worst x%.4f of its transfer); examples' residual %.5f -> %.5f; largest weight error %.3f\n",
                   file, with_vedges ? "virtual edges" : "no virtual edges", e.rig_used, e.plain_used,
                   e.rig_used / e.plain_used, e.rig_unused, e.plain_unused, e.worst_unused_ratio, before, after, worst_w);
     assert_true(e.rig_used < used_bound * e.plain_used);
@@ -315,18 +323,31 @@ static void check_noisy_weights(const char *file, int with_vedges, double used_b
 static void test_noisy_weights(void **state)
 {
     (void)state;
-    check_noisy_weights("identity_b.obj", 0, 0.6, 0.1, 1.0);
+    check_noisy_weights("identity_b.obj", 0, 0.6, 0.1, 1.0, VEBS_RIG_VE_TEMPLATE);
+}
+
+/* With the rig's virtual edges, their targets fitted to the examples (VEBS_RIG_VE_EXAMPLES), on
+ * identity_b and on the third person of the identity model. Measured (docs/rig.md): identity_b 0.670 of plain
+ * transfer's error, largest weight error 0.180, worst unused shape 1.011 of its transfer; person_d
+ * 0.545, 0.105, 1.003 (with the template's targets: 1.343, 0.940, 1.007 and 0.833, 0.388, 1.000). The
+ * issue's goals (0.5, 0.05, 1.0) are not met; these bounds hold the measured levels. */
+static void test_noisy_weights_vedges(void **state)
+{
+    (void)state;
+    check_noisy_weights("identity_b.obj", 1, 0.7, 0.2, 1.02, VEBS_RIG_VE_EXAMPLES);
+    check_noisy_weights(PERSON, 1, 0.57, 0.12, 1.01, VEBS_RIG_VE_EXAMPLES);
 }
 
 /* Virtual edges on the thin-cheeked target: the refined shapes add no skin / mouth-socket pairs. */
-static void test_thin_cheek_penetration(void **state)
+static void check_thin_cheek_penetration(int32_t ve_targets)
 {
-    (void)state;
     target_set s;
     target_load(&s, "thin_cheek_a.obj", 1);
     vebs_rig *rig = make_rig(&s, s.constrained, s.initial_w);
     CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 4));
+    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_VE_TARGETS, ve_targets));
     CHECK_OK(vebs_rig_run(rig));
+    print_message("thin_cheek_a, %s targets:\n", ve_targets == VEBS_RIG_VE_EXAMPLES ? "the examples'" : "the template's");
     ict_skin_socket ss;
     CHECK_OK(ict_skin_socket_init(&ss, T.ctx, s.b0m, T.nv));
     double *shape = malloc(3 * (size_t)T.nv * sizeof *shape), *truth = malloc(3 * (size_t)T.nv * sizeof *truth);
@@ -373,6 +394,14 @@ static void test_thin_cheek_penetration(void **state)
     free(shape), free(truth);
     vebs_rig_destroy(rig);
     target_free(&s);
+}
+
+/* With the template's virtual-edge targets (the default) and with the examples' (their floor). */
+static void test_thin_cheek_penetration(void **state)
+{
+    (void)state;
+    check_thin_cheek_penetration(VEBS_RIG_VE_TEMPLATE);
+    check_thin_cheek_penetration(VEBS_RIG_VE_EXAMPLES);
 }
 
 /* ---- vebs rig ---------------------------------------------------------------------------------- */
@@ -616,6 +645,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_known_weights),
         cmocka_unit_test(test_noisy_weights),
+        cmocka_unit_test(test_noisy_weights_vedges),
         cmocka_unit_test(test_thin_cheek_penetration),
         cmocka_unit_test(test_cli),
     };

@@ -83,10 +83,7 @@ static vebs_mesh *load_target(const char *name)
 {
     char relative[256];
     snprintf(relative, sizeof relative, "targets/%s.obj", name);
-    char *path = test_ict_path(relative);
-    vebs_mesh *m = test_load_obj(path);
-    free(path);
-    return m;
+    return test_load_ict_obj(relative);
 }
 
 /* The product's virtual edges (the defaults of `vebs transfer`). */

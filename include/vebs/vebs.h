@@ -898,8 +898,10 @@ VEBS_API int32_t vebs_blend_shapes(const vebs_mesh *rest, const vebs_mesh *const
  *      sum_j ||M(S_j) - M(B0) - sum_i w_ij D_i||_F^2 + beta sum_i c_i ||D_i - P_i||_F^2, with the
  *      template's prior P_i = (M(A_i) M(A0)^-1 - I) M(B0) and
  *      c_i = ((1 + |M(A_i) - M(A0)|_F) / (kappa + |M(A_i) - M(A0)|_F))^theta; then each B_i is
- *      rebuilt by vebs_solver_solve_gradients from the gradients M(B_i) M(B0)^-1 (the solver's
- *      virtual-edge and anchor terms included, the template shape A_i as their source pose);
+ *      rebuilt by the solver from the gradients M(B_i) M(B0)^-1 (as vebs_solver_solve_gradients:
+ *      the solver's virtual-edge and anchor terms included, the template shape A_i the anchor's source
+ *      pose), the virtual edges' targets the template's as in the transfer (default) or fitted to
+ *      the examples' gaps the same way, kept above a floor (VEBS_RIG_VE_TARGETS, VEBS_RIG_VE_FLOOR);
  *   b. a weight step per example: w_j = argmin over [0, 1]^n of
  *      ||S_j - B0 - sum_i w_ij (B_i - B0)||_N^2 + eta ||w_j - w_j(initial)||^2 (exact), the norm N
  *      over the target's edges (default) or vertices, in units of its mean edge length
@@ -927,9 +929,10 @@ typedef struct vebs_rig vebs_rig;
 #define VEBS_RIG_WEIGHT_NORM 9 /**< i32: the weight step's norm: VEBS_RIG_NORM_EDGES (default) or
                                     VEBS_RIG_NORM_VERTICES */
 #define VEBS_RIG_VE_TARGETS 10 /**< i32: where the rebuild's virtual-edge targets come from:
-                                    VEBS_RIG_VE_TEMPLATE or VEBS_RIG_VE_EXAMPLES */
-#define VEBS_RIG_VE_FLOOR 11   /**< f64: with VEBS_RIG_VE_EXAMPLES, the least fraction of its rest length
-                                    an edge's target keeps along its rest direction (0..1) */
+                                    VEBS_RIG_VE_TEMPLATE (default) or VEBS_RIG_VE_EXAMPLES */
+#define VEBS_RIG_VE_FLOOR 11   /**< f64: with VEBS_RIG_VE_EXAMPLES, the least fraction of the gap its
+                                    template keeps that an edge's target keeps across the layers
+                                    (0..1; default 0.5) */
 /** Norms of the rig's weight step (pinned): sums over the target's edges of the squared change of the
  * edge vector, or over its vertices of the squared displacement, both over h^2 (h: the target's mean
  * edge length). */

@@ -198,7 +198,7 @@ VEBS_API int32_t vebs_rig_create(vebs_context *ctx, const vebs_solver *solver, c
     rig->beta_start = 0.5, rig->beta_end = 0.002;
     rig->eta_start = 10, rig->eta_end = 1;
     rig->kappa = 0.1, rig->theta = 2;
-    rig->ve_targets = VEBS_RIG_VE_EXAMPLES, rig->ve_floor = 0.5;
+    rig->ve_targets = VEBS_RIG_VE_TEMPLATE, rig->ve_floor = 0.5;
     rig->rounds_run = -1;
     int32_t status = keep_meshes(ctx, shapes, shape_count, vebs__solver_source(solver), "template shape",
                                  "solver's source rest", &rig->shapes);

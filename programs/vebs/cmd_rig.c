@@ -104,8 +104,8 @@ static const cli_option OPTIONS[] = {
      .offset = offsetof(options, weight_norm), .given = CLI_GIVEN(options, have_weight_norm),
      .choices = WEIGHT_NORMS, .invalid = "--weight-norm is edges or vertices, not '%s'"},
     {.kind = CLI_CHOICE, .name = "--ve-targets", .value = "S",
-     .help = "where the virtual edges' targets come from: examples (fitted to the examples' gaps, "
-             "default) or template (the template shape's gap motion, as in the transfer)",
+     .help = "where the virtual edges' targets come from: template (the template shape's gap motion, as "
+             "in the transfer; default) or examples (fitted to the examples' gaps, kept above --ve-floor)",
      .offset = offsetof(options, ve_targets), .given = CLI_GIVEN(options, have_ve_targets),
      .choices = VE_TARGETS, .invalid = "--ve-targets is examples or template, not '%s'"},
     {.kind = CLI_HEADING, .value = "transfer options", .help = "transfer options:"},

@@ -49,7 +49,7 @@ class Rig(Handle):
     `template_shapes` and `examples` are lists of Mesh (the template's and the target's topology);
     `initial_weights` is (examples, shapes) in [0, 1]. Parameters (rounds, tolerance, beta_start,
     beta_end, eta_start, eta_end, kappa, theta, ve_floor, weight_norm: "edges" (default) or "vertices",
-    the norm of the weight step, and ve_targets: "examples" (default) or "template", where the virtual
+    the norm of the weight step, and ve_targets: "template" (default) or "examples", where the virtual
     edges' targets come from) and queries (shape_count, example_count, rounds_run, change,
     residual_rms) are attributes."""
 
