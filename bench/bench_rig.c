@@ -252,8 +252,11 @@ static void timing_rows(context *c, vebs_solver *constrained, double ve_seconds,
     static const char *const labels[2] = {"VE, template, 20 rounds", "VE, examples, 20 rounds"};
     for (int k = 0; k < REPEATS; k++)
         for (int t = 0; t < 2; t++)
+        {
             seconds[t][k] = rig_row(c, labels[t], constrained, c->ve_rms,
                                     (rig_settings){.rounds = 20, .ve_targets = targets[t]}, ve_seconds, rig_out);
+            printf("  %.2f s (load average %.2f)\n", seconds[t][k], load_average());
+        }
     for (int t = 0; t < 2; t++) {
         printf("%s: %.2f", labels[t], seconds[t][0]);
         for (int k = 1; k < REPEATS; k++)
