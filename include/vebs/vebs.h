@@ -601,12 +601,15 @@ typedef struct vebs_solver vebs_solver;
 #define VEBS_VE_MODE_GRADIENT 1
 #define VEBS_VE_MODE_SOURCE_RELATIVE 2
 #define VEBS_VE_MODE_CLOSING_RELATIVE 3
+#define VEBS_VE_MODE_ONE_SIDED 4 /**< plain transfer, corrected only where a gap closes beyond its floor */
 
 /** Solver parameters (pinned). Marked [matrix] when a change makes an assembled solver stale. */
 #define VEBS_SOLVER_ALPHA 1   /**< f64 [matrix]: virtual-edge weight (>= 0; default 1) */
 #define VEBS_SOLVER_EPS 2     /**< f64 [matrix]: anchor weight (>= 0; default 1e-3) */
 #define VEBS_SOLVER_VE_MODE 3 /**< i32: VEBS_VE_MODE_* (default CLOSING_RELATIVE) */
 #define VEBS_SOLVER_ALIGN 4   /**< i32 [matrix]: VEBS_ALIGN_* (default AUTO): solve in the source's frame */
+#define VEBS_SOLVER_VE_FLOOR 5 /**< f64: ONE_SIDED's floor, a fraction in [0, 1] of the source's relative gap
+                                    (default 0.8) */
 /** Alignment modes (pinned): NONE solves on the target as given; ALWAYS maps the target into the
  * source's frame by the similarity estimated at creation, solves there, and maps every result back;
  * AUTO does as ALWAYS when the estimate is clearly away from the identity (a scale outside
@@ -654,11 +657,13 @@ VEBS_API void vebs_solver_destroy(vebs_solver *solver);
 /** Sets a parameter; a [matrix] parameter set to a different value makes an assembled solver stale. */
 VEBS_API int32_t vebs_solver_set_f64(vebs_solver *solver, int32_t key, double value);
 /** Sets VEBS_SOLVER_VE_MODE (a VEBS_VE_MODE_*; the mode enters the right-hand side only, so an
- * assembled solver stays assembled) or VEBS_SOLVER_ALIGN (a VEBS_ALIGN_*; a change makes the solver
- * not assembled). */
+ * assembled solver stays assembled, except that ONE_SIDED needs a second factor, the matrix without
+ * virtual edges: switching an assembled solver with virtual edges to it from another mode makes it
+ * stale) or VEBS_SOLVER_ALIGN (a VEBS_ALIGN_*; a change makes the solver not assembled). */
 VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t value);
-/** Reads VEBS_SOLVER_ALPHA, VEBS_SOLVER_EPS or an alignment query (VEBS_SOLVER_ALIGN_SCALE to
- * VEBS_SOLVER_ALIGN_TZ: the estimate, whichever VEBS_SOLVER_ALIGN is) into `*value`. */
+/** Reads VEBS_SOLVER_ALPHA, VEBS_SOLVER_EPS, VEBS_SOLVER_VE_FLOOR or an alignment query
+ * (VEBS_SOLVER_ALIGN_SCALE to VEBS_SOLVER_ALIGN_TZ: the estimate, whichever VEBS_SOLVER_ALIGN is) into
+ * `*value`. */
 VEBS_API int32_t vebs_solver_get_f64(const vebs_solver *solver, int32_t key, double *value);
 /** Reads VEBS_SOLVER_VE_MODE, VEBS_SOLVER_ALIGN or the query VEBS_SOLVER_ASSEMBLED or
  * VEBS_SOLVER_ALIGNED into `*value`. */
@@ -666,7 +671,7 @@ VEBS_API int32_t vebs_solver_get_i32(const vebs_solver *solver, int32_t key, int
 /** Reads a count query (VEBS_SOLVER_DEGENERATE_TRIANGLE_COUNT .. VEBS_SOLVER_NONZERO_COUNT) into
  * `*value`; the system's counts are 0 before the first assembly. */
 VEBS_API int32_t vebs_solver_get_i64(const vebs_solver *solver, int32_t key, int64_t *value);
-/** Inclusive bounds of a real parameter (VEBS_SOLVER_ALPHA, VEBS_SOLVER_EPS). */
+/** Inclusive bounds of a real parameter (VEBS_SOLVER_ALPHA, VEBS_SOLVER_EPS, VEBS_SOLVER_VE_FLOOR). */
 VEBS_API int32_t vebs_solver_bounds_f64(int32_t key, double *min_value, double *max_value);
 /**
  * Uses the current edges of `ve` (made on a mesh of the target rest's topology; e0 is measured on the
@@ -683,8 +688,10 @@ VEBS_API int32_t vebs_solver_set_pins(vebs_solver *solver, const uint32_t *verti
 /**
  * Builds the normal equations and factorizes them (CHOLMOD AMD analyse + supernodal factorize).
  * Returns VEBS_WARNING_DEGENERATE (assembled) when some target triangles were left out,
- * VEBS_ERROR_EMPTY when all of them were, and VEBS_ERROR_NOT_POSITIVE_DEFINITE when eps is 0 and
- * some connected part of the target has no pin.
+ * VEBS_ERROR_EMPTY when all of them were, VEBS_ERROR_NOT_POSITIVE_DEFINITE when eps is 0 and
+ * some connected part of the target has no pin, and the alignment estimate's failure (a mirrored
+ * target, points on a line: VEBS_ERROR_INVALID_ARGUMENT; see vebs_solver_create) unless
+ * VEBS_SOLVER_ALIGN is VEBS_ALIGN_NONE.
  * Reports progress in VEBS_STAGE_ASSEMBLE. On failure a previous assembly stays in force.
  */
 VEBS_API int32_t vebs_solver_assemble(vebs_solver *solver);
@@ -1129,7 +1136,8 @@ VEBS_API int32_t vebs_intersector_set_labels(vebs_intersector *isect, const int3
  * Searches the pose `positions` (`count` = the mesh's vertex count, `stride` bytes apart, `type`
  * VEBS_TYPE_FLOAT32 or _FLOAT64, all finite) and keeps its pairs as the reference: pairs intersecting
  * there are not "new" in later counts. NULL `positions` takes the mesh's own positions again.
- * The current pairs stay; their "new" flags are recomputed.
+ * The current pairs stay; their "new" flags are recomputed. A pose equal to the current pairs' (the
+ * last one searched) is not searched again: its pairs are copied.
  */
 VEBS_API int32_t vebs_intersector_set_reference(vebs_intersector *isect, const void *positions,
                                                 uint32_t count, uint32_t stride, int32_t type);

@@ -44,6 +44,7 @@ struct vebs_solver {
     /* Settings. */
     double alpha, eps;
     int32_t mode;
+    double ve_floor;          /* ONE_SIDED's floor fraction phi */
     int32_t align;            /* VEBS_ALIGN_* */
     /* The similarity source frame -> host target frame estimated at creation (from every target
      * vertex and its corresponding source point), its failure if any, and the one applied (the
@@ -74,6 +75,7 @@ struct vebs_solver {
     uint32_t excluded_count;  /* target triangles left out of the transfer term */
     int32_t state;            /* VEBS__SOLVER_* */
     vebs__system *system;     /* when assembled (or stale) */
+    vebs__system *plain_system; /* ONE_SIDED with virtual edges: the same without them (H_0), else NULL */
 };
 
 /* What the rig reads of a solver, without its struct: the rest meshes, the valid correspondence pairs
@@ -107,14 +109,21 @@ typedef struct vebs__shape {
     const double *edge_offsets; /* NULL, or g_e - e0 per system edge (3 each) in place of the mode's */
 } vebs__shape;
 
+/* Shapes whose right-hand sides one worker builds at once (rhs.c: shapes in lanes). */
+#define VEBS__RHS_LANES 4
+
 /* Per-call scratch of a right-hand side: sized by vebs__rhs_scratch_alloc for the current mode. */
 typedef struct vebs__rhs_scratch {
-    double *corner_terms;     /* transfer term per triangle corner (3 per corner, corner 3t + i) */
-    double *vertex_sums;      /* the serial path's sums of them per target vertex (3 per vertex) */
+    double *corner_terms;     /* transfer term per triangle corner (3 per corner, corner 3t + i): the
+                               * parallel path only (allocated when `parallel`) */
+    double *vertex_sums;      /* the serial paths' sums of them per target vertex (3 per vertex per lane) */
+    double *source;           /* the lanes' source positions and displacements, lane-interleaved */
+    double *displacement;
     double *gradient_offsets; /* D_t = R_t - k_t I (9 per target triangle): the gradient mode only */
-    double *edge_offsets;     /* g_e - e0 (3 per system edge) */
+    double *edge_offsets;     /* g_e - e0 (3 per system edge per lane) */
 } vebs__rhs_scratch;
-int32_t vebs__rhs_scratch_alloc(const vebs_solver *solver, const vebs__system *system, vebs__rhs_scratch *s);
+int32_t vebs__rhs_scratch_alloc(const vebs_solver *solver, const vebs__system *system, int32_t parallel,
+                                vebs__rhs_scratch *s);
 void vebs__rhs_scratch_free(const vebs_solver *solver, vebs__rhs_scratch *s);
 
 /* D_t = R_t - k_t I for every target triangle: R_t the sum of S over t's pairs (or k_t G_t for given
@@ -134,6 +143,28 @@ void vebs__vedge_offsets(const vebs_solver *solver, const vebs__system *system, 
 void vebs__rhs(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
                vebs__rhs_scratch *scratch, int32_t parallel, const uint32_t *position, double *b,
                size_t column_stride);
+/* Counts of the one-sided corrections made (transfer/onesided.h; added to by vebs__onesided_correct). */
+typedef struct vebs__onesided_stats {
+    uint64_t shapes;     /* shapes given */
+    uint64_t corrected;  /* of those, the shapes with an edge below its floor in the plain solution */
+    uint64_t solves;     /* correction solves, summed over the shapes (3 columns each) */
+    uint64_t active;     /* active edges at the end, summed over the shapes */
+    uint64_t unmet;      /* shapes still with an edge below floor - tolerance after the last solve */
+    uint32_t max_solves; /* the most correction solves of one shape */
+} vebs__onesided_stats;
+
+/* A group of `count` shapes (at most VEBS__RHS_LANES) on the calling thread, shape k in lane k: each,
+ * once loaded, is queued (its positions copied into lane `lane`; returns 1), or, where lanes do not
+ * apply (one shape, given gradients, the gradient mode), has its right-hand side built at once by
+ * vebs__rhs (returns 0). vebs__rhs_lanes then builds the queued lanes' right-hand sides: shape k's
+ * column c at b + k * shape_stride + c * column_stride, rows as vebs__rhs, reading only the shapes'
+ * pins. Each shape's bits are those of vebs__rhs for it alone. */
+int32_t vebs__rhs_queue(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shape,
+                        uint32_t lane, uint32_t count, vebs__rhs_scratch *scratch, const uint32_t *position,
+                        double *b, size_t column_stride);
+void vebs__rhs_lanes(const vebs_solver *solver, const vebs__system *system, const vebs__shape *shapes,
+                     uint32_t count, vebs__rhs_scratch *scratch, const uint32_t *position, double *b,
+                     size_t column_stride, size_t shape_stride);
 /* Where the solves made on this thread spent their time, in seconds (wall clock, measured by the
  * calling thread around each phase of solve_shapes), accumulated until reset: internal, for
  * bench_transfer (a static build reads it through this header). Thread-local, so solves running at
@@ -143,8 +174,10 @@ typedef struct vebs__solve_phases {
     double rhs;   /* the shapes loaded (source positions imported and checked, displacements, pins)
                    * and their right-hand sides */
     double solve; /* CHOLMOD's forward and backward substitution */
+    double correct; /* ONE_SIDED's corrections (transfer/onesided.h) */
     double store; /* x = x0 + u, the finiteness checks, the export into the caller's buffer */
     uint64_t shapes, chunks;
+    vebs__onesided_stats onesided; /* ONE_SIDED's corrections (transfer/onesided.h) */
 } vebs__solve_phases;
 vebs__solve_phases *vebs__solve_phases_this_thread(void);
 
