@@ -159,6 +159,23 @@ void vebs__gradient_offsets(const vebs_solver *s, const vebs__shape *shape, doub
  *   CLOSING_RELATIVE: d = d_par + d_perp along u0; when d . u0 < 0 (the gap closes)
  *                     g - e0 = ratio d_par + d_perp, otherwise d.
  * ratio = 1 when |u0| = 0. The gradient mode runs with one lane. */
+/* The source-relative and closing-relative offset for the points' displacement difference d. */
+static VEBS__ALWAYS_INLINE void relative_offset(int32_t mode, const double *u0, double u0u0, double ratio,
+                                                const double *d, double *g)
+{
+    double du = d[0] * u0[0] + d[1] * u0[1] + d[2] * u0[2];
+    for (int c = 0; c < 3; c++) {
+        if (mode == VEBS_VE_MODE_SOURCE_RELATIVE) {
+            g[c] = ratio * d[c];
+        } else if (du < 0) {
+            double along = du / u0u0 * u0[c];
+            g[c] = ratio * along + (d[c] - along);
+        } else {
+            g[c] = d[c];
+        }
+    }
+}
+
 static VEBS__ALWAYS_INLINE void vedge_offsets_lanes(const rhs_job *j, uint32_t begin, uint32_t end, uint32_t lanes)
 {
     const vebs_solver *s = j->s;
@@ -186,22 +203,29 @@ static VEBS__ALWAYS_INLINE void vedge_offsets_lanes(const rhs_job *j, uint32_t b
         double e0e0 = e0[0] * e0[0] + e0[1] * e0[1] + e0[2] * e0[2];
         double ratio = u0u0 > e0e0 ? sqrt(e0e0 / u0u0) : 1;
         for (uint32_t l = 0; l < lanes; l++) {
-            double d[3];
+            double d[3], o[3];
             for (int c = 0; c < 3; c++)
                 d[c] = da[c * lanes + l] - db[c * lanes + l];
-            double du = d[0] * u0[0] + d[1] * u0[1] + d[2] * u0[2];
-            for (int c = 0; c < 3; c++) {
-                if (s->mode == VEBS_VE_MODE_SOURCE_RELATIVE) {
-                    g[c * lanes + l] = ratio * d[c];
-                } else if (du < 0) {
-                    double along = du / u0u0 * u0[c];
-                    g[c * lanes + l] = ratio * along + (d[c] - along);
-                } else {
-                    g[c * lanes + l] = d[c];
-                }
-            }
+            relative_offset(s->mode, u0, u0u0, ratio, d, o);
+            for (int c = 0; c < 3; c++)
+                g[c * lanes + l] = o[c];
         }
     }
+}
+
+void vebs__vedge_offset(const vebs_solver *s, int32_t mode, uint32_t a, uint32_t b, const double *da,
+                        const double *db, double *offset)
+{
+    const double *x0 = s->target->positions, *rest = s->rest_points;
+    double e0[3], u0[3], d[3];
+    for (int c = 0; c < 3; c++) {
+        e0[c] = x0[3 * (size_t)a + c] - x0[3 * (size_t)b + c];
+        u0[c] = rest[3 * (size_t)a + c] - rest[3 * (size_t)b + c];
+        d[c] = da[c] - db[c];
+    }
+    double u0u0 = u0[0] * u0[0] + u0[1] * u0[1] + u0[2] * u0[2];
+    double e0e0 = e0[0] * e0[0] + e0[1] * e0[1] + e0[2] * e0[2];
+    relative_offset(mode, u0, u0u0, u0u0 > e0e0 ? sqrt(e0e0 / u0u0) : 1, d, offset);
 }
 
 static void vedge_offsets_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
@@ -233,8 +257,9 @@ void vebs__default_pin(const vebs_solver *s, const double *displacement, uint32_
 }
 
 /* Row r (vertex v) of b - H x0: sum over v's corners of their transfer terms + sum over v's edges of
- * +-w_e (g_e - e0) + w delta_v - sum over pinned columns H_rp (x_p - x0_p). One row per index, summed
- * in a fixed order, so the result does not depend on the thread count. */
+ * +-w_e (g_e - e0) (the shape's given offsets, or the mode's) + w delta_v - sum over pinned columns
+ * H_rp (x_p - x0_p). One row per index, summed in a fixed order, so the result does not depend on the
+ * thread count. */
 /* Row r after its corners' sums `acc` (lane-interleaved): the edges', the anchor's and the pinned
  * columns' terms, then the row of every real lane written out. */
 static VEBS__ALWAYS_INLINE void finish_row(const rhs_job *j, uint32_t r, uint32_t lanes, double *acc)
@@ -302,7 +327,8 @@ static VEBS__ALWAYS_INLINE void rhs_serial(const rhs_job *j, uint32_t lanes)
                 sum[k] += terms[3 * i * lanes + k];
         }
     }
-    vedge_offsets_lanes(j, 0, j->sys->edge_count, lanes);
+    if (j->shapes->edge_offsets == NULL)
+        vedge_offsets_lanes(j, 0, j->sys->edge_count, lanes);
     for (uint32_t r = 0; r < j->sys->unknown_count; r++)
         finish_row(j, r, lanes, sums + 3 * (size_t)lanes * j->sys->vertex_of[r]);
 }
@@ -314,11 +340,14 @@ void vebs__rhs(const vebs_solver *s, const vebs__system *sys, const vebs__shape 
 {
     rhs_job j = one_shape_job(s, sys, shape);
     j.gradients = scratch->gradient_offsets, j.offsets = scratch->edge_offsets;
+    if (shape->edge_offsets) /* given (the rig's): read, never written */
+        j.offsets = (double *)shape->edge_offsets;
     j.b = b, j.position = position, j.column_stride = column_stride;
     if (parallel) {
         j.terms = scratch->corner_terms;
         vebs__parallel_for(s->base.ctx, s->target->topo->triangle_count, 4096, triangle_terms_range, &j);
-        vebs__parallel_for(s->base.ctx, sys->edge_count, 512, vedge_offsets_range, &j);
+        if (shape->edge_offsets == NULL)
+            vebs__parallel_for(s->base.ctx, sys->edge_count, 512, vedge_offsets_range, &j);
         vebs__parallel_for(s->base.ctx, sys->unknown_count, 2048, rhs_range, &j);
         return;
     }
@@ -332,7 +361,7 @@ int32_t vebs__rhs_queue(const vebs_solver *s, const vebs__system *sys, const veb
                         uint32_t count, vebs__rhs_scratch *scratch, const uint32_t *position, double *b,
                         size_t column_stride)
 {
-    if (count == 1 || shape->gradients || scratch->gradient_offsets) {
+    if (count == 1 || shape->gradients || shape->edge_offsets || scratch->gradient_offsets) {
         vebs__rhs(s, sys, shape, scratch, 0, position, b, column_stride);
         return 0;
     }
