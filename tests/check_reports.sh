@@ -9,6 +9,7 @@
 # the sums of its report's part pairs of those names, and per shape those are vebs demo's own counts
 # for its plain transfer (another code path: the demo's pipeline); the same file without the names gives the
 # whole-head total and says so; a malformed '# part' line fails before anything is written.
+# --compare-plain: plain transfer's counts in the same run equal the separate --ve off run's.
 set -euo pipefail
 src=$1 build=$2
 cli=${VEBS_CLI:-$build/vebs}
@@ -24,7 +25,8 @@ run demo --out "$d"
 cp "$d/report.json" "$work/demo.json"
 rest=$d/template/neutral.obj
 run transfer --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj" --out "$work/transfer" \
-  --parts "$d/labels.txt" --quiet --report "$work/transfer.json"
+  --parts "$d/labels.txt" --quiet --report "$work/transfer.json" --compare-plain
+cp "$work/log" "$work/compared.log"
 run transfer --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj" --out "$work/named" \
   --parts "$d/labels.txt" --ve off --quiet --report "$work/named.json" # plain transfer: pairs to count
 cp "$work/log" "$work/named.log"
@@ -40,6 +42,12 @@ status=0
   --parts "$work/bad.txt" > "$work/log" 2>&1 || status=$?
 [ "$status" -eq 1 ] && grep -q "^vebs transfer: --parts .*bad.txt: line 1: '# part N name'" "$work/log" &&
   [ -z "$(ls "$work/bad" 2> /dev/null)" ] || fail "a malformed '# part' line: exit $status, $(cat "$work/log")"
+# --compare-plain without virtual edges has nothing to compare: a usage error, before any loading.
+status=0
+"$cli" transfer --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj" --out "$work/bad" \
+  --parts "$d/labels.txt" --ve off --compare-plain > "$work/log" 2>&1 || status=$?
+[ "$status" -eq 2 ] && grep -q "^vebs transfer: --compare-plain .*drop --ve off" "$work/log" ||
+  fail "--compare-plain with --ve off: exit $status, $(cat "$work/log")"
 run check "$work/transfer/jawOpen.obj" --reference "$d/target.obj" --parts "$d/labels.txt" --between 0 2 \
   --report "$work/check.json"
 printf '0 0\n500 500\n1500 1500\n3000 3000\n4500 4500\n6000 6000\n7000 7000\n' > "$work/markers.txt"
@@ -75,6 +83,17 @@ for socket in ("mouth_socket", "eye_socket"):
                                                  if (p["part_a"], p["part_b"]) == (0, label))
             for s in transfer["shapes"]}
     assert ours == demo, (socket, ours, demo)
+    # --compare-plain: plain transfer solved in the same run (the solver without its edges) counts, per
+    # shape and part pair, what the separate --ve off run counts; the summary prints their sum.
+    compared = json.load(open(f"{work}/transfer.json"))
+    plain = {(s["name"], p["part_a"], p["part_b"]): p["plain_new_intersecting_pairs"]
+             for s in compared["shapes"] for p in s.get("part_pairs", [])}
+    separate = {(s["name"], p["part_a"], p["part_b"]): p["new_intersecting_pairs"]
+                for s in transfer["shapes"] for p in s.get("part_pairs", [])}
+    assert {k: v for k, v in plain.items() if v} == {k: v for k, v in separate.items() if v}, (plain, separate)
+    m = re.search(r"^new skin/%s +\d+ over all shapes.*; plain transfer (\d+) in" % socket,
+                  open(f"{work}/compared.log").read(), re.M)
+    assert m and int(m.group(1)) == want, (socket, m and m.group(1), want)
     print(f"transfer summary: new skin/{socket} {want}, as in the report and, per shape, vebs demo's plain counts")
 
 def paths(value, prefix=""):

@@ -47,6 +47,7 @@ typedef struct {
     const char *triangle_pairs; /* --triangle-pairs: the template's vertices, other triangles */
     cli_shape_options shapes;   /* --include, --exclude, --shapes: which shapes of --source-dir */
     int quiet;                  /* --quiet: no progress on stderr */
+    int compare_plain;          /* --compare-plain: plain transfer's new pairs beside the result's */
     cli_gltf_input_options in; /* --template, --template-mesh, --target-mesh */
 } options;
 
@@ -100,6 +101,10 @@ static const cli_option OPTIONS[] = {
     {.kind = CLI_FLAG, .name = "--quiet",
      .help = "no progress on stderr (by default a bar on a terminal, otherwise one line per stage)",
      .offset = offsetof(options, quiet)},
+    {.kind = CLI_FLAG, .name = "--compare-plain",
+     .help = "with --parts or --report: also solve plain transfer (the same, without virtual edges) and "
+             "count its new intersecting pairs beside the result's",
+     .offset = offsetof(options, compare_plain)},
     {.kind = CLI_TEXT, .name = "--parts", .value = "PARTS.txt",
      .help = "one part label per target vertex: new intersecting triangle pairs (absent from the source "
              "shape) by part pair in the report",
@@ -143,6 +148,10 @@ static int parse(int argc, char **argv, options *o)
         return cli_usage_error("transfer", "--include, --exclude and --shapes choose among --source-dir's shapes");
     if (o->t.align == VEBS_ALIGN_NONE)
         o->corr.align = 0;
+    if (o->compare_plain && !o->t.ve)
+        return cli_usage_error("transfer", "--compare-plain compares virtual edges with plain transfer: drop --ve off");
+    if (o->compare_plain && !o->parts && !o->report)
+        return cli_usage_error("transfer", "--compare-plain counts intersecting pairs: give --parts or --report");
     if (o->triangle_pairs && o->corr.markers_path)
         return cli_usage_error("transfer", "--triangle-pairs and --markers are two correspondences: give one");
     return cli_transfer_check("transfer", &o->t);
@@ -152,8 +161,8 @@ static int parse(int argc, char **argv, options *o)
 
 typedef struct {
     char *name; /* file name, e.g. jawOpen.obj */
-    uint64_t source_pairs, pairs, new_pairs;
-    uint64_t *by_part; /* 3 tables of parts x parts (upper triangle): source, result, new */
+    uint64_t source_pairs, pairs, new_pairs, plain_new_pairs;
+    uint64_t *by_part; /* 4 tables of parts x parts (upper triangle): source, result, new, plain's new */
     double opening, source_opening;
 } shape_result;
 
@@ -170,7 +179,7 @@ typedef struct {
     char **listed;
     const char **paths;
     uint32_t shape_count, ns, nt, parts;
-    double *source, *out;
+    double *source, *out, *plain; /* plain: with --compare-plain, plain transfer's results */
     int32_t *labels;
     shape_result *results;
     int64_t detected, used_edges, unknowns, nonzeros, degenerate, pin_count;
@@ -206,6 +215,7 @@ static void run_free(run *r)
     free(r->paths);
     free(r->source);
     free(r->out);
+    free(r->plain);
     free(r->labels);
 }
 
@@ -465,11 +475,28 @@ static int count_pairs(run *r, shape_result *res, int table, int only_new, uint6
     return status < 0 ? cli_fail("transfer", res->name, status) : 0;
 }
 
+/* --compare-plain: the same solver without its virtual edges, assembled again, solves every shape. */
+static int solve_plain(run *r)
+{
+    int32_t status = VEBS_OK;
+    r->plain = malloc(3 * (size_t)r->nt * r->shape_count * sizeof *r->plain);
+    if (r->plain == NULL)
+        return cli_usage_error("transfer", "out of memory for plain transfer's results");
+    uint64_t source_stride = 24 * (uint64_t)r->ns, out_stride = 24 * (uint64_t)r->nt;
+    if ((status = vebs_solver_set_vedges(r->solver, NULL)) < 0 || (status = vebs_solver_assemble(r->solver)) < 0 ||
+        (status = vebs_solver_solve_batch(r->solver, r->shape_count, r->source, r->ns, source_stride, 24,
+                                          VEBS_TYPE_FLOAT64, NULL, r->plain, r->nt, out_stride, 24, VEBS_TYPE_FLOAT64)) < 0)
+        return cli_fail("transfer", "--compare-plain", status);
+    return 0;
+}
+
 static int measure(run *r)
 {
     const options *o = &r->o;
     int32_t status;
     double t0 = cli_now();
+    if (o->compare_plain && solve_plain(r) != 0)
+        return 1;
     cli_progress_stage(&r->bar, "measuring");
     r->bar.stage = VEBS_STAGE_INTERSECT; /* the library's intersection stage is this one */
     if (o->parts) {
@@ -491,7 +518,7 @@ static int measure(run *r)
     for (uint32_t s = 0; s < r->shape_count; s++) {
         shape_result *res = &r->results[s];
         const double *src = r->source + 3 * (size_t)r->ns * s, *out = r->out + 3 * (size_t)r->nt * s;
-        if (r->parts && (res->by_part = calloc(3 * (size_t)r->parts * r->parts, sizeof *res->by_part)) == NULL)
+        if (r->parts && (res->by_part = calloc(4 * (size_t)r->parts * r->parts, sizeof *res->by_part)) == NULL)
             return cli_usage_error("transfer", "out of memory");
         /* Other topology: the source's triangles are not the target's, so the reference is the target
          * rest (set at creation) and there is no source count. */
@@ -505,6 +532,13 @@ static int measure(run *r)
             return cli_fail("transfer", res->name, status);
         if (count_pairs(r, res, 1, 0, &res->pairs) != 0 || count_pairs(r, res, 2, 1, &res->new_pairs) != 0)
             return 1;
+        if (r->plain) {
+            if ((status = vebs_intersector_update(r->isect, r->plain + 3 * (size_t)r->nt * s, r->nt, 24,
+                                                  VEBS_TYPE_FLOAT64)) < 0)
+                return cli_fail("transfer", res->name, status);
+            if (count_pairs(r, res, 3, 1, &res->plain_new_pairs) != 0)
+                return 1;
+        }
         if (o->have_opening &&
             ((status = vebs_measure_separation(out, r->nt, 24, VEBS_TYPE_FLOAT64, o->opening, 1, &res->opening)) < 0 ||
              (!o->corr.markers_path && /* other topology: A and B are target vertices */
@@ -604,6 +638,8 @@ static int write_report(const run *r)
             cli_json_integer(&j, "source_intersecting_pairs", (int64_t)res->source_pairs);
             cli_json_integer(&j, "intersecting_pairs", (int64_t)res->pairs);
             cli_json_integer(&j, "new_intersecting_pairs", (int64_t)res->new_pairs);
+            if (r->plain)
+                cli_json_integer(&j, "plain_new_intersecting_pairs", (int64_t)res->plain_new_pairs);
         }
         if (res->by_part) {
             size_t table = (size_t)r->parts * r->parts;
@@ -611,12 +647,14 @@ static int write_report(const run *r)
             for (uint32_t a = 0; a < r->parts; a++)
                 for (uint32_t b = a; b < r->parts; b++) {
                     size_t i = (size_t)a * r->parts + b;
-                    if (!res->by_part[i] && !res->by_part[table + i])
+                    if (!res->by_part[i] && !res->by_part[table + i] && !res->by_part[3 * table + i])
                         continue;
                     cli_report_part_pair(&j, NULL, a, b, &r->part_names);
                     cli_json_integer(&j, "source_intersecting_pairs", (int64_t)res->by_part[i]);
                     cli_json_integer(&j, "intersecting_pairs", (int64_t)res->by_part[table + i]);
                     cli_json_integer(&j, "new_intersecting_pairs", (int64_t)res->by_part[2 * table + i]);
+                    if (r->plain)
+                        cli_json_integer(&j, "plain_new_intersecting_pairs", (int64_t)res->by_part[3 * table + i]);
                     cli_json_end_object(&j);
                 }
             cli_json_end_array(&j);
@@ -631,9 +669,37 @@ static int write_report(const run *r)
     return cli_report_close(&j, "transfer", o->report);
 }
 
+/* Over all shapes: the sum of cell i of part-pair table k (cell 0 of no table: the whole-head new
+ * pairs, or with k 3 plain transfer's) and in *with how many shapes have any. */
+static uint64_t sum_over_shapes(const run *r, int by_part, size_t k, size_t i, uint32_t *with)
+{
+    size_t table = (size_t)r->parts * r->parts;
+    uint64_t sum = 0;
+    *with = 0;
+    for (uint32_t s = 0; s < r->shape_count; s++) {
+        const shape_result *res = &r->results[s];
+        uint64_t n = by_part ? res->by_part[k * table + i] : k == 3 ? res->plain_new_pairs : res->new_pairs;
+        sum += n;
+        *with += n != 0;
+    }
+    return sum;
+}
+
+/* With --compare-plain, plain transfer's figure beside the result's, ending the line. */
+static void print_plain(const run *r, int by_part, size_t i)
+{
+    uint32_t with = 0;
+    if (r->plain) {
+        uint64_t plain = sum_over_shapes(r, by_part, 3, i, &with);
+        printf("; plain transfer %llu in %u shapes", (unsigned long long)plain, with);
+    }
+    printf("\n");
+}
+
 /* The summary's intersecting pairs: with --parts naming skin and mouth_socket or eye_socket
  * ('# part N name'), skin's new pairs against each socket over all shapes and the shapes that have
- * them; otherwise (and said so with --parts) the whole-head total of new pairs. */
+ * them; otherwise (and said so with --parts) the whole-head total of new pairs. With --compare-plain,
+ * plain transfer's beside them. */
 static void print_pairs(const run *r)
 {
     static const char *const sockets[] = {"mouth_socket", "eye_socket"};
@@ -645,12 +711,8 @@ static void print_pairs(const run *r)
         if (socket < 0 || (uint32_t)socket >= r->parts)
             continue;
         size_t i = skin < socket ? (size_t)skin * r->parts + socket : (size_t)socket * r->parts + skin;
-        uint64_t sum = 0;
         uint32_t with = 0;
-        for (uint32_t s = 0; s < r->shape_count; s++) {
-            sum += r->results[s].by_part[2 * table + i];
-            with += r->results[s].by_part[2 * table + i] != 0;
-        }
+        uint64_t sum = sum_over_shapes(r, 1, 2, i, &with);
         char label[64];
         snprintf(label, sizeof label, "new skin/%s", sockets[k]);
         printf("%-24s %llu over all shapes (pairs absent from the source shape), in %u of %u shapes",
@@ -660,7 +722,8 @@ static void print_pairs(const run *r)
                 printf("%s %s %llu", listed++ ? "," : ":", r->results[s].name,
                        (unsigned long long)r->results[s].by_part[2 * table + i]);
             }
-        printf("%s\n", with > 5 ? ", ..." : "");
+        printf("%s", with > 5 ? ", ..." : "");
+        print_plain(r, 1, i);
         named++;
     }
     if (named)
@@ -668,11 +731,11 @@ static void print_pairs(const run *r)
     if (r->o.parts)
         printf("%-24s %s names no skin and mouth_socket or eye_socket part ('# part N name' lines, see "
                "docs/reports.md): the whole-head total\n", "parts", r->o.parts);
-    uint64_t total = 0;
-    for (uint32_t s = 0; s < r->shape_count; s++)
-        total += r->results[s].new_pairs;
-    printf("%-24s %llu over all shapes (pairs absent from the source shape)\n", "new intersecting pairs",
+    uint32_t with = 0;
+    uint64_t total = sum_over_shapes(r, 0, 2, 0, &with);
+    printf("%-24s %llu over all shapes (pairs absent from the source shape)", "new intersecting pairs",
            (unsigned long long)total);
+    print_plain(r, 0, 0);
 }
 
 static int run_command(int argc, char **argv)
