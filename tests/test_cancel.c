@@ -17,6 +17,7 @@
 
 typedef struct {
     long calls, cancel_at, after_cancel, wrong_thread;
+    double first, last; /* the fractions of the first and the last call */
     int cancelled;
     pthread_t caller;
 } hook;
@@ -25,7 +26,9 @@ static int32_t progress(void *user, int32_t stage, double fraction)
 {
     hook *h = user;
     (void)stage;
-    (void)fraction;
+    if (h->calls == 0)
+        h->first = fraction;
+    h->last = fraction;
     if (!pthread_equal(pthread_self(), h->caller))
         h->wrong_thread++;
     if (h->cancelled) {
@@ -245,7 +248,10 @@ static void check_op(demo *d, int op, int deterministic)
         fail_msg("%s: %s: %s", g_op_names[op], vebs_status_string(status), vebs_last_error_message());
     long calls = h->calls;
     snapshot done = take(d, op);
+    /* Whatever share of the work the calling thread did, it reports the start and the end. */
     assert_true(calls >= 2);
+    if (h->first != 0.0 || h->last != 1.0)
+        fail_msg("%s reported %g first and %g last (0 and 1 expected)", g_op_names[op], h->first, h->last);
     long tried = 0, unreached = 0;
     for (long k = 0; k < calls; k++) {
         if (calls > 24 && k > 2 && k < calls - 2 && k % (calls / 12) != 0)

@@ -135,7 +135,8 @@ typedef void (*vebs_log_fn)(void *user, int32_t level, const char *message);
 #define VEBS_STAGE_INTERSECT 8
 /**
  * Progress hook: `fraction` runs from 0 to 1 within `stage`. Returning nonzero cancels the running
- * call, which then returns VEBS_ERROR_CANCELLED. Called from the thread that made the call.
+ * call, which then returns VEBS_ERROR_CANCELLED. Called from the thread that made the call, with 0
+ * first and 1 last in every call that reports progress and runs to its end.
  */
 typedef int32_t (*vebs_progress_fn)(void *user, int32_t stage, double fraction);
 

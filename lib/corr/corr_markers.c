@@ -794,7 +794,9 @@ VEBS_API int32_t vebs_corr_from_markers(vebs_context *ctx, const vebs_mesh *sour
         return vebs__fail(VEBS_ERROR_EMPTY, "vebs_corr_from_markers: the %s mesh has no triangles",
                           f.m == 0 ? "source" : "target");
     }
-    int32_t status = setup(&f, markers, marker_count);
+    int32_t status = vebs__progress(ctx, VEBS_STAGE_CORRESPOND, 0.0);
+    if (status == VEBS_OK)
+        status = setup(&f, markers, marker_count);
     if (status == VEBS_OK)
         status = vebs__bvh_build(ctx, target_rest->topo->triangles, target_rest->topo->triangle_count,
                                  target_rest->positions, &f.target_bvh);

@@ -69,6 +69,7 @@ typedef struct {
     uint32_t done;         /* atomic: tasks finished */
     int32_t stop;          /* atomic: cancelled, or a worker failed */
     int32_t progress;      /* the caller's status from the progress hook */
+    int32_t reported_all;  /* the caller's last report was the whole (it finished the last task) */
 } search_job;
 
 typedef struct {
@@ -166,8 +167,10 @@ static void run_tasks(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
         if (status != VEBS_OK)
             lv.result->status = status;
         uint32_t done = __atomic_add_fetch(&job->done, 1, __ATOMIC_RELAXED);
-        if (caller && status == VEBS_OK && job->progress == VEBS_OK)
+        if (caller && status == VEBS_OK && job->progress == VEBS_OK) {
             status = job->progress = vebs__progress(job->ctx, VEBS_STAGE_INTERSECT, (double)done / job->task_count);
+            job->reported_all = done == job->task_count;
+        }
         if (status != VEBS_OK || lv.result->status != VEBS_OK)
             __atomic_store_n(&job->stop, 1, __ATOMIC_RELAXED);
     }
@@ -194,9 +197,13 @@ static int32_t search(vebs_intersector *isect, uint64_t **keys, uint64_t *count,
     }
     status = vebs__progress(ctx, VEBS_STAGE_INTERSECT, 0.0);
     if (status == VEBS_OK) {
-        search_job job = {ctx, &isect->bvh, isect->scratch, tasks, task_count, results, pthread_self(), 0, 0, VEBS_OK};
+        search_job job = {ctx, &isect->bvh, isect->scratch, tasks, task_count, results, pthread_self(), 0, 0, VEBS_OK, 0};
         vebs__parallel_for(ctx, task_count, 1, run_tasks, &job);
         status = job.progress;
+        /* The workers may have taken every task the caller did not report: the whole is reported once
+         * all are done, so every search reports its start and its end on the calling thread. */
+        if (status == VEBS_OK && !job.reported_all)
+            status = vebs__progress(ctx, VEBS_STAGE_INTERSECT, 1.0);
         for (uint32_t w = 0; w < threads && status == VEBS_OK; w++)
             if (results[w].status == VEBS_ERROR_OUT_OF_MEMORY)
                 status = vebs__out_of_memory("intersecting pairs");

@@ -939,6 +939,8 @@ static int32_t solve_shapes(const vebs_solver *s, const solve_request *r)
     double mark = phase_clock();
     solve_buffers w;
     int32_t status = alloc_buffers(s, r, chunk, &w);
+    if (status == VEBS_OK && r->report_progress)
+        status = vebs__progress(s->base.ctx, VEBS_STAGE_SOLVE, 0);
     phase_end(&ph->alloc, &mark);
     for (uint32_t first = 0; status == VEBS_OK && first < r->shape_count; first += chunk) {
         uint32_t count = r->shape_count - first < chunk ? r->shape_count - first : chunk;
