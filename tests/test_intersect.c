@@ -135,6 +135,20 @@ static void assert_same_pairs(const uint32_t *a, uint64_t na, const uint32_t *b,
                      a[2 * i + 1], b[2 * i], b[2 * i + 1]);
 }
 
+static int compare_pair(const void *a, const void *b)
+{
+    const uint32_t *x = a, *y = b;
+    return x[0] != y[0] ? (x[0] > y[0]) - (x[0] < y[0]) : (x[1] > y[1]) - (x[1] < y[1]);
+}
+
+/* Progress hook: cancels the intersection stage from half way. */
+static int32_t cancel_at_half(void *user, int32_t stage, double fraction)
+{
+    int *calls = user;
+    (*calls)++;
+    return stage == VEBS_STAGE_INTERSECT && fraction >= 0.5;
+}
+
 /* Checks the intersector built on `s` (and searched again at its own positions with `threads`
  * workers) against brute force. Returns the pair count. */
 static uint64_t check_against_brute_force(const soup *s, int32_t threads, const char *what)
@@ -463,15 +477,175 @@ static void test_reference_and_parts(void **state)
 }
 
 /* ------------------------------------------------------------------------------------------------ */
-/* Bad input, cancellation                                                                           */
+/* Incremental searches against full ones                                                            */
 /* ------------------------------------------------------------------------------------------------ */
 
-static int32_t cancel_at_half(void *user, int32_t stage, double fraction)
+/* A full search of `pose`: an intersector created on the mesh at that pose (creation searches every
+ * pair, with no reference). Sorted pairs, malloc'd. */
+static uint64_t full_search(const vebs_mesh *m, const double *pose, uint32_t n, uint32_t **out)
 {
-    int *calls = user;
-    (*calls)++;
-    return stage == VEBS_STAGE_INTERSECT && fraction >= 0.5;
+    vebs_mesh *at = NULL;
+    vebs_intersector *isect = NULL;
+    CHECK_OK(vebs_mesh_with_positions(m, pose, n, 24, VEBS_TYPE_FLOAT64, &at));
+    CHECK_OK(vebs_intersector_create(NULL, at, &isect));
+    uint64_t count = library_pairs(isect, -1, -1, 0, out);
+    vebs_intersector_destroy(isect);
+    vebs_mesh_destroy(at);
+    return count;
 }
+
+/* |a \ b| for sorted pair lists. */
+static uint64_t pairs_absent(const uint32_t *a, uint64_t na, const uint32_t *b, uint64_t nb)
+{
+    uint64_t absent = 0, j = 0;
+    for (uint64_t i = 0; i < na; i++) {
+        while (j < nb && compare_pair(b + 2 * j, a + 2 * i) < 0)
+            j++;
+        absent += !(j < nb && compare_pair(b + 2 * j, a + 2 * i) == 0);
+    }
+    return absent;
+}
+
+/* A local deformation of `base` into `pose`: the vertices within `radius` of a random vertex move by
+ * a random vector fading to 0 at the radius (the others keep their bits), and on odd seeds those
+ * inside half the radius are snapped onto the plane z = 0, where the sheets' grids lie, so the
+ * moved region has exactly coplanar and coincident contacts. Returns the number of vertices moved. */
+static uint32_t deform_locally(const double *base, uint32_t n, double radius, uint64_t *seed, double *pose)
+{
+    memcpy(pose, base, 3 * (size_t)n * sizeof *pose);
+    const double *c = base + 3 * (test_rand_u64(seed) % n);
+    double dir[3] = {test_rand_uniform(seed) - 0.5, test_rand_uniform(seed) - 0.5, test_rand_uniform(seed) - 0.5};
+    int snap = (int)(*seed & 1);
+    uint32_t moved = 0;
+    for (uint32_t v = 0; v < n; v++) {
+        double *x = pose + 3 * (size_t)v, d2 = 0;
+        for (int k = 0; k < 3; k++)
+            d2 += (x[k] - c[k]) * (x[k] - c[k]);
+        if (d2 >= radius * radius)
+            continue;
+        double w = 1 - sqrt(d2) / radius;
+        for (int k = 0; k < 3; k++)
+            x[k] += 1.5 * w * w * dir[k];
+        if (snap && w > 0.5)
+            x[2] = 0;
+        moved += memcmp(x, base + 3 * (size_t)v, 3 * sizeof *x) != 0;
+    }
+    return moved;
+}
+
+/* The incremental search (against the reference pose: only pairs with a moved triangle are tested)
+ * gives the full search's pairs and "new" counts, pose after pose: local deformations of the
+ * reference, a pose where every vertex moved, one where none did, and references that change (to a
+ * searched pose, to a deformation of the old reference, back to the mesh's positions), with 2
+ * workers. Every pose against a full search; the first poses also against brute force. */
+static void test_incremental_against_full(void **state)
+{
+    (void)state;
+    soup s = {0};
+    uint64_t seed = 77;
+    build_sheets(&s, &seed);
+    uint32_t n = s.vertices;
+    vebs_mesh *m = soup_mesh(&s);
+    vebs_context *ctx = NULL;
+    CHECK_OK(vebs_context_create(&ctx));
+    CHECK_OK(vebs_context_set_i32(ctx, VEBS_CONTEXT_THREADS, 2));
+    vebs_intersector *isect = NULL;
+    CHECK_OK(vebs_intersector_create(ctx, m, &isect));
+    size_t bytes = 3 * (size_t)n * sizeof(double);
+    double *reference = malloc(bytes), *pose = malloc(bytes);
+    assert_non_null(reference);
+    assert_non_null(pose);
+    memcpy(reference, s.p, bytes);
+    uint32_t *ref_pairs = NULL;
+    uint64_t ref_count = full_search(m, reference, n, &ref_pairs);
+    uint64_t changed_pairs = 0;
+    enum { LOCAL, ALL, NONE, REFERENCE_TO_POSE, REFERENCE_DEFORMED, REFERENCE_REST };
+    static const int plan[] = {LOCAL, LOCAL, NONE, ALL, LOCAL, REFERENCE_TO_POSE, LOCAL, LOCAL, NONE,
+                               REFERENCE_DEFORMED, LOCAL, ALL, LOCAL, REFERENCE_TO_POSE, LOCAL, REFERENCE_REST,
+                               LOCAL, LOCAL, REFERENCE_DEFORMED, LOCAL, LOCAL, LOCAL, NONE, LOCAL};
+    const int steps = (int)(sizeof plan / sizeof *plan);
+    for (int k = 0; k < steps; k++) {
+        char what[64];
+        snprintf(what, sizeof what, "step %d (kind %d)", k, plan[k]);
+        uint32_t moved = n;
+        if (plan[k] == REFERENCE_TO_POSE || plan[k] == REFERENCE_DEFORMED || plan[k] == REFERENCE_REST) {
+            if (plan[k] == REFERENCE_DEFORMED)
+                deform_locally(reference, n, 2.5, &seed, pose);
+            else if (plan[k] == REFERENCE_REST)
+                memcpy(pose, s.p, bytes);
+            /* REFERENCE_TO_POSE: the pose of the last step, the current pairs' */
+            CHECK_OK(vebs_intersector_set_reference(isect, plan[k] == REFERENCE_REST ? NULL : pose, n, 24,
+                                                    VEBS_TYPE_FLOAT64));
+            memcpy(reference, pose, bytes);
+            free(ref_pairs);
+            ref_count = full_search(m, reference, n, &ref_pairs);
+            int64_t value = -1;
+            CHECK_OK(vebs_intersector_get_i64(isect, VEBS_INTERSECTOR_REFERENCE_PAIR_COUNT, &value));
+            assert_int_equal(value, ref_count);
+            /* then a pose near the new reference */
+            moved = deform_locally(reference, n, 2.0, &seed, pose);
+        } else if (plan[k] == LOCAL) {
+            moved = deform_locally(reference, n, 1.0 + 2.0 * test_rand_uniform(&seed), &seed, pose);
+        } else if (plan[k] == ALL) {
+            for (size_t i = 0; i < 3 * (size_t)n; i++)
+                pose[i] = reference[i] + 0.05 * sin(1.7 * (double)i + k);
+        } else {
+            memcpy(pose, reference, bytes), moved = 0;
+        }
+        CHECK_OK(vebs_intersector_update(isect, pose, n, 24, VEBS_TYPE_FLOAT64));
+        uint32_t *want = NULL, *got = NULL;
+        uint64_t nwant = full_search(m, pose, n, &want), ngot = library_pairs(isect, -1, -1, 0, &got);
+        assert_same_pairs(got, ngot, want, nwant, what);
+        if (k < 4) {
+            uint32_t *brute = NULL;
+            uint64_t nbrute = brute_force(pose, s.t, s.triangles, &brute);
+            assert_same_pairs(got, ngot, brute, nbrute, what);
+            free(brute);
+        }
+        uint64_t fresh = 0, want_fresh = pairs_absent(want, nwant, ref_pairs, ref_count);
+        CHECK_OK(vebs_intersector_count(isect, -1, -1, 1, &fresh));
+        assert_int_equal(fresh, want_fresh);
+        changed_pairs += want_fresh + pairs_absent(ref_pairs, ref_count, want, nwant);
+        print_message("%s: %u of %u vertices moved, %llu pairs, %llu new\n", what, moved, n,
+                      (unsigned long long)ngot, (unsigned long long)fresh);
+        if (plan[k] == NONE)
+            assert_int_equal(fresh, 0);
+        free(want);
+        free(got);
+    }
+    /* the deformations changed pairs both ways, so the merge of kept and found pairs was exercised */
+    assert_true(changed_pairs > 100);
+
+    /* a cancelled reference change leaves the old reference, pose and pairs: the next incremental
+     * search is still exact */
+    int calls = 0;
+    deform_locally(reference, n, 3.0, &seed, pose);
+    CHECK_OK(vebs_context_set_progress(ctx, cancel_at_half, &calls));
+    assert_int_equal(vebs_intersector_set_reference(isect, pose, n, 24, VEBS_TYPE_FLOAT64), VEBS_ERROR_CANCELLED);
+    CHECK_OK(vebs_context_set_progress(ctx, NULL, NULL));
+    deform_locally(reference, n, 2.0, &seed, pose);
+    CHECK_OK(vebs_intersector_update(isect, pose, n, 24, VEBS_TYPE_FLOAT64));
+    uint32_t *want = NULL, *got = NULL;
+    uint64_t nwant = full_search(m, pose, n, &want), ngot = library_pairs(isect, -1, -1, 0, &got);
+    assert_same_pairs(got, ngot, want, nwant, "after a cancelled reference change");
+    uint64_t fresh = 0;
+    CHECK_OK(vebs_intersector_count(isect, -1, -1, 1, &fresh));
+    assert_int_equal(fresh, pairs_absent(want, nwant, ref_pairs, ref_count));
+    free(want);
+    free(got);
+
+    free(ref_pairs);
+    free(reference);
+    free(pose);
+    vebs_intersector_destroy(isect);
+    vebs_context_destroy(ctx);
+    vebs_mesh_destroy(m);
+    soup_free(&s);
+}
+
+/* ------------------------------------------------------------------------------------------------ */
+/* Bad input, cancellation                                                                           */
+/* ------------------------------------------------------------------------------------------------ */
 
 static void test_bad_input(void **state)
 {
@@ -585,12 +759,6 @@ static int compare_lo_x(const void *a, const void *b)
 {
     const tbox *x = a, *y = b;
     return x->lo[0] < y->lo[0] ? -1 : x->lo[0] > y->lo[0] ? 1 : (x->t > y->t) - (x->t < y->t);
-}
-
-static int compare_pair(const void *a, const void *b)
-{
-    const uint32_t *x = a, *y = b;
-    return x[0] != y[0] ? (x[0] > y[0]) - (x[0] < y[0]) : (x[1] > y[1]) - (x[1] < y[1]);
 }
 
 /* Sweep and prune along x with exact double boxes: an independent way to find every pair whose boxes
@@ -877,6 +1045,7 @@ int main(void)
         cmocka_unit_test(test_lattice_soup_brute_force),
         cmocka_unit_test(test_float_pose),
         cmocka_unit_test(test_reference_and_parts),
+        cmocka_unit_test(test_incremental_against_full),
         cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_ict),
         cmocka_unit_test(test_cli),

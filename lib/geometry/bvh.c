@@ -1,7 +1,10 @@
 /* AABB tree over triangles: median-split build, bottom-up refit, and the self-overlap traversal
  * (which pairs of leaves have overlapping boxes), split into tasks. Boxes come from the exact minima
  * and maxima of the vertex coordinates and overlap is tested on closed boxes, so two triangles that
- * share even one point always have overlapping boxes all the way up the tree. */
+ * share even one point always have overlapping boxes all the way up the tree. A traversal may be
+ * restricted to the pairs with an "active" side (a node is active when a flagged slot is below it):
+ * every pair of leaves below two inactive nodes is inactive on both sides, so such node pairs are
+ * dropped without descending. */
 #include "geometry/bvh.h"
 
 #include <string.h>
@@ -188,6 +191,20 @@ void vebs__bvh_refit(vebs__bvh *bvh, const double *positions)
     }
 }
 
+void vebs__bvh_mark_nodes(const vebs__bvh *bvh, const uint8_t *slot_flags, uint8_t *node_flags)
+{
+    for (uint32_t i = bvh->node_count; i-- > 0;) {
+        const vebs__bvh_node *node = &bvh->nodes[i];
+        uint8_t flag = 0;
+        if (node->count & VEBS__BVH_INNER)
+            flag = node_flags[i + 1] | node_flags[node->index];
+        else
+            for (uint32_t s = node->index; s < node->index + node->count; s++)
+                flag |= slot_flags[s];
+        node_flags[i] = flag;
+    }
+}
+
 /* Closed boxes of nodes a and b share a point (bitwise &: one branch, not six). */
 static inline int overlap(const vebs__bvh *bvh, uint32_t a, uint32_t b)
 {
@@ -195,29 +212,39 @@ static inline int overlap(const vebs__bvh *bvh, uint32_t a, uint32_t b)
     return (x[0] <= y[3]) & (y[0] <= x[3]) & (x[1] <= y[4]) & (y[1] <= x[4]) & (x[2] <= y[5]) & (y[2] <= x[5]);
 }
 
-/* The children pairs of task (a, b), at most three, those of a != b filtered by overlap. Returns
- * their number; (a, b) must not be final. Self pairs split into both children with
- * themselves and with each other; other pairs split the inner node with more triangles below it (the
- * inner one when the other is a leaf), which keeps the two sides of a pair alike in size. */
-static int expand(const vebs__bvh *bvh, uint32_t a, uint32_t b, uint32_t out[6])
+/* Node pair (x, y) is kept: its boxes overlap (x == y always does) and, with flags, a side is active. */
+static inline int keep_pair(const vebs__bvh *bvh, const uint8_t *active, uint32_t x, uint32_t y)
+{
+    return (active == NULL || (active[x] | active[y])) && (x == y || overlap(bvh, x, y));
+}
+
+/* The children pairs of task (a, b), at most three, those that keep_pair keeps. Returns their
+ * number; (a, b) must not be final. Self pairs split into both children with themselves and with
+ * each other; other pairs split the inner node with more triangles below it (the inner one when the
+ * other is a leaf), which keeps the two sides of a pair alike in size. */
+static int expand(const vebs__bvh *bvh, const uint8_t *active, uint32_t a, uint32_t b, uint32_t out[6])
 {
     const vebs__bvh_node *na = &bvh->nodes[a], *nb = &bvh->nodes[b];
-    int n = 0;
+    uint32_t pairs[6];
+    int candidates;
     if (a == b) {
         uint32_t l = a + 1, r = na->index;
-        out[0] = l, out[1] = l, out[2] = r, out[3] = r;
-        n = 2;
-        if (overlap(bvh, l, r))
-            out[4] = l, out[5] = r, n = 3;
-        return n;
+        pairs[0] = l, pairs[1] = l, pairs[2] = r, pairs[3] = r, pairs[4] = l, pairs[5] = r;
+        candidates = 3;
+    } else {
+        int split_a = !(nb->count & VEBS__BVH_INNER) || ((na->count & VEBS__BVH_INNER) && na->count >= nb->count);
+        uint32_t keep = split_a ? b : a, inner = split_a ? a : b;
+        uint32_t children[2] = {inner + 1, bvh->nodes[inner].index};
+        for (int c = 0; c < 2; c++) {
+            pairs[2 * c] = split_a ? children[c] : keep;
+            pairs[2 * c + 1] = split_a ? keep : children[c];
+        }
+        candidates = 2;
     }
-    int split_a = !(nb->count & VEBS__BVH_INNER) || ((na->count & VEBS__BVH_INNER) && na->count >= nb->count);
-    uint32_t keep = split_a ? b : a, inner = split_a ? a : b;
-    uint32_t children[2] = {inner + 1, bvh->nodes[inner].index};
-    for (int c = 0; c < 2; c++)
-        if (overlap(bvh, children[c], keep)) {
-            out[2 * n] = split_a ? children[c] : keep;
-            out[2 * n + 1] = split_a ? keep : children[c];
+    int n = 0;
+    for (int c = 0; c < candidates; c++)
+        if (keep_pair(bvh, active, pairs[2 * c], pairs[2 * c + 1])) {
+            out[2 * n] = pairs[2 * c], out[2 * n + 1] = pairs[2 * c + 1];
             n++;
         }
     return n;
@@ -229,8 +256,8 @@ static int is_final(const vebs__bvh *bvh, uint32_t a, uint32_t b)
     return !((bvh->nodes[a].count | bvh->nodes[b].count) & VEBS__BVH_INNER);
 }
 
-int32_t vebs__bvh_self_tasks(vebs_context *ctx, const vebs__bvh *bvh, uint32_t target, uint32_t **tasks,
-                             uint32_t *task_count)
+int32_t vebs__bvh_self_tasks(vebs_context *ctx, const vebs__bvh *bvh, const uint8_t *active, uint32_t target,
+                             uint32_t **tasks, uint32_t *task_count)
 {
     *tasks = NULL;
     *task_count = 0;
@@ -246,7 +273,7 @@ int32_t vebs__bvh_self_tasks(vebs_context *ctx, const vebs__bvh *bvh, uint32_t t
     uint32_t *q = vebs__malloc_array(ctx, 2 * capacity, sizeof *q);
     if (q == NULL)
         return vebs__out_of_memory("the traversal tasks");
-    size_t done = 0, head = 0, tail = 1;
+    size_t done = 0, head = 0, tail = keep_pair(bvh, active, 0, 0);
     q[0] = q[1] = 0;
     while (head < tail && done + (tail - head) < target) {
         uint32_t a = q[2 * head], b = q[2 * head + 1], children[6];
@@ -256,7 +283,7 @@ int32_t vebs__bvh_self_tasks(vebs_context *ctx, const vebs__bvh *bvh, uint32_t t
             done++;
             continue;
         }
-        int n = expand(bvh, a, b, children);
+        int n = expand(bvh, active, a, b, children);
         if (tail + (size_t)n > capacity) {
             memmove(q + 2 * done, q + 2 * head, 2 * (tail - head) * sizeof *q);
             tail = done + (tail - head);
@@ -272,8 +299,8 @@ int32_t vebs__bvh_self_tasks(vebs_context *ctx, const vebs__bvh *bvh, uint32_t t
     return VEBS_OK;
 }
 
-int32_t vebs__bvh_task_pairs(const vebs__bvh *bvh, uint32_t a, uint32_t b, vebs__bvh_leaf_pair_fn fn,
-                             void *arg)
+int32_t vebs__bvh_task_pairs(const vebs__bvh *bvh, const uint8_t *active, uint32_t a, uint32_t b,
+                             vebs__bvh_leaf_pair_fn fn, void *arg)
 {
     uint32_t stack[2 * STACK_SIZE];
     stack[0] = a, stack[1] = b;
@@ -285,7 +312,7 @@ int32_t vebs__bvh_task_pairs(const vebs__bvh *bvh, uint32_t a, uint32_t b, vebs_
             fn(arg, x, y);
             continue;
         }
-        int n = expand(bvh, x, y, children);
+        int n = expand(bvh, active, x, y, children);
         if (top + n > STACK_SIZE)
             return vebs__fail(VEBS_ERROR_INTERNAL, "triangle tree traversal: stack of %d pairs overflowed",
                               STACK_SIZE);

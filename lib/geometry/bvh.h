@@ -42,17 +42,23 @@ void vebs__bvh_refit(vebs__bvh *bvh, const double *positions);
 /* Called for every pair of leaves (a, b) whose boxes overlap, and for every leaf with itself (a == b). */
 typedef void (*vebs__bvh_leaf_pair_fn)(void *arg, uint32_t a, uint32_t b);
 
+/* Per node: 1 when some slot below it has its flag set in `slot_flags` (one per slot), else 0; into
+ * node_flags (one per node). A traversal given these flags skips the pairs of nodes that both have 0. */
+void vebs__bvh_mark_nodes(const vebs__bvh *bvh, const uint8_t *slot_flags, uint8_t *node_flags);
+
 /* A task is a pair of nodes (a, b): a == b stands for the pairs within one subtree, a != b for the
  * pairs between two disjoint subtrees. Splits the whole self-overlap traversal into at least
  * `target` tasks where the tree allows (fewer when it runs out of splits), dropping node pairs whose
- * boxes do not overlap. `tasks` receives 2 node ids per task (allocated from ctx, caller frees).
- * The union of the tasks' leaf pairs is every overlapping leaf pair exactly once. */
-int32_t vebs__bvh_self_tasks(vebs_context *ctx, const vebs__bvh *bvh, uint32_t target, uint32_t **tasks,
-                             uint32_t *task_count);
-/* Runs one task: calls fn for each overlapping leaf pair below it, each unordered pair once.
- * Returns VEBS_ERROR_INTERNAL if the traversal stack overflows (it cannot for trees from
- * vebs__bvh_build). */
-int32_t vebs__bvh_task_pairs(const vebs__bvh *bvh, uint32_t a, uint32_t b, vebs__bvh_leaf_pair_fn fn,
-                             void *arg);
+ * boxes do not overlap, and with `active` (per node, from vebs__bvh_mark_nodes; NULL: every node)
+ * the node pairs where neither side is active. `tasks` receives 2 node ids per task (allocated from
+ * ctx, caller frees). The union of the tasks' leaf pairs is every overlapping leaf pair with an
+ * active side exactly once. */
+int32_t vebs__bvh_self_tasks(vebs_context *ctx, const vebs__bvh *bvh, const uint8_t *active, uint32_t target,
+                             uint32_t **tasks, uint32_t *task_count);
+/* Runs one task: calls fn for each overlapping leaf pair below it with an active side (`active` as
+ * for the tasks), each unordered pair once. Returns VEBS_ERROR_INTERNAL if the traversal stack
+ * overflows (it cannot for trees from vebs__bvh_build). */
+int32_t vebs__bvh_task_pairs(const vebs__bvh *bvh, const uint8_t *active, uint32_t a, uint32_t b,
+                             vebs__bvh_leaf_pair_fn fn, void *arg);
 
 #endif

@@ -6,7 +6,18 @@
  * on the context's workers (one parallel loop; the calling thread reports progress after each of its
  * tasks), and within each overlapping leaf pair tests the triangle pairs whose boxes overlap and that
  * share no vertex index. Pairs are kept as sorted keys (s << 32 | t, s < t),
- * so the result does not depend on the schedule. */
+ * so the result does not depend on the schedule.
+ *
+ * Searches after the first are incremental against the reference pose R, whose pairs P(R) are known.
+ * A triangle is moved when one of its vertices differs from R bitwise (in the stored coordinates).
+ * Whether a pair is a pair (boxes, shared vertices, the exact test) is a function of the six corners
+ * and the three-index triangles alone, so for a pose X
+ *     P(X) = { (s, t) in P(R) : s, t both unmoved }  u  { (s, t) in P(X) : s or t moved },
+ * the two parts disjoint. Only the second part is searched: a node is active when a moved triangle
+ * is below it, the traversal drops node pairs with no active side, and within a leaf pair the
+ * triangle pairs of two unmoved triangles are skipped. Both parts are sorted: one merge. Since P(R)
+ * was itself found this way from an earlier reference (or by the first, full search), the result is
+ * the full search's, pair for pair. */
 #include "base/parallel.h"
 #include "geometry/bvh.h"
 #include "geometry/mesh.h"
@@ -28,6 +39,11 @@ struct vebs_intersector {
     vebs__bvh bvh;
     double *scratch;       /* the pose being searched, packed xyz, range-normalised */
     double *current;       /* the pose of the current pairs, as it was searched (a copy of scratch) */
+    double *reference_pose; /* the pose of the reference pairs, as it was searched */
+    uint8_t *vertex_moved;  /* search scratch, per vertex: differs from the reference pose */
+    uint8_t *moved;         /* search scratch, per triangle id: a vertex moved */
+    uint8_t *slot_moved;    /* search scratch, per tree slot: its triangle moved */
+    uint8_t *node_moved;    /* search scratch, per tree node: a moved triangle below it */
     uint64_t *pairs;       /* current pairs, sorted keys */
     uint8_t *is_new;       /* per current pair: absent from the reference */
     uint64_t pair_count, new_count, candidate_count;
@@ -61,6 +77,8 @@ typedef struct {
 typedef struct {
     vebs_context *ctx;
     const vebs__bvh *bvh;
+    const uint8_t *node_active; /* per node: a moved triangle below; NULL: every pair is searched */
+    const uint8_t *slot_active; /* per slot: its triangle moved; NULL with node_active */
     const double *positions;
     const uint32_t *tasks; /* 2 node ids per task */
     uint32_t task_count;
@@ -126,6 +144,7 @@ static void visit_leaf_pair(void *arg, uint32_t a, uint32_t b)
     leaf_visit *lv = arg;
     const vebs__bvh *bvh = lv->job->bvh;
     const double *p = lv->job->positions;
+    const uint8_t *m = lv->job->slot_active;
     const vebs__bvh_node *na = &bvh->nodes[a], *nb = &bvh->nodes[b];
     uint32_t sa[VEBS__BVH_LEAF_SIZE], sb[VEBS__BVH_LEAF_SIZE], ka, kb;
     if (a == b) {
@@ -142,7 +161,8 @@ static void visit_leaf_pair(void *arg, uint32_t a, uint32_t b)
         for (uint32_t y = a == b ? x + 1 : 0; y < kb; y++) {
             uint32_t j = sb[y];
             const uint32_t *v = bvh->corners + 3 * (size_t)j;
-            if (!boxes_overlap(bvh->boxes + 6 * (size_t)i, bvh->boxes + 6 * (size_t)j) || share_vertex(u, v))
+            if ((m != NULL && !(m[i] | m[j])) ||
+                !boxes_overlap(bvh->boxes + 6 * (size_t)i, bvh->boxes + 6 * (size_t)j) || share_vertex(u, v))
                 continue;
             lv->candidates++;
             if (vebs__tri_tri(p + 3 * (size_t)u[0], p + 3 * (size_t)u[1], p + 3 * (size_t)u[2],
@@ -162,8 +182,8 @@ static void run_tasks(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
     leaf_visit lv = {job, &job->results[worker], 0};
     int caller = pthread_equal(pthread_self(), job->caller);
     for (uint32_t k = begin; k < end && !__atomic_load_n(&job->stop, __ATOMIC_RELAXED); k++) {
-        int32_t status = vebs__bvh_task_pairs(job->bvh, job->tasks[2 * k], job->tasks[2 * k + 1],
-                                              visit_leaf_pair, &lv);
+        int32_t status = vebs__bvh_task_pairs(job->bvh, job->node_active, job->tasks[2 * k],
+                                              job->tasks[2 * k + 1], visit_leaf_pair, &lv);
         if (status != VEBS_OK)
             lv.result->status = status;
         uint32_t done = __atomic_add_fetch(&job->done, 1, __ATOMIC_RELAXED);
@@ -177,17 +197,72 @@ static void run_tasks(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
     lv.result->candidates += lv.candidates;
 }
 
-/* Finds the intersecting pairs of isect->scratch: sorted keys into *keys (from ctx). */
-static int32_t search(vebs_intersector *isect, uint64_t **keys, uint64_t *count, uint64_t *candidates)
+/* Flags the triangles of isect->scratch that moved from the reference pose (per triangle id, per
+ * slot, per node); 1 when any did. */
+static int mark_moved(vebs_intersector *isect)
+{
+    const double *x = isect->scratch, *r = isect->reference_pose;
+    for (uint32_t v = 0; v < isect->vertex_count; v++)
+        isect->vertex_moved[v] = memcmp(x + 3 * (size_t)v, r + 3 * (size_t)v, 3 * sizeof *x) != 0;
+    const uint32_t *tri = isect->mesh->topo->triangles;
+    uint8_t any = 0;
+    for (uint32_t t = 0; t < isect->triangle_count; t++) {
+        const uint32_t *c = tri + 3 * (size_t)t;
+        isect->moved[t] = isect->vertex_moved[c[0]] | isect->vertex_moved[c[1]] | isect->vertex_moved[c[2]];
+        any |= isect->moved[t];
+    }
+    for (uint32_t slot = 0; slot < isect->triangle_count; slot++)
+        isect->slot_moved[slot] = isect->moved[isect->bvh.order[slot]];
+    vebs__bvh_mark_nodes(&isect->bvh, isect->slot_moved, isect->node_moved);
+    return any;
+}
+
+/* The pairs found among the moved triangles (sorted, each with a moved side) and the reference's
+ * pairs of two unmoved triangles, merged into one sorted array (from ctx); NULL when out of memory. */
+static uint64_t *merge_unmoved_reference(vebs_intersector *isect, const uint64_t *found, size_t found_count,
+                                         size_t *count)
+{
+    const uint8_t *m = isect->moved;
+    size_t kept = 0;
+    for (uint64_t r = 0; r < isect->reference_count; r++)
+        kept += !(m[key_first(isect->reference[r])] | m[key_second(isect->reference[r])]);
+    uint64_t *all = vebs__malloc_array(isect->ctx, found_count + kept, sizeof *all);
+    if (all == NULL)
+        return NULL;
+    size_t n = 0, f = 0;
+    for (uint64_t r = 0; r < isect->reference_count; r++) {
+        uint64_t key = isect->reference[r];
+        if (m[key_first(key)] | m[key_second(key)])
+            continue;
+        while (f < found_count && found[f] < key)
+            all[n++] = found[f++];
+        all[n++] = key;
+    }
+    while (f < found_count)
+        all[n++] = found[f++];
+    *count = n;
+    return all;
+}
+
+/* Finds the intersecting pairs of isect->scratch: sorted keys into *keys (from ctx). `incremental`:
+ * from the reference's pairs, searching only pairs with a moved triangle; 0: a full search. */
+static int32_t search(vebs_intersector *isect, int incremental, uint64_t **keys, uint64_t *count,
+                      uint64_t *candidates)
 {
     vebs_context *ctx = isect->ctx;
     *keys = NULL;
     *count = 0;
     *candidates = 0;
     vebs__bvh_refit(&isect->bvh, isect->scratch);
+    const uint8_t *node_active = NULL, *slot_active = NULL;
     uint32_t threads = (uint32_t)vebs__context_threads(ctx);
     uint32_t *tasks = NULL, task_count = 0;
-    int32_t status = vebs__bvh_self_tasks(ctx, &isect->bvh, TASKS_PER_WORKER * threads, &tasks, &task_count);
+    int32_t status = VEBS_OK;
+    if (incremental)
+        node_active = isect->node_moved, slot_active = isect->slot_moved;
+    /* nothing moved: no task, the reference's pairs are the pose's */
+    if (!incremental || mark_moved(isect))
+        status = vebs__bvh_self_tasks(ctx, &isect->bvh, node_active, TASKS_PER_WORKER * threads, &tasks, &task_count);
     if (status != VEBS_OK)
         return status;
     worker_result *results = vebs__calloc(ctx, threads, sizeof *results);
@@ -197,8 +272,18 @@ static int32_t search(vebs_intersector *isect, uint64_t **keys, uint64_t *count,
     }
     status = vebs__progress(ctx, VEBS_STAGE_INTERSECT, 0.0);
     if (status == VEBS_OK) {
-        search_job job = {ctx, &isect->bvh, isect->scratch, tasks, task_count, results, pthread_self(), 0, 0, VEBS_OK, 0};
-        vebs__parallel_for(ctx, task_count, 1, run_tasks, &job);
+        search_job job = {.ctx = ctx,
+                          .bvh = &isect->bvh,
+                          .node_active = node_active,
+                          .slot_active = slot_active,
+                          .positions = isect->scratch,
+                          .tasks = tasks,
+                          .task_count = task_count,
+                          .results = results,
+                          .caller = pthread_self(),
+                          .progress = VEBS_OK};
+        if (task_count > 0)
+            vebs__parallel_for(ctx, task_count, 1, run_tasks, &job);
         status = job.progress;
         /* The workers may have taken every task the caller did not report: the whole is reported once
          * all are done, so every search reports its start and its end on the calling thread. */
@@ -215,19 +300,25 @@ static int32_t search(vebs_intersector *isect, uint64_t **keys, uint64_t *count,
         total += results[w].count;
         *candidates += results[w].candidates;
     }
-    uint64_t *all = NULL;
-    if (status == VEBS_OK && (all = vebs__malloc_array(ctx, total, sizeof *all)) == NULL)
+    uint64_t *found = NULL;
+    if (status == VEBS_OK && (found = vebs__malloc_array(ctx, total, sizeof *found)) == NULL)
         status = vebs__out_of_memory("intersecting pairs");
     if (status == VEBS_OK) {
         size_t at = 0;
         for (uint32_t w = 0; w < threads; w++) {
             if (results[w].count > 0) /* keys is NULL for a worker that found none */
-                memcpy(all + at, results[w].keys, results[w].count * sizeof *all);
+                memcpy(found + at, results[w].keys, results[w].count * sizeof *found);
             at += results[w].count;
         }
-        qsort(all, total, sizeof *all, compare_keys);
-        *keys = all;
-        *count = total;
+        qsort(found, total, sizeof *found, compare_keys);
+        if (incremental) {
+            uint64_t *merged = merge_unmoved_reference(isect, found, total, &total);
+            vebs__free(ctx, found);
+            if ((found = merged) == NULL)
+                status = vebs__out_of_memory("intersecting pairs");
+        }
+        *keys = found;
+        *count = status == VEBS_OK ? total : 0;
     }
     for (uint32_t w = 0; w < threads; w++)
         vebs__free(ctx, results[w].keys);
@@ -291,6 +382,11 @@ VEBS_API void vebs_intersector_destroy(vebs_intersector *isect)
     vebs__bvh_free(ctx, &isect->bvh);
     vebs__free(ctx, isect->scratch);
     vebs__free(ctx, isect->current);
+    vebs__free(ctx, isect->reference_pose);
+    vebs__free(ctx, isect->vertex_moved);
+    vebs__free(ctx, isect->moved);
+    vebs__free(ctx, isect->slot_moved);
+    vebs__free(ctx, isect->node_moved);
     vebs__free(ctx, isect->pairs);
     vebs__free(ctx, isect->is_new);
     vebs__free(ctx, isect->reference);
@@ -319,14 +415,21 @@ VEBS_API int32_t vebs_intersector_create(vebs_context *ctx, const vebs_mesh *mes
     int32_t status = VEBS_OK;
     isect->scratch = vebs__malloc_array(ctx, 3 * (size_t)isect->vertex_count, sizeof *isect->scratch);
     isect->current = vebs__malloc_array(ctx, 3 * (size_t)isect->vertex_count, sizeof *isect->current);
-    if (isect->scratch == NULL || isect->current == NULL)
+    isect->reference_pose = vebs__malloc_array(ctx, 3 * (size_t)isect->vertex_count, sizeof *isect->reference_pose);
+    isect->vertex_moved = vebs__malloc(ctx, isect->vertex_count);
+    isect->moved = vebs__malloc(ctx, isect->triangle_count);
+    isect->slot_moved = vebs__malloc(ctx, isect->triangle_count);
+    if (!isect->scratch || !isect->current || !isect->reference_pose || !isect->vertex_moved || !isect->moved ||
+        !isect->slot_moved)
         status = vebs__out_of_memory("the intersector's positions");
     if (status == VEBS_OK)
         status = load_pose(isect, NULL, 0, 0, 0, "mesh positions");
     if (status == VEBS_OK)
         status = vebs__bvh_build(ctx, mesh->topo->triangles, isect->triangle_count, isect->scratch, &isect->bvh);
+    if (status == VEBS_OK && (isect->node_moved = vebs__malloc(ctx, isect->bvh.node_count)) == NULL)
+        status = vebs__out_of_memory("the triangle tree");
     if (status == VEBS_OK)
-        status = search(isect, &isect->pairs, &isect->pair_count, &isect->candidate_count);
+        status = search(isect, 0, &isect->pairs, &isect->pair_count, &isect->candidate_count);
     if (status == VEBS_OK) {
         isect->is_new = vebs__calloc(ctx, isect->pair_count, 1);
         isect->reference = vebs__malloc_array(ctx, isect->pair_count, sizeof *isect->reference);
@@ -340,6 +443,7 @@ VEBS_API int32_t vebs_intersector_create(vebs_context *ctx, const vebs_mesh *mes
     memcpy(isect->reference, isect->pairs, isect->pair_count * sizeof *isect->pairs);
     isect->reference_count = isect->pair_count;
     memcpy(isect->current, isect->scratch, 3 * (size_t)isect->vertex_count * sizeof *isect->current);
+    memcpy(isect->reference_pose, isect->scratch, 3 * (size_t)isect->vertex_count * sizeof *isect->current);
     *out = isect;
     return VEBS_OK;
 }
@@ -401,13 +505,14 @@ VEBS_API int32_t vebs_intersector_set_reference(vebs_intersector *isect, const v
         memcpy(keys, isect->pairs, isect->pair_count * sizeof *keys);
         n = isect->pair_count;
     } else if (status == VEBS_OK && !same) {
-        status = search(isect, &keys, &n, &candidates);
+        status = search(isect, 1, &keys, &n, &candidates);
     }
     if (status != VEBS_OK)
         return status;
     vebs__free(isect->ctx, isect->reference);
     isect->reference = keys;
     isect->reference_count = n;
+    memcpy(isect->reference_pose, isect->scratch, 3 * (size_t)isect->vertex_count * sizeof *isect->reference_pose);
     mark_new(isect);
     return VEBS_OK;
 }
@@ -422,7 +527,7 @@ VEBS_API int32_t vebs_intersector_update(vebs_intersector *isect, const void *po
     uint64_t *keys = NULL, n = 0, candidates = 0;
     uint8_t *is_new = NULL;
     if (status == VEBS_OK)
-        status = search(isect, &keys, &n, &candidates);
+        status = search(isect, 1, &keys, &n, &candidates);
     if (status == VEBS_OK && (is_new = vebs__malloc(isect->ctx, (size_t)n)) == NULL) {
         vebs__free(isect->ctx, keys);
         status = vebs__out_of_memory("intersecting pairs");
