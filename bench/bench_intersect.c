@@ -1,6 +1,8 @@
 /* Self-intersection search on the ICT head (52,220 triangles): tree build, refit, one all-pairs search
- * of a pose, and all template expressions checked, on one and on all worker threads; counts by part
- * pair for the neutral and jawOpen.
+ * of a pose, and all template expressions checked by the full search and by the incremental one
+ * (against the neutral as reference: only pairs with a moved triangle), in the same run, with their
+ * pairs compared pose by pose, on one and on all worker threads; counts by part pair for the neutral
+ * and jawOpen.
  * Usage: bench_intersect [ICT_DIR [PARTS.txt]]  (or VEBS_ICT_DIR, and VEBS_DATA_DIR/ict-facekit/parts.txt). */
 #include "bench_common.h"
 #include "geometry/bvh.h"
@@ -14,6 +16,7 @@
 #include <unistd.h>
 
 #define REPEATS 15
+#define SWEEPS 5
 #define PARTS 9
 
 static const char *PART_NAMES[PARTS] = {"skin",  "head", "mouth socket", "eye sockets", "gums+tongue",
@@ -139,8 +142,26 @@ int main(int argc, char **argv)
         label_count == (uint32_t)vertices)
         labels_ok = 1;
 
+    /* The full search's stand-in: a reference with every coordinate moved (the neutral plus 2^-20),
+     * so every triangle of every pose is moved and every pair is searched. */
+    double *shifted = malloc(3 * (size_t)vertices * sizeof *shifted);
+    for (size_t i = 0; i < 3 * (size_t)vertices; i++)
+        shifted[i] = rest[i] + 0x1p-20;
+    uint64_t moved_triangles = 0;
+    for (uint32_t s = 0; s < shape_count; s++)
+        for (int64_t t = 0; t < triangles; t++) {
+            const uint32_t *c = neutral->topo->triangles + 3 * (size_t)t;
+            int m = 0;
+            for (int k = 0; k < 3; k++)
+                m |= memcmp(poses[s] + 3 * (size_t)c[k], rest + 3 * (size_t)c[k], 3 * sizeof(double)) != 0;
+            moved_triangles += (uint64_t)m;
+        }
+    printf("the %u poses move %.1f%% of the triangles from the neutral (a vertex differs bitwise), %.0f a pose\n",
+           shape_count, 100.0 * (double)moved_triangles / ((double)shape_count * (double)triangles),
+           (double)moved_triangles / shape_count);
+
     int32_t thread_counts[2] = {1, 0};
-    double search_1 = 0, all_1 = 0;
+    double sweep_1[2] = {0, 0};
     for (int tc = 0; tc < 2; tc++) {
         vebs_context *ctx = NULL;
         check(vebs_context_create(&ctx), "context");
@@ -149,69 +170,116 @@ int main(int argc, char **argv)
         vebs_context_get_i32(ctx, VEBS_CONTEXT_THREADS, &threads);
         printf("\nthreads %d (VEBS_CONTEXT_THREADS %d):\n", threads == 0 ? (int)vebs__context_threads(ctx) : threads,
                thread_counts[tc]);
-        vebs_intersector *isect = NULL;
+        /* full: reference `shifted`; incremental: reference the neutral (the default at creation) */
+        vebs_intersector *isect[2] = {NULL, NULL};
         double t0 = now();
-        check(vebs_intersector_create(ctx, neutral, &isect), "intersector");
+        check(vebs_intersector_create(ctx, neutral, &isect[1]), "intersector");
         double t_create = now() - t0;
+        check(vebs_intersector_create(ctx, neutral, &isect[0]), "intersector");
+        check(vebs_intersector_set_reference(isect[0], shifted, (uint32_t)vertices, 24, VEBS_TYPE_FLOAT64), "shifted");
         int64_t pairs = 0, candidates = 0;
-        vebs_intersector_get_i64(isect, VEBS_INTERSECTOR_PAIR_COUNT, &pairs);
-        vebs_intersector_get_i64(isect, VEBS_INTERSECTOR_CANDIDATE_COUNT, &candidates);
+        vebs_intersector_get_i64(isect[1], VEBS_INTERSECTOR_PAIR_COUNT, &pairs);
+        vebs_intersector_get_i64(isect[1], VEBS_INTERSECTOR_CANDIDATE_COUNT, &candidates);
         double t_search[REPEATS], c_search[REPEATS];
         for (int r = 0; r < REPEATS; r++) {
             t0 = now();
             double c0 = cpu_now();
-            check(vebs_intersector_update(isect, rest, (uint32_t)vertices, 24, VEBS_TYPE_FLOAT64), "update");
+            check(vebs_intersector_update(isect[0], rest, (uint32_t)vertices, 24, VEBS_TYPE_FLOAT64), "update");
             t_search[r] = now() - t0;
             c_search[r] = cpu_now() - c0;
         }
         double search = median(t_search, REPEATS), search_cpu = median(c_search, REPEATS);
         if (labels_ok)
-            check(vebs_intersector_set_labels(isect, labels, (uint32_t)vertices), "labels");
-        uint64_t new_total = 0, skin_mouth = 0, worst_new = 0;
+            for (int i = 0; i < 2; i++)
+                check(vebs_intersector_set_labels(isect[i], labels, (uint32_t)vertices), "labels");
+        /* Sweeps of the 57 poses, full and incremental alternating; every pose's pairs compared. */
+        double t_sweep[2][SWEEPS], c_sweep[2][SWEEPS];
+        uint64_t tests[2] = {0, 0}, new_total = 0, skin_mouth = 0, worst_new = 0, differ = 0;
         int worst = 0;
-        t0 = now();
-        double c0 = cpu_now();
+        for (int r = 0; r < SWEEPS; r++)
+            for (int mode = 0; mode < 2; mode++) {
+                t0 = now();
+                double c0 = cpu_now();
+                for (uint32_t s = 0; s < shape_count; s++)
+                    check(vebs_intersector_update(isect[mode], poses[s], (uint32_t)vertices, 24, VEBS_TYPE_FLOAT64),
+                          files[s]);
+                t_sweep[mode][r] = now() - t0;
+                c_sweep[mode][r] = cpu_now() - c0;
+            }
         for (uint32_t s = 0; s < shape_count; s++) {
-            check(vebs_intersector_update(isect, poses[s], (uint32_t)vertices, 24, VEBS_TYPE_FLOAT64), files[s]);
-            uint64_t n = 0, sm = 0;
-            vebs_intersector_count(isect, -1, -1, 1, &n);
+            uint64_t n[2] = {0, 0}, hash[2];
+            for (int mode = 0; mode < 2; mode++) {
+                check(vebs_intersector_update(isect[mode], poses[s], (uint32_t)vertices, 24, VEBS_TYPE_FLOAT64),
+                      files[s]);
+                int64_t c = 0;
+                vebs_intersector_get_i64(isect[mode], VEBS_INTERSECTOR_CANDIDATE_COUNT, &c);
+                tests[mode] += (uint64_t)c;
+                vebs_intersector_count(isect[mode], -1, -1, 0, &n[mode]);
+                uint32_t *list = malloc((2 * n[mode] + 2) * sizeof *list);
+                uint64_t written = 0;
+                check(vebs_intersector_copy_pairs(isect[mode], -1, -1, 0, list, n[mode], &written), "pairs");
+                hash[mode] = 1469598103934665603ull;
+                for (uint64_t i = 0; i < 2 * written; i++)
+                    hash[mode] = (hash[mode] ^ list[i]) * 1099511628211ull;
+                free(list);
+            }
+            differ += n[0] != n[1] || hash[0] != hash[1];
+            uint64_t fresh = 0, sm = 0;
+            vebs_intersector_count(isect[1], -1, -1, 1, &fresh);
             if (labels_ok)
-                vebs_intersector_count(isect, 0, 2, 0, &sm);
-            new_total += n;
+                vebs_intersector_count(isect[1], 0, 2, 0, &sm);
+            new_total += fresh;
             skin_mouth += sm;
             if (sm && tc == 1)
                 printf("  %s: %llu skin x mouth socket pairs\n", files[s] + strlen(dir) + 1, (unsigned long long)sm);
-            if (n > worst_new)
-                worst_new = n, worst = (int)s;
+            if (fresh > worst_new)
+                worst_new = fresh, worst = (int)s;
         }
-        double all = now() - t0, all_cpu = cpu_now() - c0;
+        double sweep[2], sweep_cpu[2];
+        for (int mode = 0; mode < 2; mode++)
+            sweep[mode] = median(t_sweep[mode], SWEEPS), sweep_cpu[mode] = median(c_sweep[mode], SWEEPS);
         if (tc == 0)
-            search_1 = search, all_1 = all;
+            sweep_1[0] = sweep[0], sweep_1[1] = sweep[1];
         printf("  create (build + first search) %8.2f ms\n", 1e3 * t_create);
         printf("  all pairs of the neutral      %8.2f ms (cpu %.2f ms)   goal < 50 ms: %s (%.2f of it); %lld pairs "
-               "from %lld exact tests\n",
+               "from %lld exact tests (full search)\n",
                1e3 * search, 1e3 * search_cpu, search < 0.05 ? "met" : "MISSED", search / 0.05, (long long)pairs,
                (long long)candidates);
-        printf("  %u poses checked              %8.1f ms (cpu %.1f ms)   goal < 3 s: %s (%.2f of it), %.2f ms a pose\n",
-               shape_count, 1e3 * all, 1e3 * all_cpu, all < 3.0 ? "met" : "MISSED", all / 3.0, 1e3 * all / shape_count);
+        printf("  %u poses, full search         %8.1f ms (cpu %.1f ms), %.2f ms a pose, %.0f exact tests a pose\n",
+               shape_count, 1e3 * sweep[0], 1e3 * sweep_cpu[0], 1e3 * sweep[0] / shape_count,
+               (double)tests[0] / shape_count);
+        printf("  %u poses, incremental         %8.1f ms (cpu %.1f ms), %.2f ms a pose, %.0f exact tests a pose\n",
+               shape_count, 1e3 * sweep[1], 1e3 * sweep_cpu[1], 1e3 * sweep[1] / shape_count,
+               (double)tests[1] / shape_count);
+        printf("  incremental / full: wall %.2f, cpu %.2f, exact tests %.2f (medians of %d sweeps, alternating); "
+               "poses whose pairs differ: %llu\n",
+               sweep[1] / sweep[0], sweep_cpu[1] / sweep_cpu[0], (double)tests[1] / (double)tests[0], SWEEPS,
+               (unsigned long long)differ);
+        printf("  %u poses (incremental)        goal < 3 s: %s (%.2f of it)\n", shape_count,
+               sweep[1] < 3.0 ? "met" : "MISSED", sweep[1] / 3.0);
         printf("  new pairs vs the neutral: %llu over all poses, most in %s (%llu)\n",
                (unsigned long long)new_total, files[worst] + strlen(dir) + 1, (unsigned long long)worst_new);
         if (labels_ok)
             printf("  skin x mouth socket pairs over all poses: %llu\n", (unsigned long long)skin_mouth);
-        printf("  ratios: search / refit %.1f, a pose / search %.2f\n", search / refit, all / shape_count / search);
+        printf("  ratios: search / refit %.1f, a full pose / search %.2f\n", search / refit,
+               sweep[0] / shape_count / search);
         if (tc == 1)
-            printf("  speed-up over one thread: search %.2fx, all poses %.2fx\n", search_1 / search, all_1 / all);
+            printf("  speed-up over one thread: full %.2fx, incremental %.2fx\n", sweep_1[0] / sweep[0],
+                   sweep_1[1] / sweep[1]);
         if (tc == 1 && labels_ok) {
-            check(vebs_intersector_update(isect, rest, (uint32_t)vertices, 24, VEBS_TYPE_FLOAT64), "neutral");
-            print_parts(isect, "neutral");
+            check(vebs_intersector_update(isect[1], rest, (uint32_t)vertices, 24, VEBS_TYPE_FLOAT64), "neutral");
+            print_parts(isect[1], "neutral");
             if (jaw >= 0) {
-                check(vebs_intersector_update(isect, poses[jaw], (uint32_t)vertices, 24, VEBS_TYPE_FLOAT64), "jawOpen");
-                print_parts(isect, "jawOpen");
+                check(vebs_intersector_update(isect[1], poses[jaw], (uint32_t)vertices, 24, VEBS_TYPE_FLOAT64),
+                      "jawOpen");
+                print_parts(isect[1], "jawOpen");
             }
         }
-        vebs_intersector_destroy(isect);
+        for (int i = 0; i < 2; i++)
+            vebs_intersector_destroy(isect[i]);
         vebs_context_destroy(ctx);
     }
+    free(shifted);
     if (!labels_ok)
         printf("\n(no part labels: pass PARTS.txt or set VEBS_DATA_DIR for the tables by part pair)\n");
     for (uint32_t s = 0; s < shape_count; s++) {

@@ -102,12 +102,6 @@ static int boxes_overlap(const float *x, const float *y)
     return (x[0] <= y[3]) & (y[0] <= x[3]) & (x[1] <= y[4]) & (y[1] <= x[4]) & (x[2] <= y[5]) & (y[2] <= x[5]);
 }
 
-static int share_vertex(const uint32_t *u, const uint32_t *v)
-{
-    return u[0] == v[0] || u[0] == v[1] || u[0] == v[2] || u[1] == v[0] || u[1] == v[1] || u[1] == v[2] ||
-           u[2] == v[0] || u[2] == v[1] || u[2] == v[2];
-}
-
 static void append_key(vebs_context *ctx, worker_result *r, uint64_t key)
 {
     if (r->status != VEBS_OK)
@@ -138,7 +132,9 @@ static uint32_t slots_touching(const vebs__bvh *bvh, const vebs__bvh_node *n, co
 }
 
 /* The triangle pairs of one pair of leaves (a == b: the pairs within one leaf). Between two leaves,
- * only triangles that touch the other leaf's box can pair. */
+ * only triangles that touch the other leaf's box can pair. Side b's boxes and flags are gathered
+ * per coordinate, so the box test of one triangle of a against all of b is a loop without branches
+ * that writes the indices that pass (most do not: mispredicted branches were most of the cost). */
 static void visit_leaf_pair(void *arg, uint32_t a, uint32_t b)
 {
     leaf_visit *lv = arg;
@@ -155,16 +151,34 @@ static void visit_leaf_pair(void *arg, uint32_t a, uint32_t b)
         ka = slots_touching(bvh, na, nb, sa);
         kb = ka ? slots_touching(bvh, nb, na, sb) : 0;
     }
+    float box_b[6][VEBS__BVH_LEAF_SIZE];
+    uint32_t corner_b[3][VEBS__BVH_LEAF_SIZE];
+    int active_b[VEBS__BVH_LEAF_SIZE];
+    for (uint32_t y = 0; y < kb; y++) {
+        for (int c = 0; c < 6; c++)
+            box_b[c][y] = bvh->boxes[6 * (size_t)sb[y] + c];
+        for (int c = 0; c < 3; c++)
+            corner_b[c][y] = bvh->corners[3 * (size_t)sb[y] + c];
+        active_b[y] = m == NULL || m[sb[y]];
+    }
     for (uint32_t x = 0; x < ka; x++) {
-        uint32_t i = sa[x];
+        uint32_t i = sa[x], hits[VEBS__BVH_LEAF_SIZE], h = 0;
+        const float *bi = bvh->boxes + 6 * (size_t)i;
         const uint32_t *u = bvh->corners + 3 * (size_t)i;
+        int active_i = m == NULL || m[i];
         for (uint32_t y = a == b ? x + 1 : 0; y < kb; y++) {
-            uint32_t j = sb[y];
+            int shared = 0;
+            for (int c = 0; c < 3; c++)
+                shared |= (u[0] == corner_b[c][y]) | (u[1] == corner_b[c][y]) | (u[2] == corner_b[c][y]);
+            hits[h] = y;
+            h += (uint32_t)((active_i | active_b[y]) & !shared & (bi[0] <= box_b[3][y]) & (box_b[0][y] <= bi[3]) &
+                            (bi[1] <= box_b[4][y]) & (box_b[1][y] <= bi[4]) & (bi[2] <= box_b[5][y]) &
+                            (box_b[2][y] <= bi[5]));
+        }
+        lv->candidates += h;
+        for (uint32_t k = 0; k < h; k++) {
+            uint32_t j = sb[hits[k]];
             const uint32_t *v = bvh->corners + 3 * (size_t)j;
-            if ((m != NULL && !(m[i] | m[j])) ||
-                !boxes_overlap(bvh->boxes + 6 * (size_t)i, bvh->boxes + 6 * (size_t)j) || share_vertex(u, v))
-                continue;
-            lv->candidates++;
             if (vebs__tri_tri(p + 3 * (size_t)u[0], p + 3 * (size_t)u[1], p + 3 * (size_t)u[2],
                               p + 3 * (size_t)v[0], p + 3 * (size_t)v[1], p + 3 * (size_t)v[2])) {
                 uint64_t s = bvh->order[i], t = bvh->order[j];
