@@ -1203,14 +1203,17 @@ VEBS_API int32_t vebs_intersector_set_labels(vebs_intersector *isect, const int3
  * VEBS_TYPE_FLOAT32 or _FLOAT64, all finite) and keeps its pairs as the reference: pairs intersecting
  * there are not "new" in later counts. NULL `positions` takes the mesh's own positions again.
  * The current pairs stay; their "new" flags are recomputed. A pose equal to the current pairs' (the
- * last one searched) is not searched again: its pairs are copied.
+ * last one searched) is not searched again: its pairs are copied; another is searched incrementally
+ * against the old reference (as vebs_intersector_update). On any error the reference is unchanged.
  */
 VEBS_API int32_t vebs_intersector_set_reference(vebs_intersector *isect, const void *positions,
                                                 uint32_t count, uint32_t stride, int32_t type);
 /**
  * Refits the tree to the pose `positions` (same topology: `count` = the mesh's vertex count, layout as
  * in vebs_intersector_set_reference) and finds its intersecting pairs, which replace the current
- * ones. Reports progress in VEBS_STAGE_INTERSECT and may be cancelled. On any error the current
+ * ones. The search is incremental: only triangle pairs with a vertex that differs (bitwise) from the
+ * reference pose are tested, the reference's other pairs are kept; the pairs are those of a full
+ * search. Reports progress in VEBS_STAGE_INTERSECT and may be cancelled. On any error the current
  * pairs are unchanged.
  */
 VEBS_API int32_t vebs_intersector_update(vebs_intersector *isect, const void *positions, uint32_t count,
