@@ -7,6 +7,7 @@
 #include "geometry/tri_tri.h"
 
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -147,6 +148,26 @@ static int32_t cancel_at_half(void *user, int32_t stage, double fraction)
     int *calls = user;
     (*calls)++;
     return stage == VEBS_STAGE_INTERSECT && fraction >= 0.5;
+}
+
+/* Progress hook: records the calls of the intersection stage, the first and last fractions, and
+ * whether every call came from the thread that installed it. */
+typedef struct {
+    int calls, other_thread;
+    double first, last;
+    pthread_t caller;
+} progress_log;
+
+static int32_t log_progress(void *user, int32_t stage, double fraction)
+{
+    progress_log *log = user;
+    if (stage != VEBS_STAGE_INTERSECT)
+        return 0;
+    if (log->calls++ == 0)
+        log->first = fraction;
+    log->last = fraction;
+    log->other_thread |= !pthread_equal(pthread_self(), log->caller);
+    return 0;
 }
 
 /* Checks the intersector built on `s` (and searched again at its own positions with `threads`
@@ -592,7 +613,14 @@ static void test_incremental_against_full(void **state)
         } else {
             memcpy(pose, reference, bytes), moved = 0;
         }
+        /* every search reports 0 first and 1 last on the calling thread, also with nothing moved */
+        progress_log log = {0, 0, -1, -1, pthread_self()};
+        CHECK_OK(vebs_context_set_progress(ctx, log_progress, &log));
         CHECK_OK(vebs_intersector_update(isect, pose, n, 24, VEBS_TYPE_FLOAT64));
+        CHECK_OK(vebs_context_set_progress(ctx, NULL, NULL));
+        if (log.calls < 2 || log.first != 0.0 || log.last != 1.0 || log.other_thread)
+            fail_msg("%s: %d progress calls, %g first, %g last, %s", what, log.calls, log.first, log.last,
+                     log.other_thread ? "some from a worker" : "all from the caller");
         uint32_t *want = NULL, *got = NULL;
         uint64_t nwant = full_search(m, pose, n, &want), ngot = library_pairs(isect, -1, -1, 0, &got);
         assert_same_pairs(got, ngot, want, nwant, what);
