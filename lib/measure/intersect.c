@@ -132,9 +132,10 @@ static uint32_t slots_touching(const vebs__bvh *bvh, const vebs__bvh_node *n, co
 }
 
 /* The triangle pairs of one pair of leaves (a == b: the pairs within one leaf). Between two leaves,
- * only triangles that touch the other leaf's box can pair. Side b's boxes and flags are gathered
- * per coordinate, so the box test of one triangle of a against all of b is a loop without branches
- * that writes the indices that pass (most do not: mispredicted branches were most of the cost). */
+ * only triangles that touch the other leaf's box can pair. Side b's boxes, corners and flags are
+ * gathered per coordinate, so the box test of one triangle of a against all of b, and then the shared
+ * vertex test of those that pass, are loops without branches that write the indices that pass (most
+ * do not: mispredicted branches were most of the cost). */
 static void visit_leaf_pair(void *arg, uint32_t a, uint32_t b)
 {
     leaf_visit *lv = arg;
@@ -167,14 +168,21 @@ static void visit_leaf_pair(void *arg, uint32_t a, uint32_t b)
         const uint32_t *u = bvh->corners + 3 * (size_t)i;
         int active_i = m == NULL || m[i];
         for (uint32_t y = a == b ? x + 1 : 0; y < kb; y++) {
-            int shared = 0;
-            for (int c = 0; c < 3; c++)
-                shared |= (u[0] == corner_b[c][y]) | (u[1] == corner_b[c][y]) | (u[2] == corner_b[c][y]);
             hits[h] = y;
-            h += (uint32_t)((active_i | active_b[y]) & !shared & (bi[0] <= box_b[3][y]) & (box_b[0][y] <= bi[3]) &
+            h += (uint32_t)((active_i | active_b[y]) & (bi[0] <= box_b[3][y]) & (box_b[0][y] <= bi[3]) &
                             (bi[1] <= box_b[4][y]) & (box_b[1][y] <= bi[4]) & (bi[2] <= box_b[5][y]) &
                             (box_b[2][y] <= bi[5]));
         }
+        uint32_t kept = 0;
+        for (uint32_t k = 0; k < h; k++) {
+            uint32_t y = hits[k];
+            int shared = 0;
+            for (int c = 0; c < 3; c++)
+                shared |= (u[0] == corner_b[c][y]) | (u[1] == corner_b[c][y]) | (u[2] == corner_b[c][y]);
+            hits[kept] = y;
+            kept += (uint32_t)!shared;
+        }
+        h = kept;
         lv->candidates += h;
         for (uint32_t k = 0; k < h; k++) {
             uint32_t j = sb[hits[k]];
