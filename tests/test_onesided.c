@@ -407,6 +407,68 @@ static void test_no_worse_than_plain(void **state)
     free(source), free(x);
 }
 
+/* Edges shorter than VEBS__ONESIDED_MIN_GAP h have no floor: on a target whose gap is 0.9 times that
+ * length the bump pose (which drives plain transfer's layers through each other) comes back as plain
+ * transfer bit for bit, and on one whose gap is 1.1 times it the same pose is corrected: the result
+ * differs from plain and its worst edge is closer to its floor (the bump is deeper than MAX_TARGET
+ * rest gaps can raise, so not every floor is met). h is the target's own mean edge length, which the
+ * fold's radius changes: the gap is found by a fixed-point iteration on it. The floors below the
+ * threshold are taken from their definition without it (floor_of with a smaller h). */
+static void test_min_gap(void **state)
+{
+    (void)state;
+    double *source = malloc(sizeof(double) * 3 * VERTICES), *plain = malloc(sizeof(double) * 3 * VERTICES);
+    double *result = malloc(sizeof(double) * 3 * VERTICES);
+    const double factors[2] = {0.9, 1.1};
+    for (int i = 0; i < 2; i++) {
+        double gap = 0.2, h = 0;
+        strip_case *c = NULL;
+        for (int k = 0; k < 4; k++) {
+            if (c)
+                case_free(c), free(c);
+            c = calloc(1, sizeof *c);
+            case_make(c, gap, 0);
+            CHECK_OK(vebs_mesh_get_f64(c->target, VEBS_MESH_MEAN_EDGE_LENGTH, &h));
+            gap = factors[i] * VEBS__ONESIDED_MIN_GAP * h;
+        }
+        double length = c->target_rest[3 * c->pairs[0] + 2] - c->target_rest[3 * c->pairs[1] + 2];
+        assert_true(i == 0 ? length < VEBS__ONESIDED_MIN_GAP * h : length > VEBS__ONESIDED_MIN_GAP * h);
+        pose(c->source_rest, c->labels, 2, source);
+        vebs_solver *p = case_solver(c, 0), *s = case_solver(c, VEBS_VE_MODE_ONE_SIDED);
+        case_solve(p, source, plain);
+        case_solve(s, source, result);
+        double worst_plain = INFINITY, worst = INFINITY, floors[EDGES];
+        double displacement[3 * VERTICES];
+        for (uint32_t v = 0; v < 3 * VERTICES; v++)
+            displacement[v] = source[v] - c->source_rest[v];
+        vebs__onesided_floors(s, s->system, displacement, FLOOR, floors);
+        int differs = 0;
+        for (uint32_t v = 0; v < 3 * VERTICES; v++)
+            differs |= plain[v] != result[v];
+        for (uint32_t e = 0; e < EDGES; e++) {
+            double floor = floor_of(c, source, h, e);
+            assert_true(floors[e] == floor || fabs(floors[e] - floor) < 1e-12);
+            double unthresholded = floor_of(c, source, 0.6 * h, e);
+            worst_plain = fmin(worst_plain, relative_gap(c, plain, e) - unthresholded);
+            worst = fmin(worst, relative_gap(c, result, e) - unthresholded);
+        }
+        print_message("gap %.4f (%.2f h): worst edge below its floor by %.3f in plain transfer, one-sided %s (%.3f)\n",
+                      length, length / h, -worst_plain, differs ? "corrected" : "plain bit for bit", -worst);
+        assert_true(worst_plain < -0.5);
+        if (i == 0) {
+            assert_false(differs);
+        } else {
+            assert_true(differs);
+            assert_true(worst > worst_plain + 0.5);
+        }
+        vebs_solver_destroy(p);
+        vebs_solver_destroy(s);
+        case_free(c);
+        free(c);
+    }
+    free(source), free(plain), free(result);
+}
+
 /* Switching an assembled solver to ONE_SIDED needs the plain factor: stale until assembled again. */
 static void test_stale_and_bounds(void **state)
 {
@@ -478,6 +540,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_kkt),
         cmocka_unit_test(test_no_worse_than_plain),
+        cmocka_unit_test(test_min_gap),
         cmocka_unit_test(test_stale_and_bounds),
         cmocka_unit_test(test_threads),
     };

@@ -6,7 +6,8 @@
  * mouthPucker of the thin-cheeked target; the lip opening of jawOpen and mouthFunnel (inner lip
  * midpoints 5533 and 5517, landmarks 62 and 66 of vertex_indices.json) stays within 5% of plain
  * transfer's; and `vebs transfer` writes the same results and a report. The one-sided mode on
- * thin_cheek_a: no part-pair class worse than plain transfer (issue 22). */
+ * thin_cheek_a and identity_b: no part-pair class worse than plain transfer, the skin near plain
+ * transfer's (issue 22; check_one_sided). */
 #include "common.h"
 
 #include "ict_expressions.h"
@@ -239,17 +240,21 @@ static void pair_classes(vebs_intersector *isect, const double *x, uint32_t n, u
     classes[3] = t[2 * PARTS + 2] + t[2 * PARTS + 3] + t[3 * PARTS + 3];
 }
 
-/* ONE_SIDED on thin_cheek_a (issue 22): no shape and class with more intersecting pairs than plain
- * transfer by more than max(2, 5% of plain's) (a count moves by a few with any tiny change of
- * geometry); no new skin / mouth-socket pair on a shape whose source has none, and mouthClose at most
- * its source's count; the lips open within 5% of plain transfer. */
-static void test_one_sided_thin_cheek(void **state)
+/* ONE_SIDED (issue 22) on a target of the template's topology: no shape and class with more
+ * intersecting pairs than plain transfer by more than max(2, 5% of plain's) (a count moves by a few
+ * with any tiny change of geometry); the lips open within 5% of plain transfer. With `fresh_goal`
+ * (thin_cheek_a): no new skin / mouth-socket pair on a shape whose source has none (plain transfer has
+ * some: the check is not vacuous), and mouthClose at most its source's count; identity_b misses those
+ * two (mouthShrugLower keeps plain's 32 new pairs at the mouth's corners, where no virtual edge joins
+ * skin and socket: docs/energy.md), so they are printed there, not asserted. With `rms_goal`
+ * (identity_b, the issue's goal there): the skin (vertices 0..SKIN_LAST) within 0.01 cm RMS of plain
+ * transfer on every shape where plain transfer has no new skin / mouth-socket pair. */
+#define SKIN_LAST 9408u
+static void check_one_sided(const head *h, const char *name, int fresh_goal, int rms_goal)
 {
-    (void)state;
-    const head *h = &g_head;
     uint32_t n = h->n, k = h->count;
     uint64_t bytes = 24 * (uint64_t)n;
-    vebs_mesh *target = load_target("thin_cheek_a");
+    vebs_mesh *target = load_target(name);
     vebs_corr *corr = NULL;
     vebs_solver *plain = NULL, *solver = NULL;
     vebs_vedges *ve = assembled_pair(h, target, VEBS_VE_MODE_ONE_SIDED, &corr, &plain, &solver);
@@ -262,7 +267,8 @@ static void test_one_sided_thin_cheek(void **state)
     CHECK_OK(vebs_intersector_create(g_ctx, target, &isect));
     CHECK_OK(vebs_intersector_set_labels(isect, h->parts, n));
     uint32_t close = shape_index(h, "mouthClose");
-    uint64_t plain_fresh_total = 0;
+    uint64_t plain_fresh_total = 0, fresh_total = 0;
+    double worst_rms = 0;
     for (uint32_t s = 0; s < k; s++) {
         const double *src = h->shapes + 3 * (size_t)n * s;
         uint64_t source[CLASSES], p[CLASSES], o[CLASSES], fresh = 0, plain_fresh = 0;
@@ -277,20 +283,29 @@ static void test_one_sided_thin_cheek(void **state)
                 fail_msg("%s, class %d: %llu pairs, plain transfer %llu", h->names[s], c, (unsigned long long)o[c],
                          (unsigned long long)p[c]);
         if (source[1] == 0) {
-            plain_fresh_total += plain_fresh;
-            if (fresh != 0)
+            plain_fresh_total += plain_fresh, fresh_total += fresh;
+            if (fresh_goal && fresh != 0)
                 fail_msg("%s: %llu new skin / mouth-socket pairs", h->names[s], (unsigned long long)fresh);
         }
         if (s == close) {
-            print_message("mouthClose: %llu skin / mouth-socket pairs, the source %llu\n", (unsigned long long)o[1],
-                          (unsigned long long)source[1]);
-            assert_true(o[1] <= source[1]);
+            print_message("%s mouthClose: %llu skin / mouth-socket pairs, the source %llu\n", name,
+                          (unsigned long long)o[1], (unsigned long long)source[1]);
+            assert_true(!fresh_goal || o[1] <= source[1]);
+        }
+        if (plain_fresh == 0) {
+            const double *x = out + 3 * (size_t)n * s, *y = plain_out + 3 * (size_t)n * s;
+            double sum = 0;
+            for (size_t i = 0; i < 3 * (size_t)(SKIN_LAST + 1); i++)
+                sum += (x[i] - y[i]) * (x[i] - y[i]);
+            worst_rms = fmax(worst_rms, sqrt(sum / (SKIN_LAST + 1)));
         }
     }
+    print_message("%s: new skin / mouth-socket pairs where the source has none: plain %llu, one-sided %llu; skin "
+                  "RMS from plain at most %.4f cm where plain has none\n",
+                  name, (unsigned long long)plain_fresh_total, (unsigned long long)fresh_total, worst_rms);
+    assert_true(!rms_goal || worst_rms <= 0.01);
     /* Plain transfer has new pairs there: the check is not vacuous. */
-    print_message("thin_cheek_a: plain transfer has %llu new skin / mouth-socket pairs\n",
-                  (unsigned long long)plain_fresh_total);
-    assert_true(plain_fresh_total >= 20);
+    assert_true(!fresh_goal || plain_fresh_total >= 20);
     vebs_intersector_destroy(isect);
     const char *open_shapes[2] = {"jawOpen", "mouthFunnel"};
     for (int i = 0; i < 2; i++) {
@@ -305,6 +320,18 @@ static void test_one_sided_thin_cheek(void **state)
     vebs_solver_destroy(solver);
     vebs_corr_destroy(corr);
     vebs_mesh_destroy(target);
+}
+
+static void test_one_sided_thin_cheek(void **state)
+{
+    (void)state;
+    check_one_sided(&g_head, "thin_cheek_a", 1, 0);
+}
+
+static void test_one_sided_identity_b(void **state)
+{
+    (void)state;
+    check_one_sided(&g_head, "identity_b", 0, 1);
 }
 
 /* `vebs transfer` with its defaults on two shapes: the OBJs it writes read back as the library's
@@ -388,6 +415,7 @@ int main(void)
         cmocka_unit_test(test_thin_cheek),
         cmocka_unit_test(test_identity_b),
         cmocka_unit_test(test_one_sided_thin_cheek),
+        cmocka_unit_test(test_one_sided_identity_b),
         cmocka_unit_test(test_cli),
     };
     if (test_ict_program_skipped())

@@ -16,7 +16,7 @@
 /* Edges whose rest length is below this many mean edge lengths h join layers in contact at the mesh's
  * resolution (eyelashes on the lids, lips at rest): their relative gap measures no closing, and they
  * never join the active set. */
-#define VEBS__ONESIDED_MIN_GAP 0.5
+#define VEBS__ONESIDED_MIN_GAP 0.75
 
 /* The floors of one shape, one per edge of `sys` (relative gaps, 1 = the rest gap):
  * f_e = min(r, fraction r), r = min(1, r_s), with r_s = 1 + (d . u0) / |u0|^2 the relative gap of
