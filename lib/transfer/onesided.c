@@ -11,8 +11,8 @@
  * source's pair passes through (r < 0) the target may pass as deep as the source, no deeper. Only
  * two scalars cross from the source to the target, so no source vector is split against a target
  * direction it does not share (a turned or thicker double layer is measured against itself). Edges
- * shorter than VEBS__ONESIDED_MIN_GAP h join layers in contact (eyelashes on the lids, lips at rest),
- * where a relative gap measures nothing: they have no floor.
+ * shorter than VEBS__ONESIDED_MIN_GAP h join layers in contact (eyelashes on the lids, lips at rest,
+ * the mouth socket on the teeth), where a relative gap measures nothing: they have no floor.
  *
  * With x_p the plain transfer (no virtual edges: H_0 x_p = b_0) and t_e >= 0 per edge, the solution
  * minimises the energy of the other modes with g_e = (x_p,a - x_p,b) + t_e e0: every edge holds the

@@ -14,8 +14,10 @@
 /* An edge meets its floor when its relative gap is at most this far below it. */
 #define VEBS__ONESIDED_TOLERANCE 0.02
 /* Edges whose rest length is below this many mean edge lengths h join layers in contact at the mesh's
- * resolution (eyelashes on the lids, lips at rest): their relative gap measures no closing, and they
- * never join the active set. */
+ * resolution (eyelashes on the lids, lips at rest, the mouth socket on the teeth, gums and tongue):
+ * their relative gap measures no closing, and they never join the active set. On the ICT targets
+ * the edges between 0.5 h and 0.75 h join those inner parts (1354 of identity_b's 1380), and pushing
+ * them moved the lips (docs/energy.md). */
 #define VEBS__ONESIDED_MIN_GAP 0.75
 
 /* The floors of one shape, one per edge of `sys` (relative gaps, 1 = the rest gap):
