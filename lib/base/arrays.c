@@ -3,6 +3,7 @@
 #include "base/core.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 static uint32_t element_size(int32_t type)
@@ -62,6 +63,19 @@ void vebs__export_positions(const double *xyz, uint32_t count, void *out, uint32
             memcpy(p, xyz + 3 * (size_t)i, 3 * sizeof(double));
         }
     }
+}
+
+int32_t vebs__copy_positions_out(const double *xyz, uint32_t count, void *out, uint32_t capacity, uint32_t stride,
+                                 int32_t type, const char *call)
+{
+    char name[96];
+    snprintf(name, sizeof name, "%s output", call);
+    int32_t status = vebs__check_positions(out, capacity, stride, type, name);
+    if (status == VEBS_OK)
+        status = vebs__check_capacity(capacity, count, "vertices");
+    if (status == VEBS_OK)
+        vebs__export_positions(xyz, count, out, stride, type);
+    return status;
 }
 
 int32_t vebs__check_capacity(uint64_t capacity, uint64_t needed, const char *what)

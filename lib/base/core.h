@@ -100,6 +100,10 @@ int32_t vebs__import_positions(const void *positions, uint32_t count, uint32_t s
 int32_t vebs__check_capacity(uint64_t capacity, uint64_t needed, const char *what);
 /* Writes packed doubles into a host position array. */
 void vebs__export_positions(const double *xyz, uint32_t count, void *out, uint32_t stride, int32_t type);
+/* A copy call's output: checks the host array `out` (named "<call> output") and that its `capacity`
+ * holds `count` vertices, then writes them. */
+int32_t vebs__copy_positions_out(const double *xyz, uint32_t count, void *out, uint32_t capacity, uint32_t stride,
+                                 int32_t type, const char *call);
 
 #define VEBS__CHECK_NULL(p)                                                                         \
     do {                                                                                            \

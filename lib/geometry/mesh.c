@@ -599,12 +599,7 @@ VEBS_API int32_t vebs_mesh_copy_positions(const vebs_mesh *mesh, void *out, uint
     vebs__clear_error();
     VEBS__CHECK_NULL(mesh);
     VEBS__CHECK_NULL(out);
-    int32_t status = vebs__check_positions(out, capacity, stride, type, "out");
-    if (status == VEBS_OK)
-        status = vebs__check_capacity(capacity, mesh->topo->vertex_count, "vertices");
-    if (status == VEBS_OK)
-        vebs__export_positions(mesh->positions, mesh->topo->vertex_count, out, stride, type);
-    return status;
+    return vebs__copy_positions_out(mesh->positions, mesh->topo->vertex_count, out, capacity, stride, type, __func__);
 }
 
 VEBS_API int32_t vebs_mesh_copy_triangles(const vebs_mesh *mesh, uint32_t *out, uint32_t capacity)

@@ -932,16 +932,8 @@ VEBS_API int32_t vebs_rig_copy_shape(const vebs_rig *rig, uint32_t shape, void *
     if (shape >= rig->shape_count)
         return vebs__fail(VEBS_ERROR_OUT_OF_RANGE, "vebs_rig_copy_shape: shape %u, but the rig has %u shapes", shape,
                           rig->shape_count);
-    int32_t status = vebs__check_positions(out, capacity, stride, type, "vebs_rig_copy_shape output");
-    if (status != VEBS_OK)
-        return status;
-    VEBS__CHECK_NULL(out);
-    uint32_t nt = vebs__solver_target(rig->solver)->topo->vertex_count;
-    if (capacity < nt)
-        return vebs__fail(VEBS_ERROR_BUFFER_TOO_SMALL, "vebs_rig_copy_shape: the output holds %u vertices, the target "
-                          "has %u", capacity, nt);
-    vebs__export_positions(rig->results[shape]->positions, nt, out, stride, type);
-    return VEBS_OK;
+    return vebs__copy_positions_out(rig->results[shape]->positions, vebs__solver_target(rig->solver)->topo->vertex_count,
+                                    out, capacity, stride, type, __func__);
 }
 
 VEBS_API int32_t vebs_rig_copy_weights(const vebs_rig *rig, double *out, uint64_t capacity)

@@ -453,13 +453,8 @@ VEBS_API int32_t vebs_solver_copy_working_target(const vebs_solver *solver, void
     vebs__clear_error();
     VEBS__CHECK_NULL(solver);
     VEBS__CHECK_NULL(out);
-    uint32_t n = solver->target->topo->vertex_count;
-    int32_t status = vebs__check_positions(out, capacity, stride, type, "out");
-    if (status == VEBS_OK)
-        status = vebs__check_capacity(capacity, n, "vertices");
-    if (status == VEBS_OK)
-        vebs__export_positions(solver->target->positions, n, out, stride, type);
-    return status;
+    return vebs__copy_positions_out(solver->target->positions, solver->target->topo->vertex_count, out, capacity,
+                                    stride, type, __func__);
 }
 
 VEBS_API int32_t vebs_solver_copy_triangle_flags(const vebs_solver *solver, uint8_t *out, uint32_t capacity)
