@@ -14,6 +14,8 @@
  *   count may move by a few with any tiny change of geometry). The case has teeth: closing-relative
  *   is worse than plain on the turned target, and plain puts the thin target's layers through each
  *   other, which the one-sided mode reduces.
+ * - The threshold below which an edge has no floor (VEBS__ONESIDED_MIN_GAP h): a strip whose gap is
+ *   just below it gets plain transfer bit for bit, one just above it is corrected.
  * - Switching modes and the stale state, the floor's bounds; the same bits on 1 and 4 threads. */
 #include "common.h"
 
