@@ -35,6 +35,7 @@ static uint32_t le32(const uint8_t *p)
 int32_t vebs__gltf_integer(const json_t *object, const char *key, json_int_t fallback, const char *path,
                            json_int_t *out)
 {
+    *out = 0; /* also on failure, so that no caller reads an unset value */
     const json_t *v = json_object_get(object, key);
     if (v == NULL) {
         if (fallback < 0)
@@ -53,6 +54,7 @@ static int32_t element(const json_t *root, const char *array, json_int_t index, 
 {
     const json_t *a = json_object_get(root, array);
     size_t n = json_is_array(a) ? json_array_size(a) : 0;
+    *out = NULL;
     if (index < 0 || (uint64_t)index >= n)
         return vebs__fail(VEBS_ERROR_OUT_OF_RANGE, "%s: %.*s %lld out of range (the file has %zu)", path,
                           (int)(strlen(array) - (strcmp(array, "meshes") == 0 ? 2 : 1)), array, (long long)index, n);

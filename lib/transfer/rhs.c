@@ -100,14 +100,15 @@ static void gradient_offset(const vebs_solver *s, const vebs__shape *shape, uint
 /* Per triangle, in triangle order: the transfer term's share of each corner's row for every lane,
  * out[(3 i + c) lanes + l] = q_i . D_t[c,:], from the source frame changes and the pair operators
  * (solver.c: q_i . (S - I)[c,:] = ((V' - V) W)[c][i]), or (one lane) from D_t itself when gradients
- * are given or the gradient mode needs D_t. `lanes` is a constant at each call, so that the lanes'
- * loops are unrolled and vectorised. */
+ * are given or the gradient mode needs D_t (never in lanes: vebs__rhs_queue builds those shapes
+ * alone, and the test of `lanes` tells the compiler so). `lanes` is a constant at each call, so that
+ * the lanes' loops are unrolled and vectorised. */
 static VEBS__ALWAYS_INLINE void triangle_terms(const rhs_job *j, uint32_t t, uint32_t lanes, double *out)
 {
     const vebs_solver *s = j->s;
     const vebs__shape *shape = j->shapes;
     const uint32_t *source_triangles = s->source->topo->triangles;
-    if (shape->gradients || j->gradients) {
+    if (lanes == 1 && (shape->gradients || j->gradients)) {
         double d[9];
         gradient_offset(s, shape, t, d);
         if (j->gradients)
