@@ -293,7 +293,7 @@ static void test_cancel(void **state)
     assert_int_equal(assembled, 0);
     p.calls = 0, p.cancel_at = 1000;
     CHECK_OK(vebs_solver_assemble(R.solver));
-    /* A batch of two chunks reports after each; cancel at the first. */
+    /* A batch of two chunks reports at its start and after each chunk; cancel at the start. */
     uint32_t n = R.src.n;
     double *poses = all_poses(&R), *out = malloc(3 * (size_t)n * SHAPES * sizeof *out);
     p.calls = 0, p.cancel_at = 1;
@@ -304,7 +304,7 @@ static void test_cancel(void **state)
     p.calls = 0, p.cancel_at = 1000;
     CHECK_OK(vebs_solver_solve_batch(R.solver, SHAPES, poses, n, 24 * (uint64_t)n, 24, VEBS_TYPE_FLOAT64, NULL, out, n,
                                      24 * (uint64_t)n, 24, VEBS_TYPE_FLOAT64));
-    assert_int_equal(p.calls, 2);
+    assert_int_equal(p.calls, 3);
     free(poses), free(out);
     rig_free(&R);
     vebs_context_destroy(ctx);
