@@ -1179,7 +1179,8 @@ typedef struct vebs_intersector vebs_intersector;
 #define VEBS_INTERSECTOR_PAIR_COUNT 2           /**< intersecting pairs of the last searched pose */
 #define VEBS_INTERSECTOR_NEW_PAIR_COUNT 3       /**< of those, the pairs absent from the reference */
 #define VEBS_INTERSECTOR_REFERENCE_PAIR_COUNT 4 /**< intersecting pairs of the reference pose */
-#define VEBS_INTERSECTOR_CANDIDATE_COUNT 5      /**< triangle pairs the last search gave the exact test */
+#define VEBS_INTERSECTOR_CANDIDATE_COUNT 5      /**< triangle pairs the last search gave the exact test (an
+                                                 * incremental search: only those with a moved triangle) */
 #define VEBS_INTERSECTOR_NODE_COUNT 6           /**< nodes of the triangle tree */
 #define VEBS_INTERSECTOR_PART_COUNT 7           /**< 1 + the largest part label (0 without labels) */
 

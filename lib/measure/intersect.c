@@ -37,20 +37,20 @@ struct vebs_intersector {
     const vebs_mesh *mesh;
     uint32_t vertex_count, triangle_count;
     vebs__bvh bvh;
-    double *scratch;       /* the pose being searched, packed xyz, range-normalised */
-    double *current;       /* the pose of the current pairs, as it was searched (a copy of scratch) */
+    double *scratch;        /* the pose being searched, packed xyz, range-normalised */
+    double *current;        /* the pose of the current pairs, as it was searched (a copy of scratch) */
     double *reference_pose; /* the pose of the reference pairs, as it was searched */
     uint8_t *vertex_moved;  /* search scratch, per vertex: differs from the reference pose */
     uint8_t *moved;         /* search scratch, per triangle id: a vertex moved */
     uint8_t *slot_moved;    /* search scratch, per tree slot: its triangle moved */
     uint8_t *node_moved;    /* search scratch, per tree node: a moved triangle below it */
-    uint64_t *pairs;       /* current pairs, sorted keys */
-    uint8_t *is_new;       /* per current pair: absent from the reference */
+    uint64_t *pairs;        /* current pairs, sorted keys */
+    uint8_t *is_new;        /* per current pair: absent from the reference */
     uint64_t pair_count, new_count, candidate_count;
-    uint64_t *reference;   /* reference pairs, sorted keys */
+    uint64_t *reference;    /* reference pairs, sorted keys */
     uint64_t reference_count;
-    int32_t *part;         /* per triangle: its part, -1 for none; NULL without labels */
-    int32_t part_count;    /* 1 + the largest label */
+    int32_t *part;          /* per triangle: its part, -1 for none; NULL without labels */
+    int32_t part_count;     /* 1 + the largest label */
 };
 
 static uint32_t key_first(uint64_t key) { return (uint32_t)(key >> 32); }
