@@ -18,7 +18,8 @@ include(GNUInstallDirs)
 find_package(SuiteSparse REQUIRED)
 find_package(OpenBLAS REQUIRED)
 find_package(Threads REQUIRED)
-# JSON for the glTF reader (lib/io/gltf_read.c): Debian's jansson, found through pkg-config.
+# JSON (the glTF reader, writer and rewrite in lib/io/, the vebs program's reports): Debian's jansson,
+# found through pkg-config.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
 

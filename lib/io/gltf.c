@@ -1,6 +1,6 @@
 /* glTF 2.0 export as GLB (the binary container of glTF 2.0, section "Binary glTF Layout" of the
  * specification): a 12-byte header, a JSON chunk describing the scene, and a BIN chunk holding the
- * arrays the JSON's accessors point into. No dependency: the JSON is written by hand.
+ * arrays the JSON's accessors point into. The JSON is built and dumped by jansson.
  *
  * What is written, accessor by accessor (one bufferView each, in this order, all 4-byte aligned):
  *   base POSITION (float VEC3, with min/max), base NORMAL (when normals are on), triangle indices
@@ -18,6 +18,7 @@
 #include "geometry/normals.h"
 
 #include <float.h>
+#include <jansson.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -637,127 +638,73 @@ static uint32_t add_morph_accessor(glb_plan *p, const vebs_gltf *g, uint32_t m, 
 /* ---------------------------------------------------------------------------------------------- */
 /* JSON text                                                                                       */
 /* ---------------------------------------------------------------------------------------------- */
+/* The JSON is a jansson tree dumped compact, keys in the order they are set. jansson allocates with
+ * malloc, not the context's allocator (as in gltf_read.c); only the dumped text, which the plan keeps,
+ * comes from the context. Reals are dumped with 17 significant digits, so each reads back to the same
+ * double: the min/max of an accessor are exactly its float data converted to double, as a reader
+ * comparing them finds. A failed allocation anywhere leaves *failed set and the tree incomplete. */
 
-typedef struct {
-    vebs_context *ctx;
-    char *data;
-    size_t length, capacity;
-    int failed; /* an allocation failed: the text is incomplete */
-} json_text;
-
-static void put(json_text *j, const char *format, ...) VEBS_PRINTF(2, 3);
-static void put(json_text *j, const char *format, ...)
+/* container[key] = value (an array's next element when key is NULL); value, or NULL when it failed. */
+static json_t *add(int *failed, json_t *container, const char *key, json_t *value)
 {
-    if (j->failed)
-        return;
-    for (;;) {
-        va_list args;
-        va_start(args, format);
-        /* Before the first growth data is NULL (capacity 0): vsnprintf(NULL, 0) only measures. */
-        int n = vsnprintf(j->data ? j->data + j->length : NULL, j->capacity - j->length, format, args);
-        va_end(args);
-        if (n < 0) {
-            j->failed = 1;
-            return;
-        }
-        if ((size_t)n < j->capacity - j->length) {
-            j->length += (size_t)n;
-            return;
-        }
-        size_t capacity = 2 * j->capacity + (size_t)n;
-        char *grown = vebs__realloc(j->ctx, j->data, capacity);
-        if (grown == NULL) {
-            j->failed = 1;
-            return;
-        }
-        j->data = grown;
-        j->capacity = capacity;
+    int status = key ? json_object_set_new(container, key, value) : json_array_append_new(container, value);
+    if (status != 0) {
+        *failed = 1;
+        return NULL;
     }
+    return value;
 }
 
-/* A JSON string: quotes, backslashes and control characters escaped; UTF-8 passes through. */
-static void put_string(json_text *j, const char *s)
+static json_t *float_array(const float *v, int count)
 {
-    put(j, "\"");
-    for (; *s; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            put(j, "\\%c", c);
-        else if (c < 0x20)
-            put(j, "\\u%04x", c);
-        else
-            put(j, "%c", c);
-    }
-    put(j, "\"");
+    json_t *a = json_array();
+    for (int c = 0; c < count; c++)
+        if (json_array_append_new(a, json_real((double)v[c])) != 0) {
+            json_decref(a);
+            return NULL;
+        }
+    return a;
 }
 
-/* A float as the shortest decimal text that reads back to the same double, so a reader comparing
- * min/max with the data (converted to double) finds them exactly equal. */
-static void put_float(json_text *j, float value)
+static json_t *primitive_json(int *failed, const vebs_gltf *g, const glb_plan *p, int lines)
 {
-    char text[32];
-    vebs__format_f64((double)value, 0, text);
-    put(j, "%s", text);
-}
-
-static void put_vec3(json_text *j, const char *key, const float *v)
-{
-    put(j, ",\"%s\":[", key);
-    for (int c = 0; c < 3; c++) {
-        put(j, "%s", c ? "," : "");
-        put_float(j, v[c]);
-    }
-    put(j, "]");
-}
-
-static void put_primitive(json_text *j, const vebs_gltf *g, const glb_plan *p, int lines)
-{
-    put(j, "{\"attributes\":{\"POSITION\":%u", p->position);
+    json_t *primitive = json_object();
+    json_t *attributes = add(failed, primitive, "attributes", json_pack("{s:I}", "POSITION", (json_int_t)p->position));
     if (g->base_normals && !lines)
-        put(j, ",\"NORMAL\":%u", p->normal);
+        add(failed, attributes, "NORMAL", json_integer(p->normal));
     if (g->out_uv && !lines)
-        put(j, ",\"TEXCOORD_0\":%u", p->texcoord);
-    put(j, "},\"indices\":%u,\"mode\":%d", lines ? p->lines : p->triangles, lines ? GL_LINES : GL_TRIANGLES);
+        add(failed, attributes, "TEXCOORD_0", json_integer(p->texcoord));
+    add(failed, primitive, "indices", json_integer(lines ? p->lines : p->triangles));
+    add(failed, primitive, "mode", json_integer(lines ? GL_LINES : GL_TRIANGLES));
     if (!lines)
-        put(j, ",\"material\":0");
+        add(failed, primitive, "material", json_integer(0));
     if (g->morph_count) {
-        put(j, ",\"targets\":[");
+        json_t *targets = add(failed, primitive, "targets", json_array());
         for (uint32_t m = 0; m < g->morph_count; m++) {
-            put(j, "%s{\"POSITION\":%u", m ? "," : "", p->morph_position[m]);
+            json_t *target = add(failed, targets, NULL, json_pack("{s:I}", "POSITION", (json_int_t)p->morph_position[m]));
             if (g->base_normals && !lines)
-                put(j, ",\"NORMAL\":%u", p->morph_normal[m]);
-            put(j, "}");
+                add(failed, target, "NORMAL", json_integer(p->morph_normal[m]));
         }
-        put(j, "]");
     }
-    if (lines) {
-        put(j, ",\"extras\":{\"name\":");
-        put_string(j, g->line_name);
-        put(j, "}");
-    }
-    put(j, "}");
+    if (lines)
+        add(failed, primitive, "extras", json_pack("{s:s}", "name", g->line_name));
+    return primitive;
 }
 
 /* A mesh of one primitive, its weights (all 0) and extras.targetNames. */
-static void put_mesh(json_text *j, const vebs_gltf *g, const glb_plan *p, const char *name, int lines)
+static json_t *mesh_json(int *failed, const vebs_gltf *g, const glb_plan *p, const char *name, int lines)
 {
-    put(j, "{\"name\":");
-    put_string(j, name);
-    put(j, ",\"primitives\":[");
-    put_primitive(j, g, p, lines);
-    put(j, "]");
+    json_t *mesh = json_pack("{s:s}", "name", name);
+    add(failed, add(failed, mesh, "primitives", json_array()), NULL, primitive_json(failed, g, p, lines));
     if (g->morph_count) {
-        put(j, ",\"weights\":[");
+        json_t *weights = add(failed, mesh, "weights", json_array());
         for (uint32_t m = 0; m < g->morph_count; m++)
-            put(j, "%s", m ? ",0" : "0");
-        put(j, "]");
+            add(failed, weights, NULL, json_integer(0));
     }
-    put(j, ",\"extras\":{\"targetNames\":[");
-    for (uint32_t m = 0; m < g->morph_count; m++) {
-        put(j, "%s", m ? "," : "");
-        put_string(j, g->morphs[m].name);
-    }
-    put(j, "]}}");
+    json_t *names = add(failed, add(failed, mesh, "extras", json_object()), "targetNames", json_array());
+    for (uint32_t m = 0; m < g->morph_count; m++)
+        add(failed, names, NULL, json_string(g->morphs[m].name));
+    return mesh;
 }
 
 static int is_index_view(int kind)
@@ -765,98 +712,150 @@ static int is_index_view(int kind)
     return kind == VIEW_TRIANGLES || kind == VIEW_LINES || kind == VIEW_SPARSE_INDICES;
 }
 
-static void put_accessor(json_text *j, const accessor *a, uint32_t index)
+static json_t *accessor_json(int *failed, const accessor *a)
 {
     int vec3 = a->kind == VIEW_POSITION || a->kind == VIEW_NORMAL || a->kind == VIEW_MORPH_POSITION ||
                a->kind == VIEW_MORPH_NORMAL;
-    put(j, "%s{", index ? "," : "");
+    json_t *o = json_object();
     if (a->view >= 0)
-        put(j, "\"bufferView\":%lld,", (long long)a->view);
+        add(failed, o, "bufferView", json_integer(a->view));
     int component = is_index_view(a->kind) ? GL_UNSIGNED_INT : a->component ? a->component : GL_FLOAT;
-    put(j, "\"componentType\":%d,\"count\":%llu,\"type\":\"%s\"", component, (unsigned long long)a->count,
-        vec3 ? "VEC3" : a->kind == VIEW_TEXCOORD ? "VEC2" : "SCALAR");
+    add(failed, o, "componentType", json_integer(component));
+    add(failed, o, "count", json_integer((json_int_t)a->count));
+    add(failed, o, "type", json_string(vec3 ? "VEC3" : a->kind == VIEW_TEXCOORD ? "VEC2" : "SCALAR"));
     if (component == GL_SHORT || component == GL_BYTE)
-        put(j, ",\"normalized\":true");
+        add(failed, o, "normalized", json_true());
     if (a->has_bounds) {
-        if (a->kind == VIEW_TIMES) {
-            put(j, ",\"min\":[");
-            put_float(j, a->min[0]);
-            put(j, "],\"max\":[");
-            put_float(j, a->max[0]);
-            put(j, "]");
-        } else {
-            put_vec3(j, "min", a->min);
-            put_vec3(j, "max", a->max);
-        }
+        int components = a->kind == VIEW_TIMES ? 1 : 3;
+        add(failed, o, "min", float_array(a->min, components));
+        add(failed, o, "max", float_array(a->max, components));
     }
     if (a->sparse_count > 0)
-        put(j, ",\"sparse\":{\"count\":%u,\"indices\":{\"bufferView\":%u,\"componentType\":%d},\"values\":"
-               "{\"bufferView\":%u}}", a->sparse_count, a->sparse_indices, GL_UNSIGNED_INT, a->sparse_values);
-    put(j, "}");
+        add(failed, o, "sparse", json_pack("{s:I,s:{s:I,s:i},s:{s:I}}", "count", (json_int_t)a->sparse_count,
+                                           "indices", "bufferView", (json_int_t)a->sparse_indices, "componentType",
+                                           GL_UNSIGNED_INT, "values", "bufferView", (json_int_t)a->sparse_values));
+    return o;
 }
 
-static void put_json(json_text *j, const vebs_gltf *g, const glb_plan *p)
+static json_t *view_json(const view *v)
 {
-    put(j, "{\"asset\":{\"version\":\"2.0\",\"generator\":\"libvebs %d.%d.%d\"},", VEBS_VERSION_MAJOR,
-        VEBS_VERSION_MINOR, VEBS_VERSION_PATCH);
+    json_t *o = json_pack("{s:i,s:I,s:I}", "buffer", 0, "byteOffset", (json_int_t)v->offset, "byteLength",
+                          (json_int_t)v->length);
+    int failed = 0;
+    if (v->kind == VIEW_TRIANGLES || v->kind == VIEW_LINES)
+        add(&failed, o, "target", json_integer(GL_ELEMENT_ARRAY_BUFFER));
+    else if (v->kind <= VIEW_MORPH_NORMAL)
+        add(&failed, o, "target", json_integer(GL_ARRAY_BUFFER));
+    if (v->stride)
+        add(&failed, o, "byteStride", json_integer(v->stride));
+    if (failed) {
+        json_decref(o);
+        return NULL;
+    }
+    return o;
+}
+
+/* The node of the face (index 0) or of the lines (1): its name, its mesh, and the node scale S the
+ * quantized deltas (and the base, divided by S) are in. */
+static json_t *node_json(int *failed, const vebs_gltf *g, const glb_plan *p, int lines)
+{
+    json_t *node = json_pack("{s:s,s:i}", "name", lines ? g->line_name : g->name, "mesh", lines);
+    if (g->quantize)
+        add(failed, node, "scale", json_pack("[f,f,f]", p->node_scale, p->node_scale, p->node_scale));
+    return node;
+}
+
+static json_t *gltf_json(int *failed, const vebs_gltf *g, const glb_plan *p)
+{
+    char generator[64];
+    snprintf(generator, sizeof generator, "libvebs %d.%d.%d", VEBS_VERSION_MAJOR, VEBS_VERSION_MINOR,
+             VEBS_VERSION_PATCH);
+    json_t *root = json_object();
+    add(failed, root, "asset", json_pack("{s:s,s:s}", "version", "2.0", "generator", generator));
+    if (g->quantize) {
+        add(failed, root, "extensionsUsed", json_pack("[s]", "KHR_mesh_quantization"));
+        add(failed, root, "extensionsRequired", json_pack("[s]", "KHR_mesh_quantization"));
+    }
     /* The lines, when set, are a node and a mesh of their own, so that a client imports them as an
      * object of its own rather than merged into the face. */
-    if (g->quantize)
-        put(j, "\"extensionsUsed\":[\"KHR_mesh_quantization\"],\"extensionsRequired\":[\"KHR_mesh_quantization\"],");
-    char scale[128] = "";
-    if (g->quantize) { /* the node scale S the quantized deltas (and the base, divided by S) are in */
-        char text[32];
-        vebs__format_f64(p->node_scale, 0, text);
-        snprintf(scale, sizeof scale, ",\"scale\":[%s,%s,%s]", text, text, text);
+    add(failed, root, "scene", json_integer(0));
+    json_t *scene_nodes = add(failed, add(failed, add(failed, root, "scenes", json_array()), NULL, json_object()),
+                              "nodes", json_array());
+    json_t *nodes = add(failed, root, "nodes", json_array()), *meshes = add(failed, root, "meshes", json_array());
+    for (int lines = 0; lines <= (g->line_count > 0); lines++) {
+        add(failed, scene_nodes, NULL, json_integer(lines));
+        add(failed, nodes, NULL, node_json(failed, g, p, lines));
+        add(failed, meshes, NULL, mesh_json(failed, g, p, lines ? g->line_name : g->name, lines));
     }
-    put(j, "\"scene\":0,\"scenes\":[{\"nodes\":[0%s]}],\"nodes\":[{\"name\":", g->line_count ? ",1" : "");
-    put_string(j, g->name);
-    put(j, ",\"mesh\":0%s}", scale);
-    if (g->line_count) {
-        put(j, ",{\"name\":");
-        put_string(j, g->line_name);
-        put(j, ",\"mesh\":1%s}", scale);
-    }
-    put(j, "],\"meshes\":[");
-    put_mesh(j, g, p, g->name, 0);
-    if (g->line_count) {
-        put(j, ",");
-        put_mesh(j, g, p, g->line_name, 1);
-    }
-    put(j, "],");
     /* A double-sided, non-metallic skin tone: faces have open borders and an inner mouth. */
-    put(j, "\"materials\":[{\"name\":\"skin\",\"pbrMetallicRoughness\":{\"baseColorFactor\":[0.8,0.62,0.52,1],"
-           "\"metallicFactor\":0,\"roughnessFactor\":0.6},\"doubleSided\":true}],");
+    add(failed, root, "materials",
+        json_pack("[{s:s,s:{s:[f,f,f,i],s:i,s:f},s:b}]", "name", "skin", "pbrMetallicRoughness", "baseColorFactor",
+                  0.8, 0.62, 0.52, 1, "metallicFactor", 0, "roughnessFactor", 0.6, "doubleSided", 1));
     if (g->animation_name) {
-        put(j, "\"animations\":[{\"name\":");
-        put_string(j, g->animation_name);
-        put(j, ",\"samplers\":[{\"input\":%u,\"output\":%u,\"interpolation\":\"LINEAR\"}],"
-               "\"channels\":[{\"sampler\":0,\"target\":{\"node\":0,\"path\":\"weights\"}}",
-            p->times, p->weights);
-        if (g->line_count)
-            put(j, ",{\"sampler\":0,\"target\":{\"node\":1,\"path\":\"weights\"}}");
-        put(j, "]}],");
+        json_t *animation = add(failed, add(failed, root, "animations", json_array()), NULL,
+                                json_pack("{s:s,s:[{s:I,s:I,s:s}]}", "name", g->animation_name, "samplers", "input",
+                                          (json_int_t)p->times, "output", (json_int_t)p->weights, "interpolation",
+                                          "LINEAR"));
+        json_t *channels = add(failed, animation, "channels", json_array());
+        for (int node = 0; node <= (g->line_count > 0); node++)
+            add(failed, channels, NULL,
+                json_pack("{s:i,s:{s:i,s:s}}", "sampler", 0, "target", "node", node, "path", "weights"));
     }
-    put(j, "\"accessors\":[");
+    json_t *accessors = add(failed, root, "accessors", json_array());
     for (uint32_t i = 0; i < p->accessor_count; i++)
-        put_accessor(j, &p->accessors[i], i);
-    put(j, "],\"bufferViews\":[");
-    for (uint32_t i = 0; i < p->view_count; i++) {
-        const view *v = &p->views[i];
-        put(j, "%s{\"buffer\":0,\"byteOffset\":%llu,\"byteLength\":%llu", i ? "," : "",
-            (unsigned long long)v->offset, (unsigned long long)v->length);
-        if (v->kind == VIEW_TRIANGLES || v->kind == VIEW_LINES)
-            put(j, ",\"target\":%d", GL_ELEMENT_ARRAY_BUFFER);
-        else if (v->kind <= VIEW_MORPH_NORMAL)
-            put(j, ",\"target\":%d", GL_ARRAY_BUFFER);
-        if (v->stride)
-            put(j, ",\"byteStride\":%u", v->stride);
-        put(j, "}");
+        add(failed, accessors, NULL, accessor_json(failed, &p->accessors[i]));
+    json_t *views = add(failed, root, "bufferViews", json_array());
+    for (uint32_t i = 0; i < p->view_count; i++)
+        add(failed, views, NULL, view_json(&p->views[i]));
+    add(failed, root, "buffers", json_pack("[{s:I}]", "byteLength", (json_int_t)p->bin_length));
+    return root;
+}
+
+/* The dumped text, appended to the plan's buffer (the context's allocator): 0, or -1 from the first
+ * time it cannot grow on. The failure is kept, as jansson does not stop at every -1 (a piece it could
+ * not append would be missing from a text otherwise complete). */
+typedef struct {
+    vebs_context *ctx;
+    char *data;
+    size_t length, capacity;
+    int failed;
+} json_text;
+
+static int append_text(const char *buffer, size_t size, void *data)
+{
+    json_text *t = data;
+    if (t->failed)
+        return -1;
+    if (size > t->capacity - t->length) {
+        size_t capacity = 2 * t->capacity + size + 4; /* room for the padding */
+        char *grown = vebs__realloc(t->ctx, t->data, capacity);
+        if (grown == NULL) {
+            t->failed = 1;
+            return -1;
+        }
+        t->data = grown, t->capacity = capacity;
     }
-    put(j, "],\"buffers\":[{\"byteLength\":%llu}]}", (unsigned long long)p->bin_length);
-    /* The JSON chunk is padded to a multiple of 4 bytes with spaces (the spec's rule). */
-    while (!j->failed && j->length % 4)
-        put(j, " ");
+    memcpy(t->data + t->length, buffer, size);
+    t->length += size;
+    return 0;
+}
+
+/* The JSON chunk of the file: the text padded to a multiple of 4 bytes with spaces (the spec's rule),
+ * into p->json; 0, or -1 when an allocation failed. */
+static int json_chunk(const vebs_gltf *g, glb_plan *p)
+{
+    int failed = 0;
+    json_t *root = gltf_json(&failed, g, p);
+    json_text t = {g->ctx, NULL, 0, 0, 0};
+    if (root == NULL || failed ||
+        json_dump_callback(root, append_text, &t, JSON_COMPACT | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(17)) != 0)
+        failed = 1;
+    json_decref(root);
+    while (!failed && !t.failed && t.length % 4)
+        append_text(" ", 1, &t);
+    failed |= t.failed;
+    p->json = t.data, p->json_length = t.length;
+    return failed ? -1 : 0;
 }
 
 /* The layout and the JSON text of the file `g` describes. */
@@ -917,11 +916,7 @@ static int32_t plan_build(const vebs_gltf *g, glb_plan *p)
         times->min[0] = g->times[0], times->max[0] = g->times[g->frame_count - 1];
         p->weights = add_accessor(p, VIEW_WEIGHTS, 0, (uint64_t)g->frame_count * m, 4);
     }
-    json_text j = {ctx, NULL, 0, 0, 0};
-    put_json(&j, g, p);
-    p->json = j.data;
-    p->json_length = j.length;
-    if (j.failed) {
+    if (json_chunk(g, p) != 0) {
         plan_free(ctx, p);
         return vebs__out_of_memory("the glTF JSON text");
     }

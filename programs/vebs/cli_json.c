@@ -1,99 +1,105 @@
+/* The reports as jansson trees: each value is set in the innermost open container; the tree is
+ * written with a 2-space indent, keys in the order they were set, reals with 17 significant digits
+ * (each reads back to the same double). jansson refuses non-finite reals and strings that are not
+ * UTF-8: the first are written null, the second with U+FFFD for each byte that begins no UTF-8
+ * sequence. */
 #include "cli_json.h"
 
 #include "vebs/vebs.h"
 
 #include <errno.h>
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
-static void write_escaped(FILE *f, const char *text)
+/* Sets `value` (a new reference, NULL when jansson failed to make it) in the innermost container. */
+static void add(cli_json *j, const char *key, json_t *value)
 {
-    fputc('"', f);
-    for (const char *c = text; *c; c++)
-        if (*c == '"' || *c == '\\')
-            fprintf(f, "\\%c", *c);
-        else if ((unsigned char)*c < 0x20)
-            fprintf(f, "\\u%04x", (unsigned)(unsigned char)*c);
-        else
-            fputc(*c, f);
-    fputc('"', f);
+    json_t *parent = j->depth > 0 && j->depth <= CLI_JSON_DEPTH ? j->open[j->depth - 1] : NULL;
+    int status = json_is_object(parent) ? json_object_set_new(parent, key, value) : json_array_append_new(parent, value);
+    if (status != 0)
+        j->failed = 1;
 }
 
-static void json_key(cli_json *j, const char *key)
+static void open_scope(cli_json *j, const char *key, json_t *container)
 {
-    if (j->depth > 0) {
-        if (!j->first[j->depth])
-            fputc(',', j->file);
-        j->first[j->depth] = 0;
-        fprintf(j->file, "\n%*s", 2 * j->depth, "");
+    if (j->depth == 0) {
+        json_decref(j->root);
+        j->root = container;
+        j->failed |= container == NULL;
+    } else {
+        add(j, key, container);
     }
-    if (key) {
-        write_escaped(j->file, key);
-        fputs(": ", j->file);
-    }
+    if (j->depth < CLI_JSON_DEPTH)
+        j->open[j->depth] = j->failed ? NULL : container;
+    else
+        j->failed = 1;
+    j->depth++;
 }
 
-void cli_json_begin(cli_json *j, FILE *file)
+static void close_scope(cli_json *j)
 {
-    memset(j, 0, sizeof *j);
-    j->file = file;
-}
-
-static void open_scope(cli_json *j, const char *key, char c)
-{
-    json_key(j, key);
-    fputc(c, j->file);
-    if (j->depth < 31)
-        j->depth++;
-    j->first[j->depth] = 1;
-}
-
-static void close_scope(cli_json *j, char c)
-{
-    int empty = j->first[j->depth];
     if (j->depth > 0)
         j->depth--;
-    if (!empty)
-        fprintf(j->file, "\n%*s", 2 * j->depth, "");
-    fputc(c, j->file);
-    if (j->depth == 0)
-        fputc('\n', j->file);
 }
 
-void cli_json_object(cli_json *j, const char *key) { open_scope(j, key, '{'); }
-void cli_json_array(cli_json *j, const char *key) { open_scope(j, key, '['); }
-void cli_json_end_object(cli_json *j) { close_scope(j, '}'); }
-void cli_json_end_array(cli_json *j) { close_scope(j, ']'); }
+void cli_json_object(cli_json *j, const char *key) { open_scope(j, key, json_object()); }
+void cli_json_array(cli_json *j, const char *key) { open_scope(j, key, json_array()); }
+void cli_json_end_object(cli_json *j) { close_scope(j); }
+void cli_json_end_array(cli_json *j) { close_scope(j); }
 
 void cli_json_number(cli_json *j, const char *key, double value)
 {
-    json_key(j, key);
-    if (isfinite(value))
-        fprintf(j->file, "%.17g", value);
-    else
-        fputs("null", j->file);
+    add(j, key, isfinite(value) ? json_real(value) : json_null());
 }
 
 void cli_json_integer(cli_json *j, const char *key, int64_t value)
 {
-    json_key(j, key);
-    fprintf(j->file, "%lld", (long long)value);
+    add(j, key, json_integer((json_int_t)value));
+}
+
+/* `text` with each byte that begins no UTF-8 sequence replaced by U+FFFD; jansson's json_stringn
+ * tells where a sequence of 1 to 4 bytes is valid. */
+static json_t *replaced_string(const char *text)
+{
+    size_t n = strlen(text), length = 0;
+    char *copy = malloc(3 * n + 1);
+    if (copy == NULL)
+        return NULL;
+    for (size_t i = 0; i < n;) {
+        size_t k = 1;
+        for (json_t *valid = NULL; k <= 4 && i + k <= n; k++)
+            if ((valid = json_stringn(text + i, k)) != NULL) {
+                json_decref(valid);
+                break;
+            }
+        if (k <= 4 && i + k <= n) {
+            memcpy(copy + length, text + i, k);
+            length += k, i += k;
+        } else {
+            memcpy(copy + length, "\xEF\xBF\xBD", 3);
+            length += 3, i++;
+        }
+    }
+    json_t *s = json_stringn(copy, length);
+    free(copy);
+    return s;
 }
 
 void cli_json_string(cli_json *j, const char *key, const char *value)
 {
-    json_key(j, key);
-    write_escaped(j->file, value);
+    json_t *s = json_string(value);
+    add(j, key, s ? s : replaced_string(value));
 }
 
 int cli_report_open(cli_json *j, const char *command, const char *path)
 {
-    FILE *f = fopen(path, "w");
-    if (f == NULL) {
+    memset(j, 0, sizeof *j);
+    j->file = fopen(path, "w");
+    if (j->file == NULL) {
         fprintf(stderr, "vebs %s: cannot write the report %s: %s\n", command, path, strerror(errno));
         return 1;
     }
-    cli_json_begin(j, f);
     cli_json_object(j, NULL);
     cli_json_string(j, "schema", CLI_REPORT_SCHEMA);
     cli_json_integer(j, "version", CLI_REPORT_VERSION);
@@ -105,9 +111,14 @@ int cli_report_open(cli_json *j, const char *command, const char *path)
 int cli_report_close(cli_json *j, const char *command, const char *path)
 {
     cli_json_end_object(j);
-    int failed = ferror(j->file);
+    int out_of_memory = j->failed || j->root == NULL;
+    int failed = out_of_memory ||
+                 json_dumpf(j->root, j->file, JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(17)) != 0 ||
+                 fputc('\n', j->file) == EOF || ferror(j->file);
+    json_decref(j->root);
+    j->root = NULL;
     if (fclose(j->file) != 0 || failed) {
-        fprintf(stderr, "vebs %s: writing the report %s failed\n", command, path);
+        fprintf(stderr, "vebs %s: writing the report %s failed%s\n", command, path, out_of_memory ? ": out of memory" : "");
         return 1;
     }
     return 0;
