@@ -38,6 +38,12 @@ foreach(src ${VEBS_TESTS})
   endif()
 endforeach()
 
+# test_cli_json checks the vebs program's report writer itself: its sources are compiled in.
+target_sources(test_cli_json PRIVATE ${PROJECT_SOURCE_DIR}/programs/vebs/cli_json.c
+               ${PROJECT_SOURCE_DIR}/programs/vebs/cli_part_names.c)
+target_include_directories(test_cli_json PRIVATE ${PROJECT_SOURCE_DIR}/programs/vebs)
+target_compile_definitions(test_cli_json PRIVATE _GNU_SOURCE)
+
 # Checks written as scripts: tests/check_*.sh, run with the build and source trees as arguments.
 file(GLOB VEBS_CHECKS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/check_*.sh)
 foreach(script ${VEBS_CHECKS})

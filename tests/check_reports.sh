@@ -10,6 +10,7 @@
 # for its plain transfer (another code path: the demo's pipeline); the same file without the names gives the
 # whole-head total and says so; a malformed '# part' line fails before anything is written.
 # --compare-plain: plain transfer's counts in the same run equal the separate --ve off run's.
+# A file name that is not UTF-8 and a report that cannot be written: below.
 set -euo pipefail
 src=$1 build=$2
 cli=${VEBS_CLI:-$build/vebs}
@@ -61,6 +62,20 @@ run rig --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj
 run retarget --source-rest "$rest" --source-dir "$d/template" --target-dir "$work/transfer" \
   --target-rest "$d/target.obj" --weights "$work/weights.csv" --parts "$d/labels.txt" --out "$work/retarget" \
   --report "$work/retarget.json"
+# A file name that is not UTF-8 (Latin-1 "caf\xe9") is written with U+FFFD for its byte, so the report
+# stays UTF-8 JSON; a report that cannot be written (/dev/full) is an error naming it, exit 1.
+odd=$work/caf$'\xe9'.obj
+cp "$d/target.obj" "$odd"
+run check "$odd" --report "$work/odd.json"
+python3 -c 'import json, sys
+mesh = json.load(open(sys.argv[1], encoding="utf-8"))["inputs"]["mesh"]
+assert mesh.endswith("/caf\ufffd.obj"), mesh' "$work/odd.json" || fail "a non-UTF-8 file name in the report"
+if [ -w /dev/full ]; then
+  status=0
+  "$cli" check "$odd" --report /dev/full > "$work/log" 2>&1 || status=$?
+  [ "$status" -eq 1 ] && grep -q "^vebs check: writing the report /dev/full failed" "$work/log" ||
+    fail "--report /dev/full: exit $status, $(cat "$work/log")"
+fi
 
 python3 - "$keys" "$work" <<'PY'
 import json, re, sys

@@ -58,38 +58,54 @@ void cli_json_integer(cli_json *j, const char *key, int64_t value)
     add(j, key, json_integer((json_int_t)value));
 }
 
-/* `text` with each byte that begins no UTF-8 sequence replaced by U+FFFD; jansson's json_stringn
- * tells where a sequence of 1 to 4 bytes is valid. */
-static json_t *replaced_string(const char *text)
+/* The length of the UTF-8 sequence at p (`left` bytes remain), or 0 when p begins none. RFC 3629's
+ * table: the lead byte gives the length and the range of the second byte (which rules out overlong
+ * forms, the surrogates D800..DFFF and code points above U+10FFFF); the others are 80..BF. */
+static size_t utf8_length(const unsigned char *p, size_t left)
 {
-    size_t n = strlen(text), length = 0;
-    char *copy = malloc(3 * n + 1);
+    unsigned lead = p[0], lo = 0x80, hi = 0xBF;
+    size_t n = lead < 0x80 ? 1 : lead < 0xC2 ? 0 : lead < 0xE0 ? 2 : lead < 0xF0 ? 3 : lead < 0xF5 ? 4 : 0;
+    if (lead == 0xE0)
+        lo = 0xA0;
+    else if (lead == 0xED)
+        hi = 0x9F;
+    else if (lead == 0xF0)
+        lo = 0x90;
+    else if (lead == 0xF4)
+        hi = 0x8F;
+    if (n == 0 || n > left || (n > 1 && (p[1] < lo || p[1] > hi)))
+        return 0;
+    for (size_t k = 2; k < n; k++)
+        if (p[k] < 0x80 || p[k] > 0xBF)
+            return 0;
+    return n;
+}
+
+/* `text` as a JSON string, each byte that begins no UTF-8 sequence replaced by U+FFFD. */
+static json_t *utf8_string(const char *text)
+{
+    const unsigned char *t = (const unsigned char *)text;
+    size_t n = strlen(text), i = 0, k;
+    while (i < n && (k = utf8_length(t + i, n - i)) > 0)
+        i += k;
+    if (i == n)
+        return json_stringn(text, n);
+    char *copy = malloc(3 * n + 1), *out = copy;
     if (copy == NULL)
         return NULL;
-    for (size_t i = 0; i < n;) {
-        size_t k = 1;
-        for (json_t *valid = NULL; k <= 4 && i + k <= n; k++)
-            if ((valid = json_stringn(text + i, k)) != NULL) {
-                json_decref(valid);
-                break;
-            }
-        if (k <= 4 && i + k <= n) {
-            memcpy(copy + length, text + i, k);
-            length += k, i += k;
-        } else {
-            memcpy(copy + length, "\xEF\xBF\xBD", 3);
-            length += 3, i++;
-        }
+    for (i = 0; i < n; i += k ? k : 1) {
+        k = utf8_length(t + i, n - i);
+        memcpy(out, k ? text + i : "\xEF\xBF\xBD", k ? k : 3);
+        out += k ? k : 3;
     }
-    json_t *s = json_stringn(copy, length);
+    json_t *s = json_stringn(copy, (size_t)(out - copy));
     free(copy);
     return s;
 }
 
 void cli_json_string(cli_json *j, const char *key, const char *value)
 {
-    json_t *s = json_string(value);
-    add(j, key, s ? s : replaced_string(value));
+    add(j, key, utf8_string(value));
 }
 
 int cli_report_open(cli_json *j, const char *command, const char *path)
@@ -111,10 +127,10 @@ int cli_report_open(cli_json *j, const char *command, const char *path)
 int cli_report_close(cli_json *j, const char *command, const char *path)
 {
     cli_json_end_object(j);
-    int out_of_memory = j->failed || j->root == NULL;
-    int failed = out_of_memory ||
-                 json_dumpf(j->root, j->file, JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(17)) != 0 ||
-                 fputc('\n', j->file) == EOF || ferror(j->file);
+    int out_of_memory = j->failed || j->root == NULL, failed = out_of_memory;
+    if (!failed && json_dumpf(j->root, j->file, JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(17)) != 0)
+        failed = 1, out_of_memory = !ferror(j->file); /* jansson failed, not the file */
+    failed = failed || fputc('\n', j->file) == EOF || ferror(j->file);
     json_decref(j->root);
     j->root = NULL;
     if (fclose(j->file) != 0 || failed) {
