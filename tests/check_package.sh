@@ -27,6 +27,7 @@ fi
 echo "lintian: $(grep -c '^W: ' "$work/lintian.log" || true) warnings, no errors"
 grep -q libcholmod <<< "$(dpkg-deb -f "$work"/build/libvebs1_*.deb Depends)" || { echo "libvebs1 does not depend on CHOLMOD"; exit 1; }
 grep -q 'libvebs1 (= ' <<< "$(dpkg-deb -f "$work"/build/vebs_*.deb Depends)" || { echo "vebs does not depend on libvebs1"; exit 1; }
+grep -q 'libjansson4' <<< "$(dpkg-deb -f "$work"/build/vebs_*.deb Depends)" || { echo "vebs (its reports) does not depend on libjansson4"; exit 1; }
 grep -q 'python3-numpy' <<< "$(dpkg-deb -f "$work"/build/python3-vebs_*.deb Depends)" || { echo "python3-vebs lacks python3-numpy"; exit 1; }
 for d in "${debs[@]}"; do dpkg-deb -x "$d" "$work/root"; done
 root=$work/root

@@ -638,6 +638,7 @@ static uint32_t add_morph_accessor(glb_plan *p, const vebs_gltf *g, uint32_t m, 
 /* ---------------------------------------------------------------------------------------------- */
 /* JSON text                                                                                       */
 /* ---------------------------------------------------------------------------------------------- */
+
 /* The JSON is a jansson tree dumped compact, keys in the order they are set. jansson allocates with
  * malloc, not the context's allocator (as in gltf_read.c); only the dumped text, which the plan keeps,
  * comes from the context. Reals are dumped with 17 significant digits, so each reads back to the same
