@@ -87,11 +87,13 @@ static void test_values_and_layout(void **state)
     json_t *values = json_object_get(r, "values");
     const double want[] = {0.1, 2.0, -1.0 / 3.0, 0, 0, 6.02214076e23};
     assert_int_equal(json_array_size(values), 6);
-    for (size_t i = 0; i < 6; i++)
+    for (size_t i = 0; i < 6; i++) {
+        json_t *v = json_array_get(values, i);
         if (i == 3 || i == 4)
-            assert_true(json_is_null(json_array_get(values, i)));
+            assert_true(json_is_null(v));
         else
-            assert_true(json_is_real(json_array_get(values, i)) && json_real_value(json_array_get(values, i)) == want[i]);
+            assert_true(json_is_real(v) && json_real_value(v) == want[i]);
+    }
     assert_true(json_is_array(json_object_get(r, "empty")) && json_array_size(json_object_get(r, "empty")) == 0);
     assert_string_equal(json_string_value(json_object_get(r, "escapes")),
                         "a \"quoted\"\\ tab\t newline\n \x01 caf\xC3\xA9");

@@ -682,7 +682,8 @@ static json_t *primitive_json(int *failed, const vebs_gltf *g, const glb_plan *p
     if (g->morph_count) {
         json_t *targets = add(failed, primitive, "targets", json_array());
         for (uint32_t m = 0; m < g->morph_count; m++) {
-            json_t *target = add(failed, targets, NULL, json_pack("{s:I}", "POSITION", (json_int_t)p->morph_position[m]));
+            json_t *target =
+                add(failed, targets, NULL, json_pack("{s:I}", "POSITION", (json_int_t)p->morph_position[m]));
             if (g->base_normals && !lines)
                 add(failed, target, "NORMAL", json_integer(p->morph_normal[m]));
         }

@@ -16,7 +16,8 @@
 static void add(cli_json *j, const char *key, json_t *value)
 {
     json_t *parent = j->depth > 0 && j->depth <= CLI_JSON_DEPTH ? j->open[j->depth - 1] : NULL;
-    int status = json_is_object(parent) ? json_object_set_new(parent, key, value) : json_array_append_new(parent, value);
+    int status = json_is_object(parent) ? json_object_set_new(parent, key, value)
+                                        : json_array_append_new(parent, value);
     if (status != 0)
         j->failed = 1;
 }
@@ -134,7 +135,8 @@ int cli_report_close(cli_json *j, const char *command, const char *path)
     json_decref(j->root);
     j->root = NULL;
     if (fclose(j->file) != 0 || failed) {
-        fprintf(stderr, "vebs %s: writing the report %s failed%s\n", command, path, out_of_memory ? ": out of memory" : "");
+        fprintf(stderr, "vebs %s: writing the report %s failed%s\n", command, path,
+                out_of_memory ? ": out of memory" : "");
         return 1;
     }
     return 0;
