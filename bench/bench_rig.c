@@ -165,6 +165,8 @@ typedef struct {
     int32_t rounds, held, norm;
     double beta_end;
     int32_t ve_targets, ve_mode; /* VEBS_RIG_VE_TARGETS; the solver's VEBS_SOLVER_VE_MODE during the run */
+    int32_t weight_fit;          /* VEBS_RIG_WEIGHT_FIT */
+    int32_t plain;               /* the solver without virtual edges (a direction's row for comparison) */
     double ve_floor, eta_end;
 } rig_settings;
 
@@ -188,6 +190,8 @@ static double rig_row(context *c, const char *label, vebs_solver *solver, const 
         check(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, settings.norm), "weight norm");
     if (settings.ve_targets)
         check(vebs_rig_set_i32(rig, VEBS_RIG_VE_TARGETS, settings.ve_targets), "VE targets");
+    if (settings.weight_fit)
+        check(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_FIT, settings.weight_fit), "weight fit");
     if (settings.ve_floor > 0)
         check(vebs_rig_set_f64(rig, VEBS_RIG_VE_FLOOR, settings.ve_floor), "VE floor");
     if (settings.eta_end > 0)
@@ -295,11 +299,11 @@ typedef struct {
 } direction;
 
 static const direction DIRECTIONS[] = {
-    {"VE, template targets (old)", {.rounds = 10, .ve_targets = VEBS_RIG_VE_TEMPLATE}},
-    {"VE, gradient-mode targets", {.rounds = 10, .ve_targets = VEBS_RIG_VE_TEMPLATE, .ve_mode = VEBS_VE_MODE_GRADIENT}},
-    {"VE, example targets, floor 0.5", {.rounds = 10, .ve_targets = VEBS_RIG_VE_EXAMPLES}},
-    {"VE, example targets, floor 0.75", {.rounds = 10, .ve_targets = VEBS_RIG_VE_EXAMPLES, .ve_floor = 0.75}},
-    {"VE, example targets, floor 0.25", {.rounds = 10, .ve_targets = VEBS_RIG_VE_EXAMPLES, .ve_floor = 0.25}},
+    {"VE, template, free fit (old)", {.rounds = 10, .ve_targets = VEBS_RIG_VE_TEMPLATE, .weight_fit = VEBS_RIG_FIT_FREE}},
+    {"VE, template, anchored", {.rounds = 10, .ve_targets = VEBS_RIG_VE_TEMPLATE, .weight_fit = VEBS_RIG_FIT_ANCHORED}},
+    {"VE, examples, free fit", {.rounds = 10, .ve_targets = VEBS_RIG_VE_EXAMPLES, .weight_fit = VEBS_RIG_FIT_FREE}},
+    {"VE, examples, anchored", {.rounds = 10, .ve_targets = VEBS_RIG_VE_EXAMPLES, .weight_fit = VEBS_RIG_FIT_ANCHORED}},
+    {"no VE, anchored", {.rounds = 10, .weight_fit = VEBS_RIG_FIT_ANCHORED, .plain = 1}},
 };
 
 static void run_target(vebs_context *ctx, timeline *tl, vebs_mesh *b0m, const char *target_file, vebs_mesh *a0m,
@@ -384,7 +388,9 @@ static void run_target(vebs_context *ctx, timeline *tl, vebs_mesh *b0m, const ch
         if (penetration)
             check(ict_skin_socket_init(&ss, ctx, b0m, nv), "skin and mouth socket");
         for (size_t d = 0; d < sizeof DIRECTIONS / sizeof DIRECTIONS[0]; d++) {
-            rig_row(&c, DIRECTIONS[d].label, constrained, c.ve_rms, DIRECTIONS[d].settings, ve_seconds, rig_out);
+            int p = DIRECTIONS[d].settings.plain;
+            rig_row(&c, DIRECTIONS[d].label, p ? plain : constrained, p ? c.plain_rms : c.ve_rms, DIRECTIONS[d].settings,
+                    ve_seconds, rig_out);
             if (penetration) {
                 uint64_t fresh = 0, mouth_close = 0;
                 penetration_summary(&ss, &c, names, rig_out, &fresh, &mouth_close);

@@ -590,9 +590,11 @@ static void row_of(const sheet *s, const uint32_t *row, const double *x, double 
 
 /* The weights satisfy the KKT conditions of the weight step with `eta` for the rig's shapes: per
  * example, over [0, 1]^n, ||S_j - B0 - sum_i w_i (B_i - B0)||_N^2 + eta ||w - w0||^2 with the norm N
- * a sum over the rows of |row|^2 / h^2 (h: the mean edge length of B0, computed here). */
+ * a sum over the rows of |row|^2 / h^2 (h: the mean edge length of B0, computed here). With
+ * `anchored` (VEBS_RIG_FIT_ANCHORED) the weights w0 leaves at 0 are fixed at 0 (the problem is over
+ * the others; the sheet's guesses are never all 0). */
 static void check_weights_kkt(const sheet *s, const vebs_rig *rig, const double *examples, const double *w0,
-                              uint32_t m, double eta, int32_t norm)
+                              uint32_t m, double eta, int32_t norm, int anchored)
 {
     uint32_t *rows = malloc(2 * 3 * (size_t)s->nt * sizeof *rows);
     double *o = malloc(3 * 3 * (size_t)s->nt * SHAPES * sizeof *o), *w = malloc((size_t)m * SHAPES * sizeof *w);
@@ -629,6 +631,11 @@ static void check_weights_kkt(const sheet *s, const vebs_rig *rig, const double 
                 }
             }
             assert_true(wj[i] >= 0 && wj[i] <= 1);
+            if (anchored && w0[(size_t)j * SHAPES + i] == 0) {
+                if (wj[i] != 0)
+                    fail_msg("example %u, shape %u: weight %g where the guess is 0", j, i, wj[i]);
+                continue;
+            }
             double tol = 1e-9 * scale;
             if ((wj[i] > 0 && wj[i] < 1 && fabs(g) > tol) || (wj[i] == 0 && g < -tol) || (wj[i] == 1 && g > tol))
                 fail_msg("norm %d, example %u, shape %u: weight %.17g with gradient %g breaks the KKT conditions "
@@ -638,13 +645,23 @@ static void check_weights_kkt(const sheet *s, const vebs_rig *rig, const double 
     free(rows), free(o), free(w), free(shape);
 }
 
-/* Every shape of the rig is the rebuild (ref_rebuild) of the reference offsets `ref`. */
-static void check_rebuilds(const sheet *s, const vebs_rig *rig, const double *ref, const char *what)
+/* Every shape of the rig that some example uses with the weights `w` (m x SHAPES) is the rebuild
+ * (ref_rebuild) of the reference offsets `ref`; every other shape is its transfer (solved here alone,
+ * the rig's in a batch: equal to rounding, 4.5e-16 seen in test_zero_rounds_is_transfer). */
+static void check_rebuilds(const sheet *s, const vebs_rig *rig, const double *ref, const double *w, uint32_t m,
+                           const char *what)
 {
     double *expected = malloc(3 * (size_t)s->nv * sizeof *expected), *got = malloc(3 * (size_t)s->nv * sizeof *got);
     assert_non_null(expected), assert_non_null(got);
     for (uint32_t i = 0; i < SHAPES; i++) {
-        ref_rebuild(s, ref, i, expected);
+        int used = 0;
+        for (uint32_t j = 0; j < m; j++)
+            used |= w[(size_t)j * SHAPES + i] != 0;
+        if (used)
+            ref_rebuild(s, ref, i, expected);
+        else
+            CHECK_OK(vebs_solver_solve_batch(s->solver, 1, s->pa[i], s->nv, 0, 24, VEBS_TYPE_FLOAT64, NULL, expected,
+                                             s->nv, 0, 24, VEBS_TYPE_FLOAT64));
         CHECK_OK(vebs_rig_copy_shape(rig, i, got, s->nv, 24, VEBS_TYPE_FLOAT64));
         double d = max_abs_difference(got, expected, 3 * (size_t)s->nv);
         if (d > 1e-9)
@@ -653,10 +670,11 @@ static void check_rebuilds(const sheet *s, const vebs_rig *rig, const double *re
     free(expected), free(got);
 }
 
-/* One round: every shape is the solver's rebuild from the gradients of the direct fit with the
- * initial weights and beta_start (the shape no example uses from its prior alone), and the weights
- * satisfy the KKT conditions of the weight step with eta_start, for both norms (the blendshape step
- * does not depend on the norm). */
+/* One round: every shape some example uses is the solver's rebuild from the gradients of the direct
+ * fit with the initial weights and beta_start (the shape no example uses is its transfer), and the
+ * weights satisfy the KKT conditions of the weight step with eta_start, for both norms (the blendshape
+ * step does not depend on the norm) and both weight fits (one round: the anchor, which acts between
+ * rounds, does not enter). */
 static void test_one_round(void **state)
 {
     (void)state;
@@ -672,19 +690,23 @@ static void test_one_round(void **state)
         w0[k] = w[k] != 0 ? fmin(1, fmax(0, w[k] + (k % 3 == 0 ? 0.15 : -0.1))) : 0;
     ref_offsets(&s, positions, w0, m, 0.5, 0.1, 2, ref);
     static const int32_t norms[2] = {VEBS_RIG_NORM_EDGES, VEBS_RIG_NORM_VERTICES};
-    for (int k = 0; k < 2; k++) {
+    for (int k = 0; k < 4; k++) {
         vebs_rig *rig = make_rig(&s, NULL, ex, m, w0);
-        int32_t norm = 0;
+        int32_t norm = 0, fit = 0;
         CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_WEIGHT_NORM, &norm));
         assert_int_equal(norm, VEBS_RIG_NORM_EDGES);
-        CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, norms[k]));
+        CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_WEIGHT_FIT, &fit));
+        assert_int_equal(fit, VEBS_RIG_FIT_ANCHORED);
+        CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, norms[k % 2]));
+        if (k >= 2)
+            CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_FIT, VEBS_RIG_FIT_FREE));
         CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 1));
         CHECK_OK(vebs_rig_run(rig));
         int64_t rounds = 0;
         CHECK_OK(vebs_rig_get_i64(rig, VEBS_RIG_ROUNDS_RUN, &rounds));
         assert_int_equal(rounds, 1);
-        check_rebuilds(&s, rig, ref, "the rebuild of the direct fit");
-        check_weights_kkt(&s, rig, positions, w0, m, 10, norms[k]);
+        check_rebuilds(&s, rig, ref, w0, m, "the rebuild of the direct fit");
+        check_weights_kkt(&s, rig, positions, w0, m, 10, norms[k % 2], k < 2);
         vebs_rig_destroy(rig);
     }
     free_examples(ex, m, positions);
@@ -692,8 +714,8 @@ static void test_one_round(void **state)
     sheet_free(&s);
 }
 
-/* Two rounds: the last blendshape step uses beta_end with the weights of the first round (those of a
- * one-round run), and the last weight step eta_end. */
+/* Two rounds, the free weight fit: the last blendshape step uses beta_end with the weights of the
+ * first round (those of a one-round run), and the last weight step eta_end. */
 static void test_schedule_last_round(void **state)
 {
     (void)state;
@@ -706,22 +728,84 @@ static void test_schedule_last_round(void **state)
     example_weights(8, m, w);
     vebs_mesh **ex = make_examples(&s, w, m, 0.02, &positions);
     vebs_rig *rig = make_rig(&s, NULL, ex, m, w);
+    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_FIT, VEBS_RIG_FIT_FREE));
     CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_BETA_START, 2));
     CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_BETA_END, 0.05));
     CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_ETA_START, 30));
     CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_ETA_END, 0.5));
     CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 1));
     CHECK_OK(vebs_rig_run(rig));
-    check_weights_kkt(&s, rig, positions, w, m, 30, VEBS_RIG_NORM_EDGES);
+    check_weights_kkt(&s, rig, positions, w, m, 30, VEBS_RIG_NORM_EDGES, 0);
     CHECK_OK(vebs_rig_copy_weights(rig, w1, (uint64_t)m * SHAPES));
     CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 2));
     CHECK_OK(vebs_rig_run(rig));
-    check_weights_kkt(&s, rig, positions, w, m, 0.5, VEBS_RIG_NORM_EDGES);
+    check_weights_kkt(&s, rig, positions, w, m, 0.5, VEBS_RIG_NORM_EDGES, 0);
     ref_offsets(&s, positions, w1, m, 0.05, 0.1, 2, ref);
-    check_rebuilds(&s, rig, ref, "round 2's rebuild with beta_end");
+    check_rebuilds(&s, rig, ref, w1, m, "round 2's rebuild with beta_end");
     vebs_rig_destroy(rig);
     free_examples(ex, m, positions);
     free(w), free(w1), free(ref);
+    sheet_free(&s);
+}
+
+/* Two rounds, the anchored weight fit (the default): between the rounds each shape's weights are
+ * divided by its scale s_i = sum_r o_ir . t_ir / sum_r |o_ir|^2 against its transfer (o, t: the edge
+ * rows of B_i - B0 and T_i - B0, computed here from a one-round run's shapes and each shape's own
+ * transfer), so the second blendshape step is the direct fit with those weights and beta_end; the last
+ * weight step is not anchored (its weights satisfy the KKT conditions over the guesses' nonzeros). */
+static void test_anchored_second_round(void **state)
+{
+    (void)state;
+    sheet s;
+    sheet_init(&s, 1);
+    uint32_t m = 5;
+    double *w = malloc((size_t)m * SHAPES * sizeof *w), *w0 = malloc((size_t)m * SHAPES * sizeof *w0), *positions;
+    double *w1 = malloc((size_t)m * SHAPES * sizeof *w1), *ref = malloc(9 * SHAPES * (size_t)s.nt * sizeof *ref);
+    double *shape = malloc(3 * (size_t)s.nv * sizeof *shape), *transfer = malloc(3 * (size_t)s.nv * sizeof *transfer);
+    uint32_t *rows = malloc(2 * 3 * (size_t)s.nt * sizeof *rows);
+    assert_non_null(w), assert_non_null(w0), assert_non_null(w1), assert_non_null(ref), assert_non_null(shape);
+    assert_non_null(transfer), assert_non_null(rows);
+    example_weights(8, m, w);
+    vebs_mesh **ex = make_examples(&s, w, m, 0.02, &positions);
+    /* Guesses 0.25 low or high (the scale/weight trade keeps such errors with the free fit). */
+    for (size_t k = 0; k < (size_t)m * SHAPES; k++)
+        w0[k] = w[k] != 0 ? fmin(1, fmax(0.05, w[k] + (k % 2 ? 0.25 : -0.25))) : 0;
+    vebs_rig *rig = make_rig(&s, NULL, ex, m, w0);
+    CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_BETA_START, 2));
+    CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_BETA_END, 0.05));
+    CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_ETA_START, 30));
+    CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_ETA_END, 0.5));
+    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 1));
+    CHECK_OK(vebs_rig_run(rig));
+    CHECK_OK(vebs_rig_copy_weights(rig, w1, (uint64_t)m * SHAPES));
+    uint32_t count = weight_rows(&s, VEBS_RIG_NORM_EDGES, rows);
+    int anchored = 0;
+    for (uint32_t i = 0; i < SHAPES; i++) {
+        CHECK_OK(vebs_rig_copy_shape(rig, i, shape, s.nv, 24, VEBS_TYPE_FLOAT64));
+        CHECK_OK(vebs_solver_solve_batch(s.solver, 1, s.pa[i], s.nv, 0, 24, VEBS_TYPE_FLOAT64, NULL, transfer, s.nv, 0,
+                                         24, VEBS_TYPE_FLOAT64));
+        double along = 0, length = 0;
+        for (uint32_t r = 0; r < count; r++) {
+            double o[3], t[3];
+            row_of(&s, rows + 2 * r, shape, o);
+            row_of(&s, rows + 2 * r, transfer, t);
+            for (int c = 0; c < 3; c++)
+                along += o[c] * t[c], length += o[c] * o[c];
+        }
+        double scale = along > 0 && length > 0 ? along / length : 1;
+        anchored |= i != UNUSED_SHAPE && fabs(scale - 1) > 1e-3;
+        for (uint32_t j = 0; j < m; j++)
+            w1[(size_t)j * SHAPES + i] = fmin(1, w1[(size_t)j * SHAPES + i] / scale);
+    }
+    assert_true(anchored); /* the anchor changes some weight, so the check below tells it apart */
+    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 2));
+    CHECK_OK(vebs_rig_run(rig));
+    check_weights_kkt(&s, rig, positions, w0, m, 0.5, VEBS_RIG_NORM_EDGES, 1);
+    ref_offsets(&s, positions, w1, m, 0.05, 0.1, 2, ref);
+    check_rebuilds(&s, rig, ref, w1, m, "round 2's rebuild with the anchored weights");
+    vebs_rig_destroy(rig);
+    free_examples(ex, m, positions);
+    free(w), free(w0), free(w1), free(ref), free(shape), free(transfer), free(rows);
     sheet_free(&s);
 }
 
@@ -1033,14 +1117,22 @@ static void test_parameters(void **state)
     CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, VEBS_RIG_NORM_VERTICES));
     CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_WEIGHT_NORM, &norm));
     assert_int_equal(norm, VEBS_RIG_NORM_VERTICES);
-    int32_t targets = 0;
-    CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_VE_TARGETS, &targets));
-    assert_int_equal(targets, VEBS_RIG_VE_TEMPLATE);
-    assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_VE_TARGETS, 3), VEBS_ERROR_INVALID_ARGUMENT);
-    assert_true(strstr(vebs_last_error_message(), "VEBS_RIG_VE_TARGETS") != NULL);
-    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_VE_TARGETS, VEBS_RIG_VE_EXAMPLES));
+    int32_t targets = 0, fit = 0;
     CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_VE_TARGETS, &targets));
     assert_int_equal(targets, VEBS_RIG_VE_EXAMPLES);
+    assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_VE_TARGETS, 3), VEBS_ERROR_INVALID_ARGUMENT);
+    assert_true(strstr(vebs_last_error_message(), "VEBS_RIG_VE_TARGETS") != NULL);
+    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_VE_TARGETS, VEBS_RIG_VE_TEMPLATE));
+    CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_VE_TARGETS, &targets));
+    assert_int_equal(targets, VEBS_RIG_VE_TEMPLATE);
+    CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_WEIGHT_FIT, &fit));
+    assert_int_equal(fit, VEBS_RIG_FIT_ANCHORED);
+    assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_FIT, 0), VEBS_ERROR_INVALID_ARGUMENT);
+    assert_true(strstr(vebs_last_error_message(), "VEBS_RIG_WEIGHT_FIT") != NULL);
+    assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_FIT, 3), VEBS_ERROR_INVALID_ARGUMENT);
+    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_FIT, VEBS_RIG_FIT_FREE));
+    CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_WEIGHT_FIT, &fit));
+    assert_int_equal(fit, VEBS_RIG_FIT_FREE);
     assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_KAPPA, 1), VEBS_ERROR_UNKNOWN_KEY);
     assert_int_equal(vebs_rig_set_f64(rig, VEBS_RIG_ROUNDS, 1), VEBS_ERROR_UNKNOWN_KEY);
     assert_int_equal(vebs_rig_set_f64(rig, VEBS_RIG_CHANGE, 1), VEBS_ERROR_UNKNOWN_KEY);
@@ -1170,6 +1262,7 @@ int main(void)
         cmocka_unit_test(test_edge_fit_optimality),
         cmocka_unit_test(test_one_round),
         cmocka_unit_test(test_schedule_last_round),
+        cmocka_unit_test(test_anchored_second_round),
         cmocka_unit_test(test_zero_rounds_is_transfer),
         cmocka_unit_test(test_reproduces_examples),
         cmocka_unit_test(test_tolerance),

@@ -1040,12 +1040,14 @@ VEBS_API int32_t vebs_blend_shapes(const vebs_mesh *rest, const vebs_mesh *const
  *      c_i = ((1 + |M(A_i) - M(A0)|_F) / (kappa + |M(A_i) - M(A0)|_F))^theta; then each B_i is
  *      rebuilt by the solver from the gradients M(B_i) M(B0)^-1 (as vebs_solver_solve_gradients:
  *      the solver's virtual-edge and anchor terms included, the template shape A_i the anchor's source
- *      pose), the virtual edges' targets the template's as in the transfer (default) or fitted to
- *      the examples' gaps the same way, kept above a floor (VEBS_RIG_VE_TARGETS, VEBS_RIG_VE_FLOOR);
+ *      pose), the virtual edges' targets fitted to the examples' gaps the same way, kept above a
+ *      floor (default), or the template's as in the transfer (VEBS_RIG_VE_TARGETS, VEBS_RIG_VE_FLOOR);
+ *      a shape no example uses is its transfer;
  *   b. a weight step per example: w_j = argmin over [0, 1]^n of
  *      ||S_j - B0 - sum_i w_ij (B_i - B0)||_N^2 + eta ||w_j - w_j(initial)||^2 (exact), the norm N
  *      over the target's edges (default) or vertices, in units of its mean edge length
- *      (VEBS_RIG_WEIGHT_NORM).
+ *      (VEBS_RIG_WEIGHT_NORM); by default only the weights the guess has nonzero, and between rounds
+ *      each shape's weights divided by its scale against its transfer (VEBS_RIG_WEIGHT_FIT).
  * beta and eta run geometrically from their start to their end value over the rounds (linearly
  * when one of them is 0).
  *
@@ -1069,10 +1071,12 @@ typedef struct vebs_rig vebs_rig;
 #define VEBS_RIG_WEIGHT_NORM 9 /**< i32: the weight step's norm: VEBS_RIG_NORM_EDGES (default) or
                                     VEBS_RIG_NORM_VERTICES */
 #define VEBS_RIG_VE_TARGETS 10 /**< i32: where the rebuild's virtual-edge targets come from:
-                                    VEBS_RIG_VE_TEMPLATE (default) or VEBS_RIG_VE_EXAMPLES */
+                                    VEBS_RIG_VE_EXAMPLES (default) or VEBS_RIG_VE_TEMPLATE */
 #define VEBS_RIG_VE_FLOOR 11   /**< f64: with VEBS_RIG_VE_EXAMPLES, the least fraction of the gap its
                                     template keeps that an edge's target keeps across the layers
                                     (0..1; default 0.5) */
+#define VEBS_RIG_WEIGHT_FIT 12 /**< i32: how the weight step treats the scale/weight trade:
+                                    VEBS_RIG_FIT_ANCHORED (default) or VEBS_RIG_FIT_FREE */
 /** Norms of the rig's weight step (pinned): sums over the target's edges of the squared change of the
  * edge vector, or over its vertices of the squared displacement, both over h^2 (h: the target's mean
  * edge length). */
@@ -1083,6 +1087,13 @@ typedef struct vebs_rig vebs_rig;
  * VEBS_RIG_VE_FLOOR. */
 #define VEBS_RIG_VE_TEMPLATE 1
 #define VEBS_RIG_VE_EXAMPLES 2
+/** Weight fits of the rig (pinned). FREE: every weight of every example is fitted, each round from the
+ * current shapes. ANCHORED: only the weights an example's initial guess has nonzero (all, for a guess
+ * that is all 0), and after every weight step but the last each shape's weights are divided by its
+ * scale against its transfer (in the weight step's norm), so that a weight guessed too low cannot stay
+ * low while its shape grows to match. */
+#define VEBS_RIG_FIT_FREE 1
+#define VEBS_RIG_FIT_ANCHORED 2
 /** Rig queries (pinned). */
 #define VEBS_RIG_SHAPE_COUNT 32   /**< i64: template blendshapes n */
 #define VEBS_RIG_EXAMPLE_COUNT 33 /**< i64: example poses m */
@@ -1101,7 +1112,8 @@ typedef struct vebs_rig vebs_rig;
  * meshes alive; the weights are copied. The solver need not be assembled yet, but must be (and not
  * stale) when vebs_rig_run is called; its settings (virtual edges, alpha, eps, mode, pins) are used
  * as they are then. Defaults: 10 rounds, tolerance 0, beta 0.5 -> 0.002, eta 10 -> 1, kappa 0.1,
- * theta 2, the edge norm. Release with vebs_rig_destroy.
+ * theta 2, the edge norm, the examples' virtual-edge targets with floor 0.5, the anchored weight fit.
+ * Release with vebs_rig_destroy.
  */
 VEBS_API int32_t vebs_rig_create(vebs_context *ctx, const vebs_solver *solver, const vebs_mesh *const *shapes,
                                  uint32_t shape_count, const vebs_mesh *const *examples, uint32_t example_count,
@@ -1111,11 +1123,12 @@ VEBS_API void vebs_rig_destroy(vebs_rig *rig);
 /** Sets a real parameter: finite (else VEBS_ERROR_NON_FINITE) and within vebs_rig_bounds_f64 (else
  * VEBS_ERROR_INVALID_ARGUMENT); on failure the old value is kept. Takes effect at the next run. */
 VEBS_API int32_t vebs_rig_set_f64(vebs_rig *rig, int32_t key, double value);
-/** Sets VEBS_RIG_ROUNDS (0..10000) or VEBS_RIG_WEIGHT_NORM (a VEBS_RIG_NORM_*), as vebs_rig_set_f64. */
+/** Sets VEBS_RIG_ROUNDS (0..10000), VEBS_RIG_WEIGHT_NORM (a VEBS_RIG_NORM_*), VEBS_RIG_VE_TARGETS (a
+ * VEBS_RIG_VE_TEMPLATE or _EXAMPLES) or VEBS_RIG_WEIGHT_FIT (a VEBS_RIG_FIT_*), as vebs_rig_set_f64. */
 VEBS_API int32_t vebs_rig_set_i32(vebs_rig *rig, int32_t key, int32_t value);
 /** Reads a real parameter, or the query VEBS_RIG_CHANGE or VEBS_RIG_RESIDUAL_RMS, into `*value`. */
 VEBS_API int32_t vebs_rig_get_f64(const vebs_rig *rig, int32_t key, double *value);
-/** Reads VEBS_RIG_ROUNDS or VEBS_RIG_WEIGHT_NORM into `*value`. */
+/** Reads VEBS_RIG_ROUNDS, VEBS_RIG_WEIGHT_NORM, VEBS_RIG_VE_TARGETS or VEBS_RIG_WEIGHT_FIT into `*value`. */
 VEBS_API int32_t vebs_rig_get_i32(const vebs_rig *rig, int32_t key, int32_t *value);
 /** Reads a count query (VEBS_RIG_SHAPE_COUNT, _EXAMPLE_COUNT, _ROUNDS_RUN) into `*value`. */
 VEBS_API int32_t vebs_rig_get_i64(const vebs_rig *rig, int32_t key, int64_t *value);

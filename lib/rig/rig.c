@@ -198,7 +198,8 @@ VEBS_API int32_t vebs_rig_create(vebs_context *ctx, const vebs_solver *solver, c
     rig->beta_start = 0.5, rig->beta_end = 0.002;
     rig->eta_start = 10, rig->eta_end = 1;
     rig->kappa = 0.1, rig->theta = 2;
-    rig->ve_targets = VEBS_RIG_VE_TEMPLATE, rig->ve_floor = 0.5;
+    rig->ve_targets = VEBS_RIG_VE_EXAMPLES, rig->ve_floor = 0.5;
+    rig->weight_fit = VEBS_RIG_FIT_ANCHORED;
     rig->rounds_run = -1;
     int32_t status = keep_meshes(ctx, shapes, shape_count, vebs__solver_source(solver), "template shape",
                                  "solver's source rest", &rig->shapes);
@@ -247,6 +248,8 @@ static const vebs__param PARAMS[] = {
     {VEBS_RIG_VE_TARGETS, VEBS__PARAM_I32, "VEBS_RIG_VE_TARGETS", VEBS_RIG_VE_TEMPLATE, VEBS_RIG_VE_EXAMPLES,
      offsetof(vebs_rig, ve_targets), 0, "must be VEBS_RIG_VE_TEMPLATE (1) or VEBS_RIG_VE_EXAMPLES (2)"},
     {VEBS_RIG_VE_FLOOR, VEBS__PARAM_F64, "VEBS_RIG_VE_FLOOR", 0, 1, offsetof(vebs_rig, ve_floor), 0, NULL},
+    {VEBS_RIG_WEIGHT_FIT, VEBS__PARAM_I32, "VEBS_RIG_WEIGHT_FIT", VEBS_RIG_FIT_FREE, VEBS_RIG_FIT_ANCHORED,
+     offsetof(vebs_rig, weight_fit), 0, "must be VEBS_RIG_FIT_FREE (1) or VEBS_RIG_FIT_ANCHORED (2)"},
 };
 static const vebs__param_table TABLE = VEBS__PARAM_TABLE("vebs_rig", "rig", PARAMS, VEBS__PARAM_F64);
 
@@ -667,7 +670,8 @@ typedef struct {
     double *out;           /* REBUILD_CHUNK target shapes, packed */
     double *gradients;     /* REBUILD_CHUNK x triangles x 9 */
     double *edge_offsets;  /* REBUILD_CHUNK x virtual edges x 3, with VEBS_RIG_VE_EXAMPLES */
-    uint8_t *prior_only;   /* per shape: its current B_i was rebuilt from the prior alone */
+    uint8_t *is_transfer;  /* per shape: its current B_i is its transfer */
+    double *transfers;     /* n x 3 nt: the start transfers, which a shape no example uses is */
     uint32_t *chunk;       /* REBUILD_CHUNK shape indices */
 } run_state;
 
@@ -680,7 +684,8 @@ static void run_state_free(const vebs_rig *rig, run_state *r)
     vebs__free(ctx, r->out);
     vebs__free(ctx, r->gradients);
     vebs__free(ctx, r->edge_offsets);
-    vebs__free(ctx, r->prior_only);
+    vebs__free(ctx, r->is_transfer);
+    vebs__free(ctx, r->transfers);
     vebs__free(ctx, r->chunk);
     memset(r, 0, sizeof *r);
 }
@@ -731,7 +736,10 @@ static int32_t transfer_all(const vebs_rig *rig, run_state *r)
                                          NULL, r->out, nt, 24 * (uint64_t)nt, 24, VEBS_TYPE_FLOAT64);
         if (status >= 0)
             status = store_results(rig, r, count, NULL);
+        if (status >= 0)
+            memcpy(r->transfers + (size_t)first * 3 * nt, r->out, (size_t)count * 3 * nt * sizeof(double));
     }
+    memset(r->is_transfer, 1, rig->shape_count);
     return status;
 }
 
@@ -742,7 +750,7 @@ static int edges_from_examples(const vebs_rig *rig)
 {
     const vebs__system *sys = vebs__solver_system(rig->solver);
     return rig->ve_targets == VEBS_RIG_VE_EXAMPLES && sys->edge_count > 0 &&
-           vebs__solver_mode(rig->solver) != VEBS_VE_MODE_GRADIENT;
+           vebs__solver_mode(rig->solver) != VEBS_VE_MODE_GRADIENT && vebs__solver_mode(rig->solver) != VEBS_VE_MODE_ONE_SIDED;
 }
 
 /* Step 2a: fit the frames (and with edges_from_examples the virtual edges), then rebuild every shape
@@ -770,10 +778,19 @@ static int32_t blendshape_step(const vebs_rig *rig, run_state *r, double beta, d
     }
     size_t edge_size = with_edges ? 3 * (size_t)edges.count : 0;
     uint32_t next = 0;
+    /* A shape no example uses is its transfer: one that an earlier round refined is put back. */
+    size_t size = 3 * (size_t)vebs__solver_target(solver)->topo->vertex_count;
+    for (uint32_t i = 0; status >= 0 && i < rig->shape_count; i++)
+        if (fit.row_of[i] == UINT32_MAX && !r->is_transfer[i]) {
+            memcpy(r->out, r->transfers + i * size, size * sizeof *r->out);
+            r->chunk[0] = i;
+            status = store_results(rig, r, 1, change2);
+            r->is_transfer[i] = 1;
+        }
     while (status >= 0) {
         uint32_t count = 0;
         for (; next < rig->shape_count && count < REBUILD_CHUNK; next++)
-            if (fit.row_of[next] != UINT32_MAX || !r->prior_only[next])
+            if (fit.row_of[next] != UINT32_MAX)
                 r->chunk[count++] = next;
         if (count == 0)
             break;
@@ -787,7 +804,7 @@ static int32_t blendshape_step(const vebs_rig *rig, run_state *r, double beta, d
         if (status >= 0)
             status = store_results(rig, r, count, change2);
         for (uint32_t s = 0; status >= 0 && s < count; s++)
-            r->prior_only[r->chunk[s]] = fit.row_of[r->chunk[s]] == UINT32_MAX;
+            r->is_transfer[r->chunk[s]] = 0;
     }
     vebs__rig_fit_free(rig, &fit);
     if (with_edges)
@@ -842,12 +859,14 @@ static int32_t run_state_alloc(const vebs_rig *rig, run_state *r)
     r->source = vebs__malloc_array(ctx, REBUILD_CHUNK * 3 * ns, sizeof *r->source);
     r->out = vebs__malloc_array(ctx, REBUILD_CHUNK * 3 * nt, sizeof *r->out);
     r->gradients = vebs__malloc_array(ctx, REBUILD_CHUNK * 9 * triangles, sizeof *r->gradients);
-    r->prior_only = vebs__calloc(ctx, n, 1);
+    r->is_transfer = vebs__calloc(ctx, n, 1);
+    r->transfers = vebs__malloc_array(ctx, n * 3 * nt, sizeof *r->transfers);
     r->chunk = vebs__malloc_array(ctx, REBUILD_CHUNK, sizeof *r->chunk);
     if (edges_from_examples(rig))
         r->edge_offsets = vebs__malloc_array(ctx, REBUILD_CHUNK * 3 * (size_t)vebs__solver_system(solver)->edge_count,
                                              sizeof *r->edge_offsets);
-    if (!r->results || !r->weights || !r->source || !r->out || !r->gradients || !r->prior_only || !r->chunk ||
+    if (!r->results || !r->weights || !r->source || !r->out || !r->gradients || !r->is_transfer || !r->chunk ||
+        !r->transfers ||
         (edges_from_examples(rig) && !r->edge_offsets)) {
         run_state_free(rig, r);
         return vebs__out_of_memory("the rig's run buffers");
@@ -890,6 +909,8 @@ VEBS_API int32_t vebs_rig_run(vebs_rig *rig)
                                            &weight_change);
         if (status < 0)
             break;
+        if (rig->weight_fit == VEBS_RIG_FIT_ANCHORED && done < rounds - 1)
+            vebs__rig_anchor_weights(rig, (const vebs_mesh *const *)r.results, r.transfers, r.weights);
         double shape_change = sqrt(shape_change2 / vertices) / h;
         change = shape_change > weight_change ? shape_change : weight_change;
         converged = rig->tolerance > 0 && change < rig->tolerance;

@@ -32,7 +32,7 @@ struct vebs_rig {
     uint32_t example_count;      /* m */
     double *initial_weights;     /* m x n, example after example */
     /* Parameters. */
-    int32_t rounds, weight_norm, ve_targets;
+    int32_t rounds, weight_norm, ve_targets, weight_fit;
     double tolerance, beta_start, beta_end, eta_start, eta_end, kappa, theta, ve_floor;
     /* Fixed at creation: local frames (geometry/local_frames.h) M(A0) of the source rest triangles, M(B0) of
      * the target rest triangles and their inverses, the target triangles the fit covers (in the
@@ -94,10 +94,15 @@ void vebs__rig_edge_elements(const vebs_rig *rig, vebs__rig_elements *set);
  * the fitted offset kept above the floor (rig->ve_floor) for a shape some example uses, the prior
  * otherwise. */
 void vebs__rig_edge_targets(const vebs_rig *rig, const vebs__rig_fit *fit, uint32_t shape, double *offsets);
-/* The weight step (rig_weights.c) for the current blendshapes `shapes` (n, B0's topology) and `eta`:
- * replaces `weights` (m x n, example after example; also the warm start) by the minimisers and puts
- * the largest change in *change. On failure `weights` may be partly replaced. */
+/* The weight step (rig_weights.c) for the current blendshapes `shapes` (n, B0's topology) and `eta`
+ * (with VEBS_RIG_FIT_ANCHORED over the shapes an example's guess has nonzero only): replaces
+ * `weights` (m x n, example after example; also the warm start) by the minimisers and puts the
+ * largest change in *change. On failure `weights` may be partly replaced. */
 int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shapes, double eta, double *weights,
                               double *change);
+/* VEBS_RIG_FIT_ANCHORED's anchor (rig_weights.c): each shape's weights divided by its scale s_i against
+ * its transfer `transfers` (n x 3 nt) in the weight step's norm, capped at 1. */
+void vebs__rig_anchor_weights(const vebs_rig *rig, const vebs_mesh *const *shapes, const double *transfers,
+                              double *weights);
 
 #endif

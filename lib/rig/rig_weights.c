@@ -23,7 +23,11 @@
  *     G_ik = sum_r o_ir . o_kr / h^2,    p_ij = sum_r o_ir . y_jr / h^2,
  *
  * whose minimiser over the box is numeric/bounded_lsq.h's problem with H = G + eta I and the linear term
- * c = p_j + eta w_j(initial), solved exactly (active set), warm-started at the current weights.
+ * c = p_j + eta w_j(initial), solved exactly (active set), warm-started at the current weights. With
+ * VEBS_RIG_FIT_ANCHORED the weights of the shapes example j's guess leaves at 0 stay 0 (the host said
+ * which expressions the example shows): the same problem over the guess's nonzeros K alone, G_KK and
+ * c_K (an example whose guess is all 0 is fitted over every shape). Otherwise a small shape takes up
+ * what the large ones miss, with a weight the truth does not have.
  * G (n x n) and P (n x m) are sums over the rows: the rows are cut into fixed blocks of ROW_BLOCK,
  * each block's part of G and P is one BLAS dsyrk and one dgemm on a packed block of the o and y, the
  * blocks run on the context's threads and their parts are added in block order, so the sums do not
@@ -106,8 +110,13 @@ int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shape
     double *gram = vebs__calloc(ctx, nn, sizeof *gram), *products = vebs__calloc(ctx, nm, sizeof *products);
     double *linear = vebs__malloc_array(ctx, n, sizeof *linear), *w = vebs__malloc_array(ctx, n, sizeof *w);
     void *work = vebs__malloc(ctx, vebs__bounded_lsq_work_size(n));
+    uint32_t *index = vebs__malloc_array(ctx, n, sizeof *index);
+    double *reduced = vebs__malloc_array(ctx, nn, sizeof *reduced);
+    double *reduced_linear = vebs__malloc_array(ctx, n, sizeof *reduced_linear);
+    double *reduced_w = vebs__malloc_array(ctx, n, sizeof *reduced_w);
     int32_t status = VEBS_OK;
-    if (!job.block_gram || !job.block_products || !job.packed || !gram || !products || !linear || !w || !work)
+    if (!job.block_gram || !job.block_products || !job.packed || !gram || !products || !linear || !w || !work ||
+        !index || !reduced || !reduced_linear || !reduced_w)
         status = vebs__out_of_memory("the weight step");
     if (status == VEBS_OK) {
         vebs__parallel_for(ctx, blocks, 1, block_range, &job);
@@ -130,7 +139,24 @@ int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shape
             for (uint32_t i = 0; i < n; i++)
                 linear[i] = scale * products[(size_t)j * n + i] + eta * w0[i];
             memcpy(w, current, n * sizeof *w);
-            status = vebs__bounded_lsq_solve(n, gram, eta, linear, w, work, NULL);
+            uint32_t k = 0;
+            for (uint32_t i = 0; rig->weight_fit == VEBS_RIG_FIT_ANCHORED && i < n; i++)
+                if (w0[i] != 0)
+                    index[k++] = i;
+            if (k > 0) {
+                for (uint32_t a = 0; a < k; a++) {
+                    for (uint32_t b = 0; b < k; b++)
+                        reduced[(size_t)a * k + b] = gram[(size_t)index[a] * n + index[b]];
+                    reduced_linear[a] = linear[index[a]];
+                    reduced_w[a] = current[index[a]];
+                }
+                status = vebs__bounded_lsq_solve(k, reduced, eta, reduced_linear, reduced_w, work, NULL);
+                memset(w, 0, n * sizeof *w);
+                for (uint32_t a = 0; a < k; a++)
+                    w[index[a]] = reduced_w[a];
+            } else {
+                status = vebs__bounded_lsq_solve(n, gram, eta, linear, w, work, NULL);
+            }
             if (status < 0) {
                 status = vebs__fail_within(status, "the weight fit of example %u%s", j,
                                            eta == 0 ? " (with eta = 0 every blendshape must change the mesh)" : "");
@@ -151,5 +177,50 @@ int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shape
     vebs__free(ctx, linear);
     vebs__free(ctx, w);
     vebs__free(ctx, work);
+    vebs__free(ctx, index);
+    vebs__free(ctx, reduced);
+    vebs__free(ctx, reduced_linear);
+    vebs__free(ctx, reduced_w);
     return status < 0 ? status : VEBS_OK;
+}
+
+/* The scale/weight trade and its anchor (VEBS_RIG_FIT_ANCHORED). The examples' terms of both steps do
+ * not change when a shape's offset B_i - B0 is scaled by s and its weights w_ji by 1 / s; only the
+ * blendshape step's prior (beta c_i, small in the last rounds) and eta's pull towards the guesses
+ * tell the two apart, so a weight guessed too low stays low while its shape grows to match. After
+ * every weight step but the last, each shape's scale against its transfer T_i in the weight step's
+ * norm,
+ *
+ *     s_i = sum_r o_ir . t_ir / sum_r |o_ir|^2,    o_ir = L_r (B_i - B0),  t_ir = L_r (T_i - B0),
+ *
+ * (the factor that brings B_i - B0 closest to T_i - B0; 1 when either sum is not positive) divides
+ * its weights, w_ji <- min(1, w_ji / s_i): a shape grown to twice its transfer has its weights
+ * doubled, and the next blendshape step fits it with them, back near its transfer's size. The last
+ * weight step is not anchored, so the results are a consistent pair (the weights the step's
+ * minimisers for the shapes returned). Serial sums in row order. */
+void vebs__rig_anchor_weights(const vebs_rig *rig, const vebs_mesh *const *shapes, const double *transfers,
+                              double *weights)
+{
+    const vebs_mesh *b0 = vebs__solver_target(rig->solver);
+    uint32_t n = rig->shape_count, m = rig->example_count;
+    weight_job job = {b0->topo, rig->weight_norm, b0->positions, shapes, rig->examples, n, m, 0, NULL, NULL, NULL};
+    job.rows = rig->weight_norm == VEBS_RIG_NORM_VERTICES ? b0->topo->vertex_count : b0->topo->edge_count;
+    size_t size = 3 * (size_t)b0->topo->vertex_count;
+    for (uint32_t i = 0; i < n; i++) {
+        double along = 0, length = 0;
+        for (uint32_t r = 0; r < job.rows; r++) {
+            double o[3], t[3];
+            row_offset(&job, shapes[i]->positions, r, o);
+            row_offset(&job, transfers + i * size, r, t);
+            for (int c = 0; c < 3; c++)
+                along += o[c] * t[c], length += o[c] * o[c];
+        }
+        if (!(along > 0 && length > 0))
+            continue;
+        double s = along / length;
+        for (uint32_t j = 0; j < m; j++) {
+            double *w = weights + (size_t)j * n + i;
+            *w = *w / s > 1 ? 1 : *w / s;
+        }
+    }
 }

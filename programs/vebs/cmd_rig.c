@@ -60,14 +60,15 @@ static const struct {
 typedef struct {
     const char *source_rest, *source_dir, *target, *examples, *weights, *out, *report;
     cli_transfer_options transfer;
-    int32_t rounds, weight_norm, ve_targets;
-    int have_rounds, have_weight_norm, have_ve_targets;
+    int32_t rounds, weight_norm, ve_targets, weight_fit;
+    int have_rounds, have_weight_norm, have_ve_targets, have_weight_fit;
     double values[RIG_OPTION_COUNT];
     int given[RIG_OPTION_COUNT];
 } options;
 
 static const cli_choice WEIGHT_NORMS[] = {{"edges", VEBS_RIG_NORM_EDGES}, {"vertices", VEBS_RIG_NORM_VERTICES}, {NULL, 0}};
 static const cli_choice VE_TARGETS[] = {{"template", VEBS_RIG_VE_TEMPLATE}, {"examples", VEBS_RIG_VE_EXAMPLES}, {NULL, 0}};
+static const cli_choice WEIGHT_FITS[] = {{"anchored", VEBS_RIG_FIT_ANCHORED}, {"free", VEBS_RIG_FIT_FREE}, {NULL, 0}};
 
 static const cli_option OPTIONS[] = {
     {.kind = CLI_TEXT, .name = "--source-rest", .value = "A0.obj", .flags = CLI_REQUIRED,
@@ -104,10 +105,15 @@ static const cli_option OPTIONS[] = {
      .offset = offsetof(options, weight_norm), .given = CLI_GIVEN(options, have_weight_norm),
      .choices = WEIGHT_NORMS, .invalid = "--weight-norm is edges or vertices, not '%s'"},
     {.kind = CLI_CHOICE, .name = "--ve-targets", .value = "S",
-     .help = "where the virtual edges' targets come from: template (the template shape's gap motion, as "
-             "in the transfer; default) or examples (fitted to the examples' gaps, kept above --ve-floor)",
+     .help = "where the virtual edges' targets come from: examples (fitted to the examples' gaps, kept "
+             "above --ve-floor; default) or template (the template shape's gap motion, as in the transfer)",
      .offset = offsetof(options, ve_targets), .given = CLI_GIVEN(options, have_ve_targets),
      .choices = VE_TARGETS, .invalid = "--ve-targets is examples or template, not '%s'"},
+    {.kind = CLI_CHOICE, .name = "--weight-fit", .value = "F",
+     .help = "the weight fit: anchored (only the weights a guess has nonzero, each shape's scale held to "
+             "its transfer's; default) or free (every weight, the scale free)",
+     .offset = offsetof(options, weight_fit), .given = CLI_GIVEN(options, have_weight_fit),
+     .choices = WEIGHT_FITS, .invalid = "--weight-fit is anchored or free, not '%s'"},
     {.kind = CLI_HEADING, .value = "transfer options", .help = "transfer options:"},
     CLI_TRANSFER_OPTIONS(options, transfer),
 };
@@ -319,6 +325,8 @@ static int rig(run *r)
         return cli_fail(COMMAND, "--weight-norm", status);
     if (o->have_ve_targets && (status = vebs_rig_set_i32(r->rig, VEBS_RIG_VE_TARGETS, o->ve_targets)) < 0)
         return cli_fail(COMMAND, "--ve-targets", status);
+    if (o->have_weight_fit && (status = vebs_rig_set_i32(r->rig, VEBS_RIG_WEIGHT_FIT, o->weight_fit)) < 0)
+        return cli_fail(COMMAND, "--weight-fit", status);
     for (size_t k = 0; k < RIG_OPTION_COUNT; k++)
         if (o->given[k] && (status = vebs_rig_set_f64(r->rig, RIG_OPTIONS[k].key, o->values[k])) < 0)
             return cli_fail(COMMAND, RIG_OPTIONS[k].name, status);
@@ -439,6 +447,9 @@ static int write_report(run *r)
     int32_t targets = 0;
     vebs_rig_get_i32(r->rig, VEBS_RIG_VE_TARGETS, &targets);
     cli_json_string(&j, "ve_targets", targets == VEBS_RIG_VE_TEMPLATE ? "template" : "examples");
+    int32_t fit = 0;
+    vebs_rig_get_i32(r->rig, VEBS_RIG_WEIGHT_FIT, &fit);
+    cli_json_string(&j, "weight_fit", fit == VEBS_RIG_FIT_FREE ? "free" : "anchored");
     for (size_t k = 0; k < RIG_OPTION_COUNT; k++) {
         double value = 0;
         vebs_rig_get_f64(r->rig, RIG_OPTIONS[k].key, &value);

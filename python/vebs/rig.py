@@ -34,6 +34,10 @@ WEIGHT_NORM = 9
 #: Sources of the virtual-edge targets (pinned numbers of vebs.h): the examples' gaps or the template's.
 VE_TARGETS = {"template": 1, "examples": 2}
 VE_TARGET = 10
+#: Weight fits (pinned numbers of vebs.h): every weight free, or the guesses' nonzeros with each
+#: shape's scale anchored to its transfer's.
+WEIGHT_FITS = {"free": 1, "anchored": 2}
+WEIGHT_FIT = 12
 I64_QUERIES = {"shape_count": 32, "example_count": 33, "rounds_run": 34}
 F64_QUERIES = {"change": 35, "residual_rms": 36}
 
@@ -49,8 +53,9 @@ class Rig(Handle):
     `template_shapes` and `examples` are lists of Mesh (the template's and the target's topology);
     `initial_weights` is (examples, shapes) in [0, 1]. Parameters (rounds, tolerance, beta_start,
     beta_end, eta_start, eta_end, kappa, theta, ve_floor, weight_norm: "edges" (default) or "vertices",
-    the norm of the weight step, and ve_targets: "template" (default) or "examples", where the virtual
-    edges' targets come from) and queries (shape_count, example_count, rounds_run, change,
+    the norm of the weight step, ve_targets: "examples" (default) or "template", where the virtual
+    edges' targets come from, and weight_fit: "anchored" (default) or "free", the weight step's
+    treatment of the scale/weight trade) and queries (shape_count, example_count, rounds_run, change,
     residual_rms) are attributes."""
 
     _destroy = "vebs_rig_destroy"
@@ -95,6 +100,8 @@ class Rig(Handle):
                                 "The weight step's norm as its name (\"edges\" or \"vertices\").")
     ve_targets = enum_property("vebs_rig_get_i32", "vebs_rig_set_i32", VE_TARGET, VE_TARGETS, "virtual-edge targets",
                                "Where the virtual edges' targets come from (\"examples\" or \"template\").")
+    weight_fit = enum_property("vebs_rig_get_i32", "vebs_rig_set_i32", WEIGHT_FIT, WEIGHT_FITS, "weight fit",
+                               "The weight step's fit (\"anchored\" or \"free\").")
 
     def run(self):
         """Runs the method from the start; returns the status (0, or VEBS_WARNING_NOT_CONVERGED (2)
