@@ -13,9 +13,10 @@
  *   shapes; once as configured and once with OpenBLAS's own threads off;
  * - thin_cheek_a: skin against mouth-socket pairs the template shape lacks, for the true offset poses,
  *   both transfers and the rig with virtual edges.
- * BENCH_RIG_QUICK=1: only the directions of issue 19 (the virtual edges' targets, DIRECTIONS) on the
- * three targets, with the penetration counts on thin_cheek_a; BENCH_RIG_QUICK=2: only the time of 20
- * rounds with the template's and the examples' targets on identity_b, alternately, medians of 3.
+ * BENCH_RIG_QUICK=1: only the directions of issue 19 (the virtual edges' targets and the weight fit,
+ * DIRECTIONS, and the anchored fit without virtual edges) on the three targets, with the penetration
+ * counts on thin_cheek_a; BENCH_RIG_QUICK=2: only the time of 20 rounds with the template's and the
+ * examples' targets on identity_b, alternately, medians of 3.
  * Virtual edges are vebs rig's defaults: the automatic tau_d, every detected edge.
  * Usage: bench_rig [ICT_DIR]  (or VEBS_ICT_DIR). Environment: BENCH_RIG_THREADS (default 0 = all). */
 #include "ict_expressions.h"
@@ -290,9 +291,9 @@ static void penetration_summary(ict_skin_socket *ss, const context *c, char **na
     }
 }
 
-/* The directions of issue 19 (BENCH_RIG_QUICK=1), each with virtual edges on: the virtual edges'
- * targets from the template (the method before), from the rebuild's gradients (the solver's gradient
- * mode), and from the examples with the default floor 0.5 and two others. */
+/* The directions of issue 19 (BENCH_RIG_QUICK=1): with virtual edges on, their targets from the
+ * template (the method before) or from the examples (the default), each with the free and the
+ * anchored weight fit (the default); and the anchored fit without virtual edges. */
 typedef struct {
     const char *label;
     rig_settings settings;

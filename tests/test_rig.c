@@ -714,46 +714,44 @@ static void test_one_round(void **state)
     sheet_free(&s);
 }
 
-/* Two rounds, the free weight fit: the last blendshape step uses beta_end with the weights of the
- * first round (those of a one-round run), and the last weight step eta_end. */
-static void test_schedule_last_round(void **state)
+/* The anchor's weights (VEBS_RIG_FIT_ANCHORED), computed here: each shape's weights in w (m x SHAPES)
+ * divided by its scale s_i = sum_r o_ir . t_ir / sum_r |o_ir|^2 against its transfer (o, t: the edge
+ * rows of B_i - B0, B_i the rig's current shape, and T_i - B0, T_i the shape's transfer solved here),
+ * capped at 1. Returns whether some used shape's scale is off 1 by more than 1e-3. */
+static int anchor_weights(const sheet *s, const vebs_rig *rig, double *w, uint32_t m)
 {
-    (void)state;
-    sheet s;
-    sheet_init(&s, 1);
-    uint32_t m = 5;
-    double *w = malloc((size_t)m * SHAPES * sizeof *w), *w1 = malloc((size_t)m * SHAPES * sizeof *w1), *positions;
-    double *ref = malloc(9 * SHAPES * (size_t)s.nt * sizeof *ref);
-    assert_non_null(w), assert_non_null(w1), assert_non_null(ref);
-    example_weights(8, m, w);
-    vebs_mesh **ex = make_examples(&s, w, m, 0.02, &positions);
-    vebs_rig *rig = make_rig(&s, NULL, ex, m, w);
-    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_FIT, VEBS_RIG_FIT_FREE));
-    CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_BETA_START, 2));
-    CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_BETA_END, 0.05));
-    CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_ETA_START, 30));
-    CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_ETA_END, 0.5));
-    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 1));
-    CHECK_OK(vebs_rig_run(rig));
-    check_weights_kkt(&s, rig, positions, w, m, 30, VEBS_RIG_NORM_EDGES, 0);
-    CHECK_OK(vebs_rig_copy_weights(rig, w1, (uint64_t)m * SHAPES));
-    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 2));
-    CHECK_OK(vebs_rig_run(rig));
-    check_weights_kkt(&s, rig, positions, w, m, 0.5, VEBS_RIG_NORM_EDGES, 0);
-    ref_offsets(&s, positions, w1, m, 0.05, 0.1, 2, ref);
-    check_rebuilds(&s, rig, ref, w1, m, "round 2's rebuild with beta_end");
-    vebs_rig_destroy(rig);
-    free_examples(ex, m, positions);
-    free(w), free(w1), free(ref);
-    sheet_free(&s);
+    double *shape = malloc(3 * (size_t)s->nv * sizeof *shape), *transfer = malloc(3 * (size_t)s->nv * sizeof *transfer);
+    uint32_t *rows = malloc(2 * 3 * (size_t)s->nt * sizeof *rows);
+    assert_non_null(shape), assert_non_null(transfer), assert_non_null(rows);
+    uint32_t count = weight_rows(s, VEBS_RIG_NORM_EDGES, rows);
+    int moved = 0;
+    for (uint32_t i = 0; i < SHAPES; i++) {
+        CHECK_OK(vebs_rig_copy_shape(rig, i, shape, s->nv, 24, VEBS_TYPE_FLOAT64));
+        CHECK_OK(vebs_solver_solve_batch(s->solver, 1, s->pa[i], s->nv, 0, 24, VEBS_TYPE_FLOAT64, NULL, transfer, s->nv,
+                                         0, 24, VEBS_TYPE_FLOAT64));
+        double along = 0, length = 0;
+        for (uint32_t r = 0; r < count; r++) {
+            double o[3], t[3];
+            row_of(s, rows + 2 * r, shape, o);
+            row_of(s, rows + 2 * r, transfer, t);
+            for (int c = 0; c < 3; c++)
+                along += o[c] * t[c], length += o[c] * o[c];
+        }
+        double scale = along > 0 && length > 0 ? along / length : 1;
+        moved |= i != UNUSED_SHAPE && fabs(scale - 1) > 1e-3;
+        for (uint32_t j = 0; j < m; j++)
+            w[(size_t)j * SHAPES + i] = fmin(1, w[(size_t)j * SHAPES + i] / scale);
+    }
+    free(shape), free(transfer), free(rows);
+    return moved;
 }
 
-/* Two rounds, the anchored weight fit (the default): between the rounds each shape's weights are
- * divided by its scale s_i = sum_r o_ir . t_ir / sum_r |o_ir|^2 against its transfer (o, t: the edge
- * rows of B_i - B0 and T_i - B0, computed here from a one-round run's shapes and each shape's own
- * transfer), so the second blendshape step is the direct fit with those weights and beta_end; the last
- * weight step is not anchored (its weights satisfy the KKT conditions over the guesses' nonzeros). */
-static void test_anchored_second_round(void **state)
+/* Two rounds, for both weight fits, from guesses 0.25 low or high: the last blendshape step uses
+ * beta_end with the weights of the first round (those of a one-round run; with the anchored fit
+ * divided by the shapes' scales against their transfers, anchor_weights), and the last weight step
+ * eta_end, not anchored (its weights satisfy the KKT conditions, over the guesses' nonzeros with the
+ * anchored fit). */
+static void test_schedule_last_round(void **state)
 {
     (void)state;
     sheet s;
@@ -761,51 +759,35 @@ static void test_anchored_second_round(void **state)
     uint32_t m = 5;
     double *w = malloc((size_t)m * SHAPES * sizeof *w), *w0 = malloc((size_t)m * SHAPES * sizeof *w0), *positions;
     double *w1 = malloc((size_t)m * SHAPES * sizeof *w1), *ref = malloc(9 * SHAPES * (size_t)s.nt * sizeof *ref);
-    double *shape = malloc(3 * (size_t)s.nv * sizeof *shape), *transfer = malloc(3 * (size_t)s.nv * sizeof *transfer);
-    uint32_t *rows = malloc(2 * 3 * (size_t)s.nt * sizeof *rows);
-    assert_non_null(w), assert_non_null(w0), assert_non_null(w1), assert_non_null(ref), assert_non_null(shape);
-    assert_non_null(transfer), assert_non_null(rows);
+    assert_non_null(w), assert_non_null(w0), assert_non_null(w1), assert_non_null(ref);
     example_weights(8, m, w);
     vebs_mesh **ex = make_examples(&s, w, m, 0.02, &positions);
-    /* Guesses 0.25 low or high (the scale/weight trade keeps such errors with the free fit). */
     for (size_t k = 0; k < (size_t)m * SHAPES; k++)
         w0[k] = w[k] != 0 ? fmin(1, fmax(0.05, w[k] + (k % 2 ? 0.25 : -0.25))) : 0;
-    vebs_rig *rig = make_rig(&s, NULL, ex, m, w0);
-    CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_BETA_START, 2));
-    CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_BETA_END, 0.05));
-    CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_ETA_START, 30));
-    CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_ETA_END, 0.5));
-    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 1));
-    CHECK_OK(vebs_rig_run(rig));
-    CHECK_OK(vebs_rig_copy_weights(rig, w1, (uint64_t)m * SHAPES));
-    uint32_t count = weight_rows(&s, VEBS_RIG_NORM_EDGES, rows);
-    int anchored = 0;
-    for (uint32_t i = 0; i < SHAPES; i++) {
-        CHECK_OK(vebs_rig_copy_shape(rig, i, shape, s.nv, 24, VEBS_TYPE_FLOAT64));
-        CHECK_OK(vebs_solver_solve_batch(s.solver, 1, s.pa[i], s.nv, 0, 24, VEBS_TYPE_FLOAT64, NULL, transfer, s.nv, 0,
-                                         24, VEBS_TYPE_FLOAT64));
-        double along = 0, length = 0;
-        for (uint32_t r = 0; r < count; r++) {
-            double o[3], t[3];
-            row_of(&s, rows + 2 * r, shape, o);
-            row_of(&s, rows + 2 * r, transfer, t);
-            for (int c = 0; c < 3; c++)
-                along += o[c] * t[c], length += o[c] * o[c];
-        }
-        double scale = along > 0 && length > 0 ? along / length : 1;
-        anchored |= i != UNUSED_SHAPE && fabs(scale - 1) > 1e-3;
-        for (uint32_t j = 0; j < m; j++)
-            w1[(size_t)j * SHAPES + i] = fmin(1, w1[(size_t)j * SHAPES + i] / scale);
+    static const int32_t fits[2] = {VEBS_RIG_FIT_FREE, VEBS_RIG_FIT_ANCHORED};
+    for (int f = 0; f < 2; f++) {
+        vebs_rig *rig = make_rig(&s, NULL, ex, m, w0);
+        CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_FIT, fits[f]));
+        CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_BETA_START, 2));
+        CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_BETA_END, 0.05));
+        CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_ETA_START, 30));
+        CHECK_OK(vebs_rig_set_f64(rig, VEBS_RIG_ETA_END, 0.5));
+        CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 1));
+        CHECK_OK(vebs_rig_run(rig));
+        check_weights_kkt(&s, rig, positions, w0, m, 30, VEBS_RIG_NORM_EDGES, f);
+        CHECK_OK(vebs_rig_copy_weights(rig, w1, (uint64_t)m * SHAPES));
+        /* The anchor changes some weight, so the rebuild check below tells it apart. */
+        if (fits[f] == VEBS_RIG_FIT_ANCHORED)
+            assert_true(anchor_weights(&s, rig, w1, m));
+        CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 2));
+        CHECK_OK(vebs_rig_run(rig));
+        check_weights_kkt(&s, rig, positions, w0, m, 0.5, VEBS_RIG_NORM_EDGES, f);
+        ref_offsets(&s, positions, w1, m, 0.05, 0.1, 2, ref);
+        check_rebuilds(&s, rig, ref, w1, m, "round 2's rebuild with beta_end");
+        vebs_rig_destroy(rig);
     }
-    assert_true(anchored); /* the anchor changes some weight, so the check below tells it apart */
-    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 2));
-    CHECK_OK(vebs_rig_run(rig));
-    check_weights_kkt(&s, rig, positions, w0, m, 0.5, VEBS_RIG_NORM_EDGES, 1);
-    ref_offsets(&s, positions, w1, m, 0.05, 0.1, 2, ref);
-    check_rebuilds(&s, rig, ref, w1, m, "round 2's rebuild with the anchored weights");
-    vebs_rig_destroy(rig);
     free_examples(ex, m, positions);
-    free(w), free(w0), free(w1), free(ref), free(shape), free(transfer), free(rows);
+    free(w), free(w0), free(w1), free(ref);
     sheet_free(&s);
 }
 
@@ -1108,31 +1090,26 @@ static void test_parameters(void **state)
     assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, -1), VEBS_ERROR_INVALID_ARGUMENT);
     assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 10001), VEBS_ERROR_INVALID_ARGUMENT);
     CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 10000));
-    int32_t norm = 0;
-    CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_WEIGHT_NORM, &norm));
-    assert_int_equal(norm, VEBS_RIG_NORM_EDGES);
-    assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, 0), VEBS_ERROR_INVALID_ARGUMENT);
-    assert_true(strstr(vebs_last_error_message(), "VEBS_RIG_WEIGHT_NORM") != NULL);
-    assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, 3), VEBS_ERROR_INVALID_ARGUMENT);
-    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_NORM, VEBS_RIG_NORM_VERTICES));
-    CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_WEIGHT_NORM, &norm));
-    assert_int_equal(norm, VEBS_RIG_NORM_VERTICES);
-    int32_t targets = 0, fit = 0;
-    CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_VE_TARGETS, &targets));
-    assert_int_equal(targets, VEBS_RIG_VE_EXAMPLES);
-    assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_VE_TARGETS, 3), VEBS_ERROR_INVALID_ARGUMENT);
-    assert_true(strstr(vebs_last_error_message(), "VEBS_RIG_VE_TARGETS") != NULL);
-    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_VE_TARGETS, VEBS_RIG_VE_TEMPLATE));
-    CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_VE_TARGETS, &targets));
-    assert_int_equal(targets, VEBS_RIG_VE_TEMPLATE);
-    CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_WEIGHT_FIT, &fit));
-    assert_int_equal(fit, VEBS_RIG_FIT_ANCHORED);
-    assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_FIT, 0), VEBS_ERROR_INVALID_ARGUMENT);
-    assert_true(strstr(vebs_last_error_message(), "VEBS_RIG_WEIGHT_FIT") != NULL);
-    assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_FIT, 3), VEBS_ERROR_INVALID_ARGUMENT);
-    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_WEIGHT_FIT, VEBS_RIG_FIT_FREE));
-    CHECK_OK(vebs_rig_get_i32(rig, VEBS_RIG_WEIGHT_FIT, &fit));
-    assert_int_equal(fit, VEBS_RIG_FIT_FREE);
+    /* The choices: their default, 0 and 3 refused with the key named, the other value kept. */
+    static const struct {
+        int32_t key, default_value, other;
+        const char *name;
+    } choices[] = {
+        {VEBS_RIG_WEIGHT_NORM, VEBS_RIG_NORM_EDGES, VEBS_RIG_NORM_VERTICES, "VEBS_RIG_WEIGHT_NORM"},
+        {VEBS_RIG_VE_TARGETS, VEBS_RIG_VE_EXAMPLES, VEBS_RIG_VE_TEMPLATE, "VEBS_RIG_VE_TARGETS"},
+        {VEBS_RIG_WEIGHT_FIT, VEBS_RIG_FIT_ANCHORED, VEBS_RIG_FIT_FREE, "VEBS_RIG_WEIGHT_FIT"},
+    };
+    for (size_t k = 0; k < sizeof choices / sizeof choices[0]; k++) {
+        int32_t value = 0;
+        CHECK_OK(vebs_rig_get_i32(rig, choices[k].key, &value));
+        assert_int_equal(value, choices[k].default_value);
+        assert_int_equal(vebs_rig_set_i32(rig, choices[k].key, 0), VEBS_ERROR_INVALID_ARGUMENT);
+        assert_true(strstr(vebs_last_error_message(), choices[k].name) != NULL);
+        assert_int_equal(vebs_rig_set_i32(rig, choices[k].key, 3), VEBS_ERROR_INVALID_ARGUMENT);
+        CHECK_OK(vebs_rig_set_i32(rig, choices[k].key, choices[k].other));
+        CHECK_OK(vebs_rig_get_i32(rig, choices[k].key, &value));
+        assert_int_equal(value, choices[k].other);
+    }
     assert_int_equal(vebs_rig_set_i32(rig, VEBS_RIG_KAPPA, 1), VEBS_ERROR_UNKNOWN_KEY);
     assert_int_equal(vebs_rig_set_f64(rig, VEBS_RIG_ROUNDS, 1), VEBS_ERROR_UNKNOWN_KEY);
     assert_int_equal(vebs_rig_set_f64(rig, VEBS_RIG_CHANGE, 1), VEBS_ERROR_UNKNOWN_KEY);
@@ -1262,7 +1239,6 @@ int main(void)
         cmocka_unit_test(test_edge_fit_optimality),
         cmocka_unit_test(test_one_round),
         cmocka_unit_test(test_schedule_last_round),
-        cmocka_unit_test(test_anchored_second_round),
         cmocka_unit_test(test_zero_rounds_is_transfer),
         cmocka_unit_test(test_reproduces_examples),
         cmocka_unit_test(test_tolerance),

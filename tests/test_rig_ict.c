@@ -1,17 +1,17 @@
 /* Example-based rigging on the ICT head (lib/rig/rig.c), against the known answer: a person's true
  * blendshapes are B0 + (A_i - A0), and the 20 examples combine 3 to 6 true offsets (rig_examples.h).
  * - With the true weights known and held, the refined blendshapes of the shapes the examples use are
- *   within half of plain transfer's RMS error, and the others no worse than plain transfer.
- * - From noisy initial weights with the default schedules, the rig lowers the error of the used
- *   shapes below 0.6 of plain transfer's, brings every weight within 0.1 of the truth (the guesses
- *   are up to 0.2 off), leaves the unused shapes no worse, and fits the examples better than the
+ *   within half of plain transfer's RMS error, and the others are their transfer.
+ * - From noisy initial weights with the defaults (10 rounds, the anchored weight fit), without
+ *   virtual edges, the rig lowers the error of the used shapes below the measured level against
+ *   plain transfer's, brings every weight within its measured bound of the truth (the guesses are up
+ *   to 0.2 off), leaves the unused shapes their transfer, and fits the examples better than the
  *   transfer with the initial weights did.
- * - With virtual edges whose targets are fitted to the examples (VEBS_RIG_VE_EXAMPLES), on identity_b
- *   and on a third person of the identity model, the measured levels of issue 19 (below its goals).
- * - With virtual edges on the thin-cheeked target (the default, the template's targets), no refined
- *   shape has a skin against mouth-socket pair its template shape lacks (a shape whose template has
- *   such pairs has no more than it), though the examples themselves penetrate. (The examples' targets
- *   are not asserted safe: after 4 rounds mouthShrugLower has 11 such pairs, docs/rig.md.)
+ * - The same with the rig's virtual edges (the defaults: their targets fitted to the examples), on
+ *   identity_b and on a third person of the identity model: the measured levels of issue 19.
+ * - With virtual edges on the thin-cheeked target (the defaults), no refined shape has a skin
+ *   against mouth-socket pair its template shape lacks (a shape whose template has such pairs has no
+ *   more than it), though the examples themselves penetrate; its accuracy is printed beside.
  * - `vebs rig` end to end: OBJs and weights.csv equal the library's results for the same options
  *   (--weight-norm vertices too), absent W.csv rows and columns read as 0, bad files are refused with
  *   the line named and a bad --weight-norm as a usage error. */
@@ -252,7 +252,8 @@ static void test_known_weights(void **state)
                   e.rig_used, e.plain_used, e.rig_used / e.plain_used, e.rig_unused, e.plain_unused,
                   e.worst_unused_ratio);
     assert_true(e.rig_used <= 0.5 * e.plain_used);
-    assert_true(e.worst_unused_ratio <= 1.0);
+    /* An unused shape is the rig's batch transfer, solved here alone: equal to rounding. */
+    assert_true(e.worst_unused_ratio <= 1 + 1e-9);
     vebs_rig_destroy(rig);
     target_free(&s);
 }
@@ -273,19 +274,18 @@ static double examples_residual(const target_set *s, double *const *shapes, cons
     return sqrt(sum / ((double)EXAMPLES * T.nv));
 }
 
-/* The issue's setting: noisy initial weights, the default schedules (10 rounds), on `file`, with the
- * rig's virtual edges (their targets from `ve_targets`) or without. The used shapes' mean error must be below `used_bound` times plain
+/* The issue's setting: noisy initial weights, the defaults (10 rounds), on `file`, with the rig's
+ * virtual edges or without. The used shapes' mean error must be below `used_bound` times plain
  * transfer's, every weight within `weight_bound` of the truth, the unused shapes no worse than
  * `unused_bound` times their transfer's (by the same solver), and the examples fitted better than by the transfer
  * with the initial weights. */
 static void check_noisy_weights(const char *file, int with_vedges, double used_bound, double weight_bound,
-                                double unused_bound, int32_t ve_targets)
+                                double unused_bound)
 {
     target_set s;
     target_load(&s, file, with_vedges);
     const vebs_solver *solver = with_vedges ? s.constrained : s.plain;
     vebs_rig *rig = make_rig(&s, solver, s.initial_w);
-    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_VE_TARGETS, ve_targets));
     CHECK_OK(vebs_rig_run(rig));
     errors e = compare_with_transfer(&s, rig, solver);
     double *shapes[MAX_SHAPES] = {NULL}, *w = malloc((size_t)EXAMPLES * T.n * sizeof *w);
@@ -321,35 +321,36 @@ static void check_noisy_weights(const char *file, int with_vedges, double used_b
     target_free(&s);
 }
 
-/* Without virtual edges on identity_b. Measured: 0.561 of plain transfer's error, largest weight
- * error 0.073 (the initial guesses are up to 0.198 off); the vertex norm leaves it at 0.32
- * (docs/rig.md). */
+/* Without virtual edges on identity_b. Measured (docs/rig.md): 0.537 of plain transfer's error,
+ * largest weight error 0.087 (the initial guesses are up to 0.198 off; with the free weight fit 0.561
+ * and 0.073). Unused shapes: their transfer, to rounding. */
 static void test_noisy_weights(void **state)
 {
     (void)state;
-    check_noisy_weights("identity_b.obj", 0, 0.6, 0.1, 1.0, VEBS_RIG_VE_TEMPLATE);
+    check_noisy_weights("identity_b.obj", 0, 0.56, 0.1, 1 + 1e-9);
 }
 
-/* With the rig's virtual edges, their targets fitted to the examples (VEBS_RIG_VE_EXAMPLES), on
- * identity_b and on the third person of the identity model. Measured (docs/rig.md): identity_b 0.670 of plain
- * transfer's error, largest weight error 0.180, worst unused shape 1.011 of its transfer; person_d
- * 0.545, 0.105, 1.003 (with the template's targets: 1.343, 0.940, 1.007 and 0.833, 0.388, 1.000). The
- * issue's goals (0.5, 0.05, 1.0) are not met; these bounds hold the measured levels. */
+/* With the rig's virtual edges (the defaults: their targets fitted to the examples, the anchored
+ * weight fit), on identity_b and on the third person of the identity model. Measured (docs/rig.md):
+ * identity_b 0.631 of plain transfer's error, largest weight error 0.127; person_d 0.513, 0.069; the
+ * unused shapes their transfer (before: the free fit 0.670, 0.180, 1.011 and 0.545, 0.105, 1.003; the
+ * template's targets 1.343, 0.940, 1.007 and 0.833, 0.388, 1.000). The issue's goals (0.5, 0.05)
+ * are not met; these bounds hold the measured levels. */
 static void test_noisy_weights_vedges(void **state)
 {
     (void)state;
-    check_noisy_weights("identity_b.obj", 1, 0.7, 0.2, 1.02, VEBS_RIG_VE_EXAMPLES);
-    check_noisy_weights(PERSON, 1, 0.57, 0.12, 1.01, VEBS_RIG_VE_EXAMPLES);
+    check_noisy_weights("identity_b.obj", 1, 0.65, 0.14, 1 + 1e-9);
+    check_noisy_weights(PERSON, 1, 0.53, 0.08, 1 + 1e-9);
 }
 
-/* Virtual edges on the thin-cheeked target: the refined shapes add no skin / mouth-socket pairs. */
+/* Virtual edges on the thin-cheeked target, the defaults: the refined shapes add no skin /
+ * mouth-socket pairs. */
 static void test_thin_cheek_penetration(void **state)
 {
     (void)state;
     target_set s;
     target_load(&s, "thin_cheek_a.obj", 1);
     vebs_rig *rig = make_rig(&s, s.constrained, s.initial_w);
-    CHECK_OK(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, 4));
     CHECK_OK(vebs_rig_run(rig));
     ict_skin_socket ss;
     CHECK_OK(ict_skin_socket_init(&ss, T.ctx, s.b0m, T.nv));
