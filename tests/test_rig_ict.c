@@ -234,6 +234,11 @@ static errors compare_with_transfer(const target_set *s, const vebs_rig *rig, co
     return e;
 }
 
+/* An unused shape is the rig's transfer, solved in a batch; the tests solve it alone, whose rounding
+ * differs (different BLAS kernels for one right-hand side and for many): their errors against the
+ * truth agree to well within this factor. */
+#define UNUSED_BOUND (1 + 1e-6)
+
 /* The known weights, held by eta at its bound, with the prior nearly off (beta 1e-4), one round. */
 static void test_known_weights(void **state)
 {
@@ -252,8 +257,7 @@ static void test_known_weights(void **state)
                   e.rig_used, e.plain_used, e.rig_used / e.plain_used, e.rig_unused, e.plain_unused,
                   e.worst_unused_ratio);
     assert_true(e.rig_used <= 0.5 * e.plain_used);
-    /* An unused shape is the rig's batch transfer, solved here alone: equal to rounding. */
-    assert_true(e.worst_unused_ratio <= 1 + 1e-9);
+    assert_true(e.worst_unused_ratio <= UNUSED_BOUND);
     vebs_rig_destroy(rig);
     target_free(&s);
 }
@@ -306,9 +310,10 @@ static void check_noisy_weights(const char *file, int with_vedges, double used_b
     for (size_t k = 0; k < (size_t)EXAMPLES * T.n; k++)
         worst_w = fmax(worst_w, fabs(w[k] - s.truth_w[k]));
     print_message("%s, %s, noisy weights, defaults: used shapes %.5f (plain transfer %.5f, x%.3f), unused %.5f "
-                  "(%.5f; the worst x%.4f of its transfer); examples' residual %.5f -> %.5f; largest weight error %.3f\n",
+                  "(%.5f; the worst x%.4f of its transfer, 1 %+.2g); examples' residual %.5f -> %.5f; largest weight error %.3f\n",
                   file, with_vedges ? "virtual edges" : "no virtual edges", e.rig_used, e.plain_used,
-                  e.rig_used / e.plain_used, e.rig_unused, e.plain_unused, e.worst_unused_ratio, before, after, worst_w);
+                  e.rig_used / e.plain_used, e.rig_unused, e.plain_unused, e.worst_unused_ratio,
+                  e.worst_unused_ratio - 1, before, after, worst_w);
     assert_true(e.rig_used < used_bound * e.plain_used);
     assert_true(worst_w < weight_bound);
     assert_true(e.worst_unused_ratio <= unused_bound);
@@ -327,7 +332,7 @@ static void check_noisy_weights(const char *file, int with_vedges, double used_b
 static void test_noisy_weights(void **state)
 {
     (void)state;
-    check_noisy_weights("identity_b.obj", 0, 0.56, 0.1, 1 + 1e-9);
+    check_noisy_weights("identity_b.obj", 0, 0.56, 0.1, UNUSED_BOUND);
 }
 
 /* With the rig's virtual edges (the defaults: their targets fitted to the examples, the anchored
@@ -339,8 +344,8 @@ static void test_noisy_weights(void **state)
 static void test_noisy_weights_vedges(void **state)
 {
     (void)state;
-    check_noisy_weights("identity_b.obj", 1, 0.65, 0.14, 1 + 1e-9);
-    check_noisy_weights(PERSON, 1, 0.53, 0.08, 1 + 1e-9);
+    check_noisy_weights("identity_b.obj", 1, 0.65, 0.14, UNUSED_BOUND);
+    check_noisy_weights(PERSON, 1, 0.53, 0.08, UNUSED_BOUND);
 }
 
 /* Virtual edges on the thin-cheeked target, the defaults: the refined shapes add no skin /
