@@ -745,12 +745,14 @@ static int32_t transfer_all(const vebs_rig *rig, run_state *r)
 
 /* Whether the rebuild's virtual-edge targets come from the edge fit: VEBS_RIG_VE_EXAMPLES, a system
  * with virtual edges, and a mode whose targets follow the template's points (the gradient mode's
- * follow the rebuild's gradients already). */
+ * follow the rebuild's gradients already; ONE_SIDED's rebuild has no edge targets, only its
+ * correction against the template shape's floors). */
 static int edges_from_examples(const vebs_rig *rig)
 {
     const vebs__system *sys = vebs__solver_system(rig->solver);
-    return rig->ve_targets == VEBS_RIG_VE_EXAMPLES && sys->edge_count > 0 &&
-           vebs__solver_mode(rig->solver) != VEBS_VE_MODE_GRADIENT && vebs__solver_mode(rig->solver) != VEBS_VE_MODE_ONE_SIDED;
+    int32_t mode = vebs__solver_mode(rig->solver);
+    return rig->ve_targets == VEBS_RIG_VE_EXAMPLES && sys->edge_count > 0 && mode != VEBS_VE_MODE_GRADIENT &&
+           mode != VEBS_VE_MODE_ONE_SIDED;
 }
 
 /* Step 2a: fit the frames (and with edges_from_examples the virtual edges), then rebuild every shape
@@ -866,8 +868,7 @@ static int32_t run_state_alloc(const vebs_rig *rig, run_state *r)
         r->edge_offsets = vebs__malloc_array(ctx, REBUILD_CHUNK * 3 * (size_t)vebs__solver_system(solver)->edge_count,
                                              sizeof *r->edge_offsets);
     if (!r->results || !r->weights || !r->source || !r->out || !r->gradients || !r->is_transfer || !r->chunk ||
-        !r->transfers ||
-        (edges_from_examples(rig) && !r->edge_offsets)) {
+        !r->transfers || (edges_from_examples(rig) && !r->edge_offsets)) {
         run_state_free(rig, r);
         return vebs__out_of_memory("the rig's run buffers");
     }

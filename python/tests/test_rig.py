@@ -58,3 +58,31 @@ def test_rig_weight_norm(demo):
     with pytest.raises(vebs.Error):
         vertices.weight_norm = 3
     assert vertices.weight_norm == "edges"
+
+
+def test_rig_weight_fit(demo):
+    src, tgt = demo["source_rest"], demo["target"]
+    names = ["jawOpen", "mouthSmile", "eyeBlink_L"]
+    solver = vebs.Solver(src, tgt)
+    solver.assemble()
+    template = [src.with_positions(demo["shapes"][k]) for k in names]
+    b0, a0 = tgt.positions, src.positions
+    true_weights = np.array([[0.7, 0.1, 0.0], [0.0, 0.6, 0.4], [0.3, 0.0, 0.9]])
+    examples = [tgt.with_positions(b0 + np.einsum("s,svc->vc", w, np.stack([demo["shapes"][k] for k in names]) - a0))
+                for w in true_weights]
+    initial = np.where(true_weights > 0, np.clip(true_weights - 0.15, 0.05, 1), 0)
+    anchored = vebs.Rig(solver, template, examples, initial, rounds=3)
+    assert anchored.weight_fit == "anchored" and anchored.ve_targets == "examples"
+    free = vebs.Rig(solver, template, examples, initial, rounds=3, weight_fit="free")
+    assert free.weight_fit == "free"
+    assert anchored.run() == 0 and free.run() == 0
+    # the anchored fit keeps the weights the guesses leave at 0 at 0
+    assert np.all(anchored.weights[initial == 0] == 0)
+    assert np.max(np.abs(anchored.weights - free.weights)) > 1e-6
+    free.weight_fit = 2  # the pinned number works too
+    assert free.weight_fit == "anchored" and free.run() == 0
+    np.testing.assert_array_equal(free.weights, anchored.weights)
+    with pytest.raises(ValueError):
+        free.weight_fit = "loose"
+    with pytest.raises(vebs.Error):
+        free.weight_fit = 3
