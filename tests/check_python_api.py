@@ -220,6 +220,8 @@ PINS = {
     ("rig", "WEIGHT_NORM"): "VEBS_RIG_WEIGHT_NORM",
     ("rig", "VE_TARGETS"): "VEBS_RIG_VE_{}",
     ("rig", "VE_TARGET"): "VEBS_RIG_VE_TARGETS",
+    ("rig", "WEIGHT_FITS"): "VEBS_RIG_FIT_{}",
+    ("rig", "WEIGHT_FIT"): "VEBS_RIG_WEIGHT_FIT",
     ("rig", "I64_QUERIES"): "VEBS_RIG_{}",
     ("rig", "F64_QUERIES"): "VEBS_RIG_{}",
     ("solver", "MODES"): "VEBS_VE_MODE_{}",
