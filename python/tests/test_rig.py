@@ -32,57 +32,43 @@ def test_rig_starts_from_the_transfer(demo):
         vebs.Rig(solver, template, examples, weights[:2])
 
 
-def test_rig_weight_norm(demo):
-    src, tgt = demo["source_rest"], demo["target"]
-    names = ["jawOpen", "mouthSmile", "eyeBlink_L"]
-    solver = vebs.Solver(src, tgt)
-    solver.assemble()
-    template = [src.with_positions(demo["shapes"][k]) for k in names]
-    # examples the transfer cannot reproduce exactly: blends of the template's own offsets
-    b0, a0 = tgt.positions, src.positions
-    true_weights = np.array([[0.7, 0.1, 0.0], [0.0, 0.6, 0.4], [0.3, 0.0, 0.9]])
-    examples = [tgt.with_positions(b0 + np.einsum("s,svc->vc", w, np.stack([demo["shapes"][k] for k in names]) - a0))
-                for w in true_weights]
-    initial = np.clip(true_weights + 0.15, 0, 1)
-    edges = vebs.Rig(solver, template, examples, initial, rounds=2)
-    assert edges.weight_norm == "edges"
-    vertices = vebs.Rig(solver, template, examples, initial, rounds=2, weight_norm="vertices")
-    assert vertices.weight_norm == "vertices"
-    assert edges.run() == 0 and vertices.run() == 0
-    assert np.max(np.abs(edges.weights - vertices.weights)) > 1e-6
-    vertices.weight_norm = 1  # the pinned number works too
-    assert vertices.weight_norm == "edges" and vertices.run() == 0
-    np.testing.assert_array_equal(vertices.weights, edges.weights)
-    with pytest.raises(ValueError):
-        vertices.weight_norm = "faces"
-    with pytest.raises(vebs.Error):
-        vertices.weight_norm = 3
-    assert vertices.weight_norm == "edges"
+TRUE_WEIGHTS = np.array([[0.7, 0.1, 0.0], [0.0, 0.6, 0.4], [0.3, 0.0, 0.9]])
 
 
-def test_rig_weight_fit(demo):
+def _offset_examples(demo):
+    """A plain solver, three template shapes and examples the transfer cannot reproduce exactly:
+    blends of the template's own offsets with TRUE_WEIGHTS."""
     src, tgt = demo["source_rest"], demo["target"]
     names = ["jawOpen", "mouthSmile", "eyeBlink_L"]
     solver = vebs.Solver(src, tgt)
     solver.assemble()
     template = [src.with_positions(demo["shapes"][k]) for k in names]
     b0, a0 = tgt.positions, src.positions
-    true_weights = np.array([[0.7, 0.1, 0.0], [0.0, 0.6, 0.4], [0.3, 0.0, 0.9]])
     examples = [tgt.with_positions(b0 + np.einsum("s,svc->vc", w, np.stack([demo["shapes"][k] for k in names]) - a0))
-                for w in true_weights]
-    initial = np.where(true_weights > 0, np.clip(true_weights - 0.15, 0.05, 1), 0)
-    anchored = vebs.Rig(solver, template, examples, initial, rounds=3)
-    assert anchored.weight_fit == "anchored" and anchored.ve_targets == "examples"
-    free = vebs.Rig(solver, template, examples, initial, rounds=3, weight_fit="free")
-    assert free.weight_fit == "free"
-    assert anchored.run() == 0 and free.run() == 0
-    # the anchored fit keeps the weights the guesses leave at 0 at 0
-    assert np.all(anchored.weights[initial == 0] == 0)
-    assert np.max(np.abs(anchored.weights - free.weights)) > 1e-6
-    free.weight_fit = 2  # the pinned number works too
-    assert free.weight_fit == "anchored" and free.run() == 0
-    np.testing.assert_array_equal(free.weights, anchored.weights)
+                for w in TRUE_WEIGHTS]
+    return solver, template, examples
+
+
+@pytest.mark.parametrize("name, default, other, default_number, bad", [
+    ("weight_norm", "edges", "vertices", 1, "faces"),
+    ("weight_fit", "anchored", "free", 2, "loose"),
+])
+def test_rig_choices(demo, name, default, other, default_number, bad):
+    solver, template, examples = _offset_examples(demo)
+    initial = np.where(TRUE_WEIGHTS > 0, np.clip(TRUE_WEIGHTS - 0.15, 0.05, 1), 0)
+    first = vebs.Rig(solver, template, examples, initial, rounds=3)
+    assert getattr(first, name) == default and first.ve_targets == "examples"
+    second = vebs.Rig(solver, template, examples, initial, rounds=3, **{name: other})
+    assert getattr(second, name) == other
+    assert first.run() == 0 and second.run() == 0
+    assert np.max(np.abs(first.weights - second.weights)) > 1e-6
+    # the default (anchored) fit keeps the weights the guesses leave at 0 at 0
+    assert np.all(first.weights[initial == 0] == 0)
+    setattr(second, name, default_number)  # the pinned number works too
+    assert getattr(second, name) == default and second.run() == 0
+    np.testing.assert_array_equal(second.weights, first.weights)
     with pytest.raises(ValueError):
-        free.weight_fit = "loose"
+        setattr(second, name, bad)
     with pytest.raises(vebs.Error):
-        free.weight_fit = 3
+        setattr(second, name, 3)
+    assert getattr(second, name) == default
