@@ -12,6 +12,7 @@
  * optionally a LINES primitive on the same vertices and morph targets (the spec requires every
  * primitive of a mesh to have the same morph targets). Target names go in mesh.extras.targetNames. */
 #include "io/gltf.h"
+#include "io/gltf_json.h"
 
 #include "base/params.h"
 #include "base/text.h"
@@ -31,8 +32,6 @@
 #define GL_SHORT 5122
 #define GL_UNSIGNED_INT 5125
 #define GL_FLOAT 5126
-#define GL_ARRAY_BUFFER 34962
-#define GL_ELEMENT_ARRAY_BUFFER 34963
 #define GL_LINES 1
 #define GL_TRIANGLES 4
 
@@ -656,17 +655,6 @@ static json_t *add(int *failed, json_t *container, const char *key, json_t *valu
     return value;
 }
 
-static json_t *float_array(const float *v, int count)
-{
-    json_t *a = json_array();
-    for (int c = 0; c < count; c++)
-        if (json_array_append_new(a, json_real((double)v[c])) != 0) {
-            json_decref(a);
-            return NULL;
-        }
-    return a;
-}
-
 static json_t *primitive_json(int *failed, const vebs_gltf *g, const glb_plan *p, int lines)
 {
     json_t *primitive = json_object();
@@ -718,21 +706,12 @@ static json_t *accessor_json(int *failed, const accessor *a)
 {
     int vec3 = a->kind == VIEW_POSITION || a->kind == VIEW_NORMAL || a->kind == VIEW_MORPH_POSITION ||
                a->kind == VIEW_MORPH_NORMAL;
-    json_t *o = json_object();
-    if (a->view >= 0)
-        add(failed, o, "bufferView", json_integer(a->view));
     int component = is_index_view(a->kind) ? GL_UNSIGNED_INT : a->component ? a->component : GL_FLOAT;
-    add(failed, o, "componentType", json_integer(component));
-    add(failed, o, "count", json_integer((json_int_t)a->count));
-    add(failed, o, "type", json_string(vec3 ? "VEC3" : a->kind == VIEW_TEXCOORD ? "VEC2" : "SCALAR"));
-    if (component == GL_SHORT || component == GL_BYTE)
-        add(failed, o, "normalized", json_true());
-    if (a->has_bounds) {
-        int components = a->kind == VIEW_TIMES ? 1 : 3;
-        add(failed, o, "min", float_array(a->min, components));
-        add(failed, o, "max", float_array(a->max, components));
-    }
-    if (a->sparse_count > 0)
+    int bounds = !a->has_bounds ? 0 : a->kind == VIEW_TIMES ? 1 : 3;
+    json_t *o = vebs__gltf_accessor_json(a->view, component, a->count,
+                                         vec3 ? "VEC3" : a->kind == VIEW_TEXCOORD ? "VEC2" : "SCALAR",
+                                         component == GL_SHORT || component == GL_BYTE, bounds, a->min, a->max);
+    if (o && a->sparse_count > 0)
         add(failed, o, "sparse", json_pack("{s:I,s:{s:I,s:i},s:{s:I}}", "count", (json_int_t)a->sparse_count,
                                            "indices", "bufferView", (json_int_t)a->sparse_indices, "componentType",
                                            GL_UNSIGNED_INT, "values", "bufferView", (json_int_t)a->sparse_values));
@@ -741,20 +720,10 @@ static json_t *accessor_json(int *failed, const accessor *a)
 
 static json_t *view_json(const view *v)
 {
-    json_t *o = json_pack("{s:i,s:I,s:I}", "buffer", 0, "byteOffset", (json_int_t)v->offset, "byteLength",
-                          (json_int_t)v->length);
-    int failed = 0;
-    if (v->kind == VIEW_TRIANGLES || v->kind == VIEW_LINES)
-        add(&failed, o, "target", json_integer(GL_ELEMENT_ARRAY_BUFFER));
-    else if (v->kind <= VIEW_MORPH_NORMAL)
-        add(&failed, o, "target", json_integer(GL_ARRAY_BUFFER));
-    if (v->stride)
-        add(&failed, o, "byteStride", json_integer(v->stride));
-    if (failed) {
-        json_decref(o);
-        return NULL;
-    }
-    return o;
+    int target = v->kind == VIEW_TRIANGLES || v->kind == VIEW_LINES ? VEBS__GL_ELEMENT_ARRAY_BUFFER
+                 : v->kind <= VIEW_MORPH_NORMAL                      ? VEBS__GL_ARRAY_BUFFER
+                                                                     : 0;
+    return vebs__gltf_view_json(v->offset, v->length, target, v->stride);
 }
 
 /* The node of the face (index 0) or of the lines (1): its name, its mesh, and the node scale S the

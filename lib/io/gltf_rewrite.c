@@ -17,6 +17,7 @@
  *     that the other keeps its values.
  * buffers[0].byteLength is the new length. Positions are mesh-local, as read. */
 #include "io/gltf_file.h"
+#include "io/gltf_json.h"
 
 #include "base/text.h"
 
@@ -139,22 +140,11 @@ static json_int_t add_float_accessor(appendix *a, uint64_t base, const float *va
         lo[i % components] = fminf(lo[i % components], values[i]);
         hi[i % components] = fmaxf(hi[i % components], values[i]);
     }
-    json_t *view = json_pack("{s:i,s:I,s:I}", "buffer", 0, "byteOffset", (json_int_t)(base + offset), "byteLength",
-                             (json_int_t)(count * components * 4));
-    if (view && vertex_data)
-        json_object_set_new(view, "target", json_integer(34962));
+    json_t *view =
+        vebs__gltf_view_json(base + offset, count * components * 4, vertex_data ? VEBS__GL_ARRAY_BUFFER : 0, 0);
     static const char *const types[] = {"", "SCALAR", "VEC2", "VEC3"};
-    json_t *acc = json_pack("{s:I,s:i,s:I,s:s}", "bufferView", (json_int_t)json_array_size(a->views),
-                            "componentType", 5126, "count", (json_int_t)count, "type", types[components]);
-    if (acc && bounds && count) {
-        json_t *mn = json_array(), *mx = json_array();
-        for (int c = 0; c < components; c++) {
-            json_array_append_new(mn, json_real(lo[c]));
-            json_array_append_new(mx, json_real(hi[c]));
-        }
-        json_object_set_new(acc, "min", mn);
-        json_object_set_new(acc, "max", mx);
-    }
+    json_t *acc = vebs__gltf_accessor_json((json_int_t)json_array_size(a->views), VEBS__GL_FLOAT, count,
+                                           types[components], 0, bounds && count ? components : 0, lo, hi);
     if (!view || !acc || json_array_append_new(a->views, view) != 0 || json_array_append_new(a->accessors, acc) != 0) {
         a->failed = 1;
         return -1;
@@ -165,8 +155,8 @@ static json_int_t add_float_accessor(appendix *a, uint64_t base, const float *va
 /* An accessor of `count` zero VEC3 (no bufferView), for the targets of point and line primitives. */
 static json_int_t add_zero_accessor(appendix *a, json_int_t count)
 {
-    json_t *acc = json_pack("{s:i,s:I,s:s,s:[f,f,f],s:[f,f,f]}", "componentType", 5126, "count", count, "type",
-                            "VEC3", "min", 0.0, 0.0, 0.0, "max", 0.0, 0.0, 0.0);
+    static const float zero[3] = {0, 0, 0};
+    json_t *acc = vebs__gltf_accessor_json(-1, VEBS__GL_FLOAT, (uint64_t)count, "VEC3", 0, 3, zero, zero);
     if (!acc || json_array_append_new(a->accessors, acc) != 0) {
         a->failed = 1;
         return -1;
