@@ -18,7 +18,15 @@
  * counts on thin_cheek_a; BENCH_RIG_QUICK=2: only the time of 20 rounds with the template's and the
  * examples' targets on identity_b, alternately, medians of 3.
  * Virtual edges are vebs rig's defaults: the automatic tau_d, every detected edge.
- * Usage: bench_rig [ICT_DIR]  (or VEBS_ICT_DIR). Environment: BENCH_RIG_THREADS (default 0 = all). */
+ * Usage: bench_rig [ICT_DIR]  (or VEBS_ICT_DIR). Environment: BENCH_RIG_THREADS (default 0 = all);
+ * BENCH_RIG_TARGETS, a subset of "bdt" (identity_b, person_d, thin_cheek_a; default all);
+ * BENCH_RIG_ROWS, with BENCH_RIG_QUICK=1 the digits of the DIRECTIONS to run (default all);
+ * BENCH_RIG_ROUNDS, _BETA_START, _BETA_END, _ETA_START, _ETA_END: that rig setting for every row (the
+ * schedules' directions of issue 19); BENCH_RIG_DIAG: after each row, every weight more than 0.05 off
+ * the truth with its shape's scale sigma against the truth (B_i - B0 ~ sigma (A_i - A0), least squares
+ * over the vertices), w sigma (the weight a shape of the truth's scale would have: near the truth, a
+ * scale/weight trade; far from it, a confusion between shapes), how many examples use the shape, and
+ * the scale of its plain and its virtual-edge transfer. */
 #include "ict_expressions.h"
 #include "ict_skin_socket.h"
 #include "rig_examples.h"
@@ -148,6 +156,7 @@ typedef struct {
     double plain_used;
     int quiet; /* no per-round times; the largest weight error named */
     char **names;
+    double **plain_out, **ve_out; /* the transfers (the diagnostics' scales) */
 } context;
 
 static void weight_errors(const context *c, const double *w, double *max_error, double *mean_error)
@@ -197,6 +206,16 @@ static double rig_row(context *c, const char *label, vebs_solver *solver, const 
         check(vebs_rig_set_f64(rig, VEBS_RIG_VE_FLOOR, settings.ve_floor), "VE floor");
     if (settings.eta_end > 0)
         check(vebs_rig_set_f64(rig, VEBS_RIG_ETA_END, settings.eta_end), "eta_end");
+    if (getenv("BENCH_RIG_ETA_END"))
+        check(vebs_rig_set_f64(rig, VEBS_RIG_ETA_END, atof(getenv("BENCH_RIG_ETA_END"))), "eta_end");
+    if (getenv("BENCH_RIG_ETA_START"))
+        check(vebs_rig_set_f64(rig, VEBS_RIG_ETA_START, atof(getenv("BENCH_RIG_ETA_START"))), "eta_start");
+    if (getenv("BENCH_RIG_BETA_START"))
+        check(vebs_rig_set_f64(rig, VEBS_RIG_BETA_START, atof(getenv("BENCH_RIG_BETA_START"))), "beta_start");
+    if (getenv("BENCH_RIG_ROUNDS"))
+        check(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, atoi(getenv("BENCH_RIG_ROUNDS"))), "rounds");
+    if (getenv("BENCH_RIG_BETA_END"))
+        check(vebs_rig_set_f64(rig, VEBS_RIG_BETA_END, atof(getenv("BENCH_RIG_BETA_END"))), "beta_end");
     int32_t mode = 0;
     check(vebs_solver_get_i32(solver, VEBS_SOLVER_VE_MODE, &mode), "mode");
     if (settings.ve_mode)
@@ -215,6 +234,32 @@ static double rig_row(context *c, const char *label, vebs_solver *solver, const 
     weight_errors(c, w, &wmax, &wmean);
     printf("%-30s %9.5f %9.5f %9.3f %9.3f %9.4f %9.4f %9.5f\n", label, e.used, e.unused, e.used / c->plain_used,
            e.unused_worst_ratio, wmax, wmean, residual);
+    if (getenv("BENCH_RIG_DIAG")) {
+        /* Each shape's scale sigma_i against the truth (B_i - B0 ~ sigma_i (A_i - A0)) and the weights
+         * off by more than 0.05, with w sigma_i (the weight a shape of the truth's scale would have). */
+        double *sigma = xmalloc(3 * c->n * sizeof *sigma);
+        for (uint32_t i = 0; i < c->n; i++)
+            for (int q = 0; q < 3; q++) {
+                const double *x = q == 0 ? out[i] : q == 1 ? c->plain_out[i] : c->ve_out[i];
+                double along = 0, length = 0;
+                for (size_t k = 0; k < 3 * (size_t)c->nv; k++) {
+                    double t = c->a[i][k] - c->a0[k], o = x[k] - c->b0[k];
+                    along += o * t, length += t * t;
+                }
+                sigma[q * c->n + i] = length > 0 ? along / length : 1;
+            }
+        for (size_t k = 0; k < (size_t)EXAMPLES * c->n; k++)
+            if (fabs(w[k] - c->truth_w[k]) > 0.05) {
+                uint32_t i = (uint32_t)(k % c->n), used_by = 0;
+                for (uint32_t j = 0; j < EXAMPLES; j++)
+                    used_by += c->truth_w[(size_t)j * c->n + i] != 0;
+                printf("  off: example %2zu %-18s true %.3f guess %.3f fitted %.3f sigma %.3f w*sigma %.3f (used by %u; "
+                       "transfers' sigma plain %.3f VE %.3f)\n",
+                       k / c->n, c->names[i], c->truth_w[k], c->initial_w[k], w[k], sigma[i], w[k] * sigma[i], used_by,
+                       sigma[c->n + i], sigma[2 * c->n + i]);
+            }
+        free(sigma);
+    }
     if (c->quiet) {
         size_t worst = 0;
         for (size_t k = 0; k < (size_t)EXAMPLES * c->n; k++)
@@ -311,7 +356,7 @@ static void run_target(vebs_context *ctx, timeline *tl, vebs_mesh *b0m, const ch
                        vebs_mesh **am, char **names, uint32_t n, uint32_t nv, int penetration, int quick)
 {
     context c = {ctx, tl, am, NULL, copy_positions(b0m, NULL), copy_positions(a0m, NULL), xmalloc(n * sizeof(double *)), NULL, NULL,
-                 calloc(n, 1), n, nv, xmalloc(n * sizeof(double)), xmalloc(n * sizeof(double)), 0, quick, names};
+                 calloc(n, 1), n, nv, xmalloc(n * sizeof(double)), xmalloc(n * sizeof(double)), 0, quick, names, NULL, NULL};
     double *a_packed = xmalloc(3 * (size_t)nv * n * sizeof *a_packed), *packed = xmalloc(3 * (size_t)nv * n * sizeof *packed);
     for (uint32_t i = 0; i < n; i++) {
         c.a[i] = copy_positions(am[i], NULL);
@@ -372,6 +417,7 @@ static void run_target(vebs_context *ctx, timeline *tl, vebs_mesh *b0m, const ch
     shape_errors e_plain = errors_against_truth(plain_out, c.b0, c.a0, c.a, n, nv, c.used, NULL, c.plain_rms);
     shape_errors e_ve = errors_against_truth(ve_out, c.b0, c.a0, c.a, n, nv, c.used, NULL, c.ve_rms);
     c.plain_used = e_plain.used;
+    c.plain_out = plain_out, c.ve_out = ve_out;
 
     double wmax, wmean;
     weight_errors(&c, c.initial_w, &wmax, &wmean);
@@ -388,7 +434,10 @@ static void run_target(vebs_context *ctx, timeline *tl, vebs_mesh *b0m, const ch
         ict_skin_socket ss;
         if (penetration)
             check(ict_skin_socket_init(&ss, ctx, b0m, nv), "skin and mouth socket");
+        const char *rows = getenv("BENCH_RIG_ROWS");
         for (size_t d = 0; d < sizeof DIRECTIONS / sizeof DIRECTIONS[0]; d++) {
+            if (rows && !strchr(rows, (int)('0' + d)))
+                continue;
             int p = DIRECTIONS[d].settings.plain;
             rig_row(&c, DIRECTIONS[d].label, p ? plain : constrained, p ? c.plain_rms : c.ve_rms, DIRECTIONS[d].settings,
                     ve_seconds, rig_out);
@@ -516,7 +565,9 @@ int main(int argc, char **argv)
     char targets[1024];
     snprintf(targets, sizeof targets, "%s/targets", ict);
     vebs_mesh *b0m = load_obj(ctx, targets, "identity_b.obj");
-    run_target(ctx, &tl, b0m, "identity_b.obj", a0m, am, names, n, nv, 0, quick);
+    const char *only = getenv("BENCH_RIG_TARGETS"); /* a subset of "bdt" */
+    if (!only || strchr(only, 'b'))
+        run_target(ctx, &tl, b0m, "identity_b.obj", a0m, am, names, n, nv, 0, quick);
     vebs_mesh_destroy(b0m);
     if (quick != 2) {
         /* A third person of the identity model (rig_examples.h), the 20 components with a fixed seed. */
@@ -531,13 +582,15 @@ int main(int argc, char **argv)
         }
         rig_examples_person(PERSON_SEED, a0, (const double *const *)identities, IDENTITIES, nv, person);
         check(vebs_mesh_with_positions(a0m, person, nv, 24, VEBS_TYPE_FLOAT64, &b0m), "person");
-        run_target(ctx, &tl, b0m, "person_d (identity model, seed 19)", a0m, am, names, n, nv, 0, quick);
+        if (!only || strchr(only, 'd'))
+            run_target(ctx, &tl, b0m, "person_d (identity model, seed 19)", a0m, am, names, n, nv, 0, quick);
         vebs_mesh_destroy(b0m);
         for (int k = 0; k < IDENTITIES; k++)
             free(identities[k]);
         free(a0), free(person);
         b0m = load_obj(ctx, targets, "thin_cheek_a.obj");
-        run_target(ctx, &tl, b0m, "thin_cheek_a.obj", a0m, am, names, n, nv, 1, quick);
+        if (!only || strchr(only, 't'))
+            run_target(ctx, &tl, b0m, "thin_cheek_a.obj", a0m, am, names, n, nv, 1, quick);
         vebs_mesh_destroy(b0m);
     }
     for (uint32_t i = 0; i < n; i++)
