@@ -715,15 +715,16 @@ static void test_one_round(void **state)
 }
 
 /* The anchor's weights (VEBS_RIG_FIT_ANCHORED), computed here: each shape's weights in w (m x SHAPES)
- * divided by its scale s_i = sum_r o_ir . t_ir / sum_r |o_ir|^2 against its transfer (o, t: the edge
- * rows of B_i - B0, B_i the rig's current shape, and T_i - B0, T_i the shape's transfer solved here),
- * capped at 1. Returns whether some used shape's scale is off 1 by more than 1e-3. */
+ * divided by its scale s_i = sum_v o_iv . t_iv / sum_v |o_iv|^2 against its transfer (o, t: the
+ * vertex rows of B_i - B0, B_i the rig's current shape, and T_i - B0, T_i the shape's transfer solved
+ * here; whatever the weight step's norm), capped at 1. Returns whether some used shape's scale is off
+ * 1 by more than 1e-3. */
 static int anchor_weights(const sheet *s, const vebs_rig *rig, double *w, uint32_t m)
 {
     double *shape = malloc(3 * (size_t)s->nv * sizeof *shape), *transfer = malloc(3 * (size_t)s->nv * sizeof *transfer);
     uint32_t *rows = malloc(2 * 3 * (size_t)s->nt * sizeof *rows);
     assert_non_null(shape), assert_non_null(transfer), assert_non_null(rows);
-    uint32_t count = weight_rows(s, VEBS_RIG_NORM_EDGES, rows);
+    uint32_t count = weight_rows(s, VEBS_RIG_NORM_VERTICES, rows);
     int moved = 0;
     for (uint32_t i = 0; i < SHAPES; i++) {
         CHECK_OK(vebs_rig_copy_shape(rig, i, shape, s->nv, 24, VEBS_TYPE_FLOAT64));

@@ -101,7 +101,7 @@ void vebs__rig_edge_targets(const vebs_rig *rig, const vebs__rig_fit *fit, uint3
 int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shapes, double eta, double *weights,
                               double *change);
 /* VEBS_RIG_FIT_ANCHORED's anchor (rig_weights.c): each shape's weights divided by its scale s_i against
- * its transfer `transfers` (n x 3 nt) in the weight step's norm, capped at 1. */
+ * its transfer `transfers` (n x 3 nt) over the vertices, capped at 1. */
 void vebs__rig_anchor_weights(const vebs_rig *rig, const vebs_mesh *const *shapes, const double *transfers,
                               double *weights);
 

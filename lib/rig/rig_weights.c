@@ -188,23 +188,26 @@ int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shape
  * not change when a shape's offset B_i - B0 is scaled by s and its weights w_ji by 1 / s; only the
  * blendshape step's prior (beta c_i, small in the last rounds) and eta's pull towards the guesses
  * tell the two apart, so a weight guessed too low stays low while its shape grows to match. After
- * every weight step but the last, each shape's scale against its transfer T_i in the weight step's
- * norm,
+ * every weight step but the last, each shape's scale against its transfer T_i over the vertices v,
  *
- *     s_i = sum_r o_ir . t_ir / sum_r |o_ir|^2,    o_ir = L_r (B_i - B0),  t_ir = L_r (T_i - B0),
+ *     s_i = sum_v o_iv . t_iv / sum_v |o_iv|^2,    o_iv = (B_i - B0)_v,  t_iv = (T_i - B0)_v,
  *
  * (the factor that brings B_i - B0 closest to T_i - B0; 1 when either sum is not positive) divides
  * its weights, w_ji <- min(1, w_ji / s_i): a shape grown to twice its transfer has its weights
- * doubled, and the next blendshape step fits it with them, back near its transfer's size. The last
- * weight step is not anchored, so the results are a consistent pair (the weights the step's
- * minimisers for the shapes returned). Serial sums in row order. */
+ * doubled, and the next blendshape step fits it with them, back near its transfer's size. The scale
+ * is the whole displacement's, whatever the weight step's norm: the edge norm is blind to how far a
+ * part moves as a whole (a jaw, an eyeball), so a shape could grow there under an edge-norm anchor
+ * (on the ICT known answer identity_b's mouthLowerDown_R ended 1.088 times the truth's size over
+ * the vertices, its transfers 1.015 and 1.025; docs/rig.md). The last weight step is not anchored,
+ * so the results are a consistent pair (the weights the step's minimisers for the shapes returned).
+ * Serial sums in vertex order. */
 void vebs__rig_anchor_weights(const vebs_rig *rig, const vebs_mesh *const *shapes, const double *transfers,
                               double *weights)
 {
     const vebs_mesh *b0 = vebs__solver_target(rig->solver);
     uint32_t n = rig->shape_count, m = rig->example_count;
-    weight_job job = {b0->topo, rig->weight_norm, b0->positions, shapes, rig->examples, n, m, 0, NULL, NULL, NULL};
-    job.rows = rig->weight_norm == VEBS_RIG_NORM_VERTICES ? b0->topo->vertex_count : b0->topo->edge_count;
+    weight_job job = {b0->topo, VEBS_RIG_NORM_VERTICES, b0->positions, shapes, rig->examples, n, m, 0, NULL, NULL, NULL};
+    job.rows = b0->topo->vertex_count;
     size_t size = 3 * (size_t)b0->topo->vertex_count;
     for (uint32_t i = 0; i < n; i++) {
         double along = 0, length = 0;
