@@ -265,8 +265,9 @@ static double rig_row(context *c, const char *label, vebs_solver *solver, const 
         for (size_t k = 0; k < (size_t)EXAMPLES * c->n; k++)
             if (fabs(w[k] - c->truth_w[k]) > fabs(w[worst] - c->truth_w[worst]))
                 worst = k;
-        printf("  largest weight error: example %zu, shape %s: true %.3f, guess %.3f, fitted %.3f\n", worst / c->n,
-               c->names[worst % c->n], c->truth_w[worst], c->initial_w[worst], w[worst]);
+        printf("  largest weight error: example %zu, shape %s: true %.3f, guess %.3f, fitted %.3f; %d rounds %.2f s "
+               "(load average %.2f)\n", worst / c->n, c->names[worst % c->n], c->truth_w[worst], c->initial_w[worst],
+               w[worst], rounds, seconds, load_average());
     }
     if (!held && rounds >= 10 && !c->quiet) {
         double transfer = c->tl->count > 1 ? c->tl->marks[1] - c->tl->marks[0] : 0;

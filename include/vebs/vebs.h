@@ -1090,7 +1090,7 @@ typedef struct vebs_rig vebs_rig;
 /** Weight fits of the rig (pinned). FREE: every weight of every example is fitted, each round from the
  * current shapes. ANCHORED: only the weights an example's initial guess has nonzero (all, for a guess
  * that is all 0), and after every weight step but the last each shape's weights are divided by its
- * scale against its transfer (in the weight step's norm), so that a weight guessed too low cannot stay
+ * scale against its transfer (over the vertices, whatever the weight step's norm), so that a weight guessed too low cannot stay
  * low while its shape grows to match. */
 #define VEBS_RIG_FIT_FREE 1
 #define VEBS_RIG_FIT_ANCHORED 2
