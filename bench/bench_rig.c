@@ -213,7 +213,7 @@ static double rig_row(context *c, const char *label, vebs_solver *solver, const 
     if (getenv("BENCH_RIG_BETA_START"))
         check(vebs_rig_set_f64(rig, VEBS_RIG_BETA_START, atof(getenv("BENCH_RIG_BETA_START"))), "beta_start");
     if (getenv("BENCH_RIG_ROUNDS"))
-        check(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, atoi(getenv("BENCH_RIG_ROUNDS"))), "rounds");
+        check(vebs_rig_set_i32(rig, VEBS_RIG_ROUNDS, rounds = atoi(getenv("BENCH_RIG_ROUNDS"))), "rounds");
     if (getenv("BENCH_RIG_BETA_END"))
         check(vebs_rig_set_f64(rig, VEBS_RIG_BETA_END, atof(getenv("BENCH_RIG_BETA_END"))), "beta_end");
     int32_t mode = 0;
