@@ -144,6 +144,38 @@ static int edge_triangle(pair *pr, int k, int edge)
     return 1;
 }
 
+/* Both triangles cross the other's plane strictly (six nonzero side signs, neither triple all
+ * alike): then T0 meets plane(T1) in a segment S0 = [X2, X3], X_k on the edge p1 p_k from the corner
+ * p1 alone on its side, T1 meets plane(T0) in S1 = [Y2, Y3], Y_k on q1 q_k likewise, both lie on the
+ * line L where the planes meet, and T0 n T1 = S0 n S1. Rotate each triangle's corners (which keeps
+ * its orientation) so that p1 and q1 come first, and exchange q2, q3 when p1 is on the negative side
+ * of T1, p2, p3 when q1 is on the negative side of T0 (an exchange flips a plane's orientation, not
+ * the lone corner's side of the other plane): now both lone corners are on the positive sides. The
+ * plane through p1, p2, q1 contains X2 and crosses L there alone, and Y2 = q1 + t (q2 - q1) with
+ * 0 < t < 1 (q1, q2 strictly on two sides of plane(T0)), so orient3d(p1, p2, q1, Y2) = t orient3d(p1,
+ * p2, q1, q2): its sign places Y2 against X2 along L; likewise orient3d(p1, p3, q3, q1) places Y3 =
+ * q3 + s (q1 - q3) against X3. In this orientation the segments meet (closed: a zero is a touch) iff
+ * orient3d(p1, p2, q1, q2) <= 0 and orient3d(p1, p3, q3, q1) <= 0 (Guigue and Devillers, "Fast and
+ * robust triangle-triangle overlap test using orientation predicates", 2003): two predicates instead
+ * of up to nine edge crossings. */
+static int crossing_planes(const pair *pr)
+{
+    const signed char *sp = pr->side[0], *sq = pr->side[1];
+    int i = sp[0] != sp[1] ? (sp[0] != sp[2] ? 0 : 1) : 2; /* the lone corner of each */
+    int j = sq[0] != sq[1] ? (sq[0] != sq[2] ? 0 : 1) : 2;
+    const double *p1 = pr->t[0].v[i], *p2 = pr->t[0].v[(i + 1) % 3], *p3 = pr->t[0].v[(i + 2) % 3];
+    const double *q1 = pr->t[1].v[j], *q2 = pr->t[1].v[(j + 1) % 3], *q3 = pr->t[1].v[(j + 2) % 3];
+    if (sp[i] < 0) {
+        const double *t = q2;
+        q2 = q3, q3 = t;
+    }
+    if (sq[j] < 0) {
+        const double *t = p2;
+        p2 = p3, p3 = t;
+    }
+    return vebs__orient3d(p1, p2, q1, q2) <= 0 && vebs__orient3d(p1, p3, q3, q1) <= 0;
+}
+
 static int all_strictly_one_side(const signed char *s)
 {
     return (s[0] > 0 && s[1] > 0 && s[2] > 0) || (s[0] < 0 && s[1] < 0 && s[2] < 0);
@@ -159,6 +191,8 @@ int vebs__tri_tri(const double *a, const double *b, const double *c, const doubl
     vebs__orient3d_plane(d, e, f, pr.t[0].v, 3, pr.side[0]);
     if (all_strictly_one_side(pr.side[0]))
         return 0;
+    if (pr.side[0][0] * pr.side[0][1] * pr.side[0][2] * pr.side[1][0] * pr.side[1][1] * pr.side[1][2] != 0)
+        return crossing_planes(&pr);
     for (int k = 0; k < 2; k++)
         for (int edge = 0; edge < 3; edge++)
             if (edge_triangle(&pr, k, edge))

@@ -19,6 +19,7 @@
  * was itself found this way from an earlier reference (or by the first, full search), the result is
  * the full search's, pair for pair. */
 #include "base/parallel.h"
+#include "base/sort.h"
 #include "geometry/bvh.h"
 #include "geometry/mesh.h"
 #include "geometry/predicates.h"
@@ -42,7 +43,10 @@ struct vebs_intersector {
     double *reference_pose; /* the pose of the reference pairs, as it was searched */
     uint8_t *vertex_moved;  /* search scratch, per vertex: differs from the reference pose */
     uint8_t *moved;         /* search scratch, per triangle id: a vertex moved */
-    uint8_t *slot_moved;    /* search scratch, per tree slot: its triangle moved */
+    uint8_t *slot_moved;    /* search scratch, per tree slot: its triangle moved; lane_stride, zero-padded */
+    float *lanes;           /* per search: the tree's slot boxes slot-major (6 x lane_stride, padded) */
+    uint32_t *lane_corners; /* the slots' corners slot-major (3 x lane_stride, padded) */
+    size_t lane_stride;     /* triangle_count + VEBS__BVH_LEAF_SIZE */
     uint8_t *node_moved;    /* search scratch, per tree node: a moved triangle below it */
     uint64_t *pairs;        /* current pairs, sorted keys */
     uint8_t *is_new;        /* per current pair: absent from the reference */
@@ -55,12 +59,6 @@ struct vebs_intersector {
 
 static uint32_t key_first(uint64_t key) { return (uint32_t)(key >> 32); }
 static uint32_t key_second(uint64_t key) { return (uint32_t)key; }
-
-static int compare_keys(const void *a, const void *b)
-{
-    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
-    return (x > y) - (x < y);
-}
 
 /* ------------------------------------------------------------------------------------------------ */
 /* Search                                                                                            */
@@ -78,7 +76,11 @@ typedef struct {
     vebs_context *ctx;
     const vebs__bvh *bvh;
     const uint8_t *node_active; /* per node: a moved triangle below; NULL: every pair is searched */
-    const uint8_t *slot_active; /* per slot: its triangle moved; NULL with node_active */
+    const float *lanes;          /* the boxes slot-major: lo x, y, z, hi x, y, z, each lane_stride floats */
+    const uint32_t *lane_corners; /* the corners slot-major: 3 x lane_stride */
+    const uint8_t *lane_active;   /* per slot: its triangle moved (zero past the last slot) */
+    size_t lane_stride;           /* slots + VEBS__BVH_LEAF_SIZE of padding */
+    int32_t all_active;           /* a full search: every pair is searched */
     const double *positions;
     const uint32_t *tasks; /* 2 node ids per task */
     uint32_t task_count;
@@ -96,12 +98,6 @@ typedef struct {
     uint64_t candidates;
 } leaf_visit;
 
-/* Closed boxes (lo xyz, hi xyz) share a point. Bitwise &: one branch instead of six mispredicted ones. */
-static int boxes_overlap(const float *x, const float *y)
-{
-    return (x[0] <= y[3]) & (y[0] <= x[3]) & (x[1] <= y[4]) & (y[1] <= x[4]) & (x[2] <= y[5]) & (y[2] <= x[5]);
-}
-
 static void append_key(vebs_context *ctx, worker_result *r, uint64_t key)
 {
     if (r->status != VEBS_OK)
@@ -118,79 +114,79 @@ static void append_key(vebs_context *ctx, worker_result *r, uint64_t key)
     r->keys[r->count++] = key;
 }
 
-/* The slots of leaf `n` whose triangle box overlaps the box of node `other`, into out; their number. */
-static uint32_t slots_touching(const vebs__bvh *bvh, const vebs__bvh_node *n, const vebs__bvh_node *other,
-                               uint32_t *out)
+/* Lane y of a leaf is its slot index + y. pass[y] = 1 when lane y's closed box and the box (lo, hi)
+ * share a point and the caller's triangle or lane y is active (bitwise &: no branch; a fixed trip
+ * count over the slot-major copies of the boxes, so the compiler vectorises it). Lanes past the leaf's
+ * end are other leaves' slots (or the zero padding): the callers take only y < count. */
+static void lanes_touching(const float *restrict lanes, size_t stride, const uint8_t *restrict lane_active,
+                           int32_t active, const float *restrict lo, const float *restrict hi,
+                           int32_t *restrict pass)
 {
-    const float *box = other->box;
+    const float *lx = lanes, *ly = lanes + stride, *lz = lanes + 2 * stride, *hx = lanes + 3 * stride,
+                *hy = lanes + 4 * stride, *hz = lanes + 5 * stride;
+    for (uint32_t y = 0; y < VEBS__BVH_LEAF_SIZE; y++)
+        pass[y] = (active | lane_active[y]) & (lo[0] <= hx[y]) & (lx[y] <= hi[0]) & (lo[1] <= hy[y]) &
+                  (ly[y] <= hi[1]) & (lo[2] <= hz[y]) & (lz[y] <= hi[2]);
+}
+
+/* The lanes from <= y < count that pass, into out (their indices); their number. */
+static uint32_t compress_lanes(const int32_t *pass, uint32_t from, uint32_t count, uint32_t *out)
+{
     uint32_t k = 0;
-    for (uint32_t s = n->index; s < n->index + n->count; s++) {
-        out[k] = s;
-        k += (uint32_t)boxes_overlap(bvh->boxes + 6 * (size_t)s, box);
+    for (uint32_t y = from; y < count; y++) {
+        out[k] = y;
+        k += (uint32_t)pass[y];
     }
     return k;
 }
 
 /* The triangle pairs of one pair of leaves (a == b: the pairs within one leaf). Between two leaves,
- * only triangles that touch the other leaf's box can pair. Side b's boxes, corners and flags are
- * gathered per coordinate, so the box test of one triangle of a against all of b, and then the shared
- * vertex test of those that pass, are loops without branches that write the indices that pass (most
- * do not: mispredicted branches were most of the cost). */
+ * only triangles of a that touch b's box can pair. For each such triangle of a, the box test against
+ * all of b's lanes, and then the shared vertex test of those that pass, are loops without branches
+ * that write the indices that pass (most do not: mispredicted branches were most of the cost). */
 static void visit_leaf_pair(void *arg, uint32_t a, uint32_t b)
 {
     leaf_visit *lv = arg;
-    const vebs__bvh *bvh = lv->job->bvh;
-    const double *p = lv->job->positions;
-    const uint8_t *m = lv->job->slot_active;
+    const search_job *job = lv->job;
+    const vebs__bvh *bvh = job->bvh;
+    const double *p = job->positions;
     const vebs__bvh_node *na = &bvh->nodes[a], *nb = &bvh->nodes[b];
-    uint32_t sa[VEBS__BVH_LEAF_SIZE], sb[VEBS__BVH_LEAF_SIZE], ka, kb;
+    const size_t stride = job->lane_stride;
+    const float *lanes_b = job->lanes + nb->index;
+    const uint8_t *active = job->lane_active, *active_b = active + nb->index;
+    const uint32_t *cb = job->lane_corners + nb->index;
+    int32_t pass[VEBS__BVH_LEAF_SIZE];
+    uint32_t xs[VEBS__BVH_LEAF_SIZE], ka = na->count;
     if (a == b) {
-        ka = kb = na->count;
-        for (uint32_t k = 0; k < ka; k++)
-            sa[k] = sb[k] = na->index + k;
+        for (uint32_t x = 0; x < ka; x++)
+            xs[x] = x;
     } else {
-        ka = slots_touching(bvh, na, nb, sa);
-        kb = ka ? slots_touching(bvh, nb, na, sb) : 0;
+        lanes_touching(job->lanes + na->index, stride, active + na->index, 1, nb->box, nb->box + 3, pass);
+        if ((ka = compress_lanes(pass, 0, na->count, xs)) == 0)
+            return;
     }
-    float box_b[6][VEBS__BVH_LEAF_SIZE];
-    uint32_t corner_b[3][VEBS__BVH_LEAF_SIZE];
-    int active_b[VEBS__BVH_LEAF_SIZE];
-    for (uint32_t y = 0; y < kb; y++) {
-        for (int c = 0; c < 6; c++)
-            box_b[c][y] = bvh->boxes[6 * (size_t)sb[y] + c];
-        for (int c = 0; c < 3; c++)
-            corner_b[c][y] = bvh->corners[3 * (size_t)sb[y] + c];
-        active_b[y] = m == NULL || m[sb[y]];
-    }
-    for (uint32_t x = 0; x < ka; x++) {
-        uint32_t i = sa[x], hits[VEBS__BVH_LEAF_SIZE], h = 0;
+    for (uint32_t k = 0; k < ka; k++) {
+        uint32_t i = na->index + xs[k], hits[VEBS__BVH_LEAF_SIZE];
         const float *bi = bvh->boxes + 6 * (size_t)i;
         const uint32_t *u = bvh->corners + 3 * (size_t)i;
-        int active_i = m == NULL || m[i];
-        for (uint32_t y = a == b ? x + 1 : 0; y < kb; y++) {
-            hits[h] = y;
-            h += (uint32_t)((active_i | active_b[y]) & (bi[0] <= box_b[3][y]) & (box_b[0][y] <= bi[3]) &
-                            (bi[1] <= box_b[4][y]) & (box_b[1][y] <= bi[4]) & (bi[2] <= box_b[5][y]) &
-                            (box_b[2][y] <= bi[5]));
-        }
-        uint32_t kept = 0;
-        for (uint32_t k = 0; k < h; k++) {
-            uint32_t y = hits[k];
+        lanes_touching(lanes_b, stride, active_b, job->all_active | active[i], bi, bi + 3, pass);
+        uint32_t h = compress_lanes(pass, a == b ? xs[k] + 1 : 0, nb->count, hits), kept = 0;
+        for (uint32_t m = 0; m < h; m++) {
+            uint32_t y = hits[m];
             int shared = 0;
             for (int c = 0; c < 3; c++)
-                shared |= (u[0] == corner_b[c][y]) | (u[1] == corner_b[c][y]) | (u[2] == corner_b[c][y]);
+                shared |= (u[0] == cb[c * stride + y]) | (u[1] == cb[c * stride + y]) | (u[2] == cb[c * stride + y]);
             hits[kept] = y;
             kept += (uint32_t)!shared;
         }
-        h = kept;
-        lv->candidates += h;
-        for (uint32_t k = 0; k < h; k++) {
-            uint32_t j = sb[hits[k]];
+        lv->candidates += kept;
+        for (uint32_t m = 0; m < kept; m++) {
+            uint32_t j = nb->index + hits[m];
             const uint32_t *v = bvh->corners + 3 * (size_t)j;
             if (vebs__tri_tri(p + 3 * (size_t)u[0], p + 3 * (size_t)u[1], p + 3 * (size_t)u[2],
                               p + 3 * (size_t)v[0], p + 3 * (size_t)v[1], p + 3 * (size_t)v[2])) {
                 uint64_t s = bvh->order[i], t = bvh->order[j];
-                append_key(lv->job->ctx, lv->result, s < t ? (s << 32 | t) : (t << 32 | s));
+                append_key(job->ctx, lv->result, s < t ? (s << 32 | t) : (t << 32 | s));
             }
         }
     }
@@ -266,6 +262,15 @@ static uint64_t *merge_unmoved_reference(vebs_intersector *isect, const uint64_t
     return all;
 }
 
+/* The refitted slot boxes copied slot-major for the leaf loop (the padding stays zero). */
+static void fill_lanes(vebs_intersector *isect)
+{
+    const float *boxes = isect->bvh.boxes;
+    for (size_t slot = 0; slot < isect->triangle_count; slot++)
+        for (int c = 0; c < 6; c++)
+            isect->lanes[c * isect->lane_stride + slot] = boxes[6 * slot + c];
+}
+
 /* Finds the intersecting pairs of isect->scratch: sorted keys into *keys (from ctx). `incremental`:
  * from the reference's pairs, searching only pairs with a moved triangle; 0: a full search. */
 static int32_t search(vebs_intersector *isect, int incremental, uint64_t **keys, uint64_t *count,
@@ -276,12 +281,13 @@ static int32_t search(vebs_intersector *isect, int incremental, uint64_t **keys,
     *count = 0;
     *candidates = 0;
     vebs__bvh_refit(&isect->bvh, isect->scratch);
-    const uint8_t *node_active = NULL, *slot_active = NULL;
+    const uint8_t *node_active = NULL;
+    fill_lanes(isect);
     uint32_t threads = (uint32_t)vebs__context_threads(ctx);
     uint32_t *tasks = NULL, task_count = 0;
     int32_t status = VEBS_OK;
     if (incremental)
-        node_active = isect->node_moved, slot_active = isect->slot_moved;
+        node_active = isect->node_moved;
     /* nothing moved: no task, the reference's pairs are the pose's */
     if (!incremental || mark_moved(isect))
         status = vebs__bvh_self_tasks(ctx, &isect->bvh, node_active, TASKS_PER_WORKER * threads, &tasks, &task_count);
@@ -297,7 +303,11 @@ static int32_t search(vebs_intersector *isect, int incremental, uint64_t **keys,
         search_job job = {.ctx = ctx,
                           .bvh = &isect->bvh,
                           .node_active = node_active,
-                          .slot_active = slot_active,
+                          .lanes = isect->lanes,
+                          .lane_corners = isect->lane_corners,
+                          .lane_active = isect->slot_moved,
+                          .lane_stride = isect->lane_stride,
+                          .all_active = !incremental,
                           .positions = isect->scratch,
                           .tasks = tasks,
                           .task_count = task_count,
@@ -332,8 +342,11 @@ static int32_t search(vebs_intersector *isect, int incremental, uint64_t **keys,
                 memcpy(found + at, results[w].keys, results[w].count * sizeof *found);
             at += results[w].count;
         }
-        qsort(found, total, sizeof *found, compare_keys);
-        if (incremental) {
+        status = vebs__sort_u64(ctx, found, total, 1); /* radix: the keys are distinct */
+        if (status != VEBS_OK) {
+            vebs__free(ctx, found);
+            found = NULL;
+        } else if (incremental) {
             uint64_t *merged = merge_unmoved_reference(isect, found, total, &total);
             vebs__free(ctx, found);
             if ((found = merged) == NULL)
@@ -408,6 +421,8 @@ VEBS_API void vebs_intersector_destroy(vebs_intersector *isect)
     vebs__free(ctx, isect->vertex_moved);
     vebs__free(ctx, isect->moved);
     vebs__free(ctx, isect->slot_moved);
+    vebs__free(ctx, isect->lanes);
+    vebs__free(ctx, isect->lane_corners);
     vebs__free(ctx, isect->node_moved);
     vebs__free(ctx, isect->pairs);
     vebs__free(ctx, isect->is_new);
@@ -440,9 +455,12 @@ VEBS_API int32_t vebs_intersector_create(vebs_context *ctx, const vebs_mesh *mes
     isect->reference_pose = vebs__malloc_array(ctx, 3 * (size_t)isect->vertex_count, sizeof *isect->reference_pose);
     isect->vertex_moved = vebs__malloc(ctx, isect->vertex_count);
     isect->moved = vebs__malloc(ctx, isect->triangle_count);
-    isect->slot_moved = vebs__malloc(ctx, isect->triangle_count);
+    isect->lane_stride = (size_t)isect->triangle_count + VEBS__BVH_LEAF_SIZE;
+    isect->slot_moved = vebs__calloc(ctx, isect->lane_stride, 1);
+    isect->lanes = vebs__calloc(ctx, 6 * isect->lane_stride, sizeof *isect->lanes);
+    isect->lane_corners = vebs__calloc(ctx, 3 * isect->lane_stride, sizeof *isect->lane_corners);
     if (!isect->scratch || !isect->current || !isect->reference_pose || !isect->vertex_moved || !isect->moved ||
-        !isect->slot_moved)
+        !isect->slot_moved || !isect->lanes || !isect->lane_corners)
         status = vebs__out_of_memory("the intersector's positions");
     if (status == VEBS_OK)
         status = load_pose(isect, NULL, 0, 0, 0, "mesh positions");
@@ -450,6 +468,9 @@ VEBS_API int32_t vebs_intersector_create(vebs_context *ctx, const vebs_mesh *mes
         status = vebs__bvh_build(ctx, mesh->topo->triangles, isect->triangle_count, isect->scratch, &isect->bvh);
     if (status == VEBS_OK && (isect->node_moved = vebs__malloc(ctx, isect->bvh.node_count)) == NULL)
         status = vebs__out_of_memory("the triangle tree");
+    for (size_t slot = 0; status == VEBS_OK && slot < isect->triangle_count; slot++)
+        for (int c = 0; c < 3; c++)
+            isect->lane_corners[c * isect->lane_stride + slot] = isect->bvh.corners[3 * slot + c];
     if (status == VEBS_OK)
         status = search(isect, 0, &isect->pairs, &isect->pair_count, &isect->candidate_count);
     if (status == VEBS_OK) {

@@ -23,6 +23,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -175,7 +176,7 @@ typedef struct {
     vebs_vedges *ve;
     vebs_corr *corr;
     vebs_solver *solver;
-    vebs_intersector *isect;
+    int measured; /* the pairs were counted (measure) */
     char **listed;
     const char **paths;
     uint32_t shape_count, ns, nt, parts;
@@ -202,7 +203,6 @@ static void run_free(run *r)
         free(r->results[s].by_part);
     }
     free(r->results);
-    vebs_intersector_destroy(r->isect);
     vebs_solver_destroy(r->solver);
     vebs_corr_destroy(r->corr);
     vebs_vedges_destroy(r->ve);
@@ -466,11 +466,12 @@ static int write_glb(run *r)
 /* Per shape: the intersecting triangle pairs of the source shape and of the result, and those of the
  * result that the source shape does not have (same topology, so pairs compare by triangle indices),
  * by part pair when labels are given; and the opening between two vertices. */
-static int count_pairs(run *r, shape_result *res, int table, int only_new, uint64_t *total)
+static int count_pairs(const run *r, const vebs_intersector *isect, shape_result *res, int table, int only_new,
+                       uint64_t *total)
 {
-    int32_t status = vebs_intersector_count(r->isect, -1, -1, only_new, total);
+    int32_t status = vebs_intersector_count(isect, -1, -1, only_new, total);
     if (status >= 0 && r->parts)
-        status = vebs_intersector_count_by_part(r->isect, only_new, r->parts,
+        status = vebs_intersector_count_by_part(isect, only_new, r->parts,
                                                 res->by_part + (size_t)table * r->parts * r->parts);
     return status < 0 ? cli_fail("transfer", res->name, status) : 0;
 }
@@ -488,6 +489,132 @@ static int solve_plain(run *r)
                                           VEBS_TYPE_FLOAT64, NULL, r->plain, r->nt, out_stride, 24, VEBS_TYPE_FLOAT64)) < 0)
         return cli_fail("transfer", "--compare-plain", status);
     return 0;
+}
+
+/* The measuring is split into contiguous blocks of shapes, one per worker thread, each with its own
+ * intersector (one per thread, vebs.h) on a context with its share of the threads. Within a block
+ * each source shape is searched incrementally against the one before it, as in one sequence over all
+ * shapes; the pairs are a property of each pose, whatever the reference (docs/measures.md), so the
+ * counts do not depend on the split or the thread count. */
+typedef struct {
+    run *r;
+    vebs_context *ctx; /* the block's own (NULL: the run's) */
+    uint32_t begin, end;
+    int draws; /* the block on the calling thread: it draws the progress bar */
+    int code;
+} measure_block;
+
+static int measure_shapes(measure_block *b)
+{
+    run *r = b->r;
+    const options *o = &r->o;
+    vebs_context *ctx = b->ctx ? b->ctx : r->ctx;
+    vebs_intersector *isect = NULL;
+    int32_t status;
+    int code = 0;
+    if ((status = vebs_intersector_create(ctx, r->target, &isect)) < 0 ||
+        (r->labels && (status = vebs_intersector_set_labels(isect, r->labels, r->nt)) < 0))
+        code = cli_fail("transfer", "intersector", status);
+    for (uint32_t s = b->begin; s < b->end && code == 0; s++) {
+        shape_result *res = &r->results[s];
+        const double *src = r->source + 3 * (size_t)r->ns * s, *out = r->out + 3 * (size_t)r->nt * s;
+        if (r->parts && (res->by_part = calloc(4 * (size_t)r->parts * r->parts, sizeof *res->by_part)) == NULL) {
+            code = cli_usage_error("transfer", "out of memory");
+            break;
+        }
+        /* Other topology: the source's triangles are not the target's, so the reference is the target
+         * rest (set at creation) and there is no source count. */
+        if (!o->corr.markers_path &&
+            ((status = vebs_intersector_update(isect, src, r->ns, 24, VEBS_TYPE_FLOAT64)) < 0 ||
+             (status = vebs_intersector_set_reference(isect, src, r->ns, 24, VEBS_TYPE_FLOAT64)) < 0)) {
+            code = cli_fail("transfer", res->name, status);
+            break;
+        }
+        if (!o->corr.markers_path && (code = count_pairs(r, isect, res, 0, 0, &res->source_pairs)) != 0)
+            break;
+        if ((status = vebs_intersector_update(isect, out, r->nt, 24, VEBS_TYPE_FLOAT64)) < 0) {
+            code = cli_fail("transfer", res->name, status);
+            break;
+        }
+        if ((code = count_pairs(r, isect, res, 1, 0, &res->pairs)) != 0 ||
+            (code = count_pairs(r, isect, res, 2, 1, &res->new_pairs)) != 0)
+            break;
+        if (r->plain) {
+            if ((status = vebs_intersector_update(isect, r->plain + 3 * (size_t)r->nt * s, r->nt, 24,
+                                                  VEBS_TYPE_FLOAT64)) < 0) {
+                code = cli_fail("transfer", res->name, status);
+                break;
+            }
+            if ((code = count_pairs(r, isect, res, 3, 1, &res->plain_new_pairs)) != 0)
+                break;
+        }
+        if (o->have_opening &&
+            ((status = vebs_measure_separation(out, r->nt, 24, VEBS_TYPE_FLOAT64, o->opening, 1, &res->opening)) < 0 ||
+             (!o->corr.markers_path && /* other topology: A and B are target vertices */
+              (status = vebs_measure_separation(src, r->ns, 24, VEBS_TYPE_FLOAT64, o->opening, 1, &res->source_opening)) < 0))) {
+            code = cli_fail("transfer", "--opening", status);
+            break;
+        }
+        if (b->draws && r->bar.enabled)
+            cli_progress_draw("measuring", (double)(s + 1 - b->begin) / (b->end - b->begin));
+    }
+    vebs_intersector_destroy(isect);
+    return code;
+}
+
+static void *measure_thread(void *arg)
+{
+    measure_block *b = arg;
+    b->code = measure_shapes(b);
+    return NULL;
+}
+
+/* Workers: the context's threads (0: the cores), at most one per shape; each block's context gets
+ * threads / workers of them for its searches. One worker measures on the run's context. */
+static int measure_in_blocks(run *r)
+{
+    int32_t threads = 1;
+    vebs_context_get_i32(r->ctx, VEBS_CONTEXT_THREADS, &threads);
+    if (threads == 0) {
+        long cores = sysconf(_SC_NPROCESSORS_ONLN);
+        threads = cores > 1 ? (int32_t)(cores < 256 ? cores : 256) : 1;
+    }
+    uint32_t workers = (uint32_t)threads < r->shape_count ? (uint32_t)threads : r->shape_count;
+    if (workers <= 1) {
+        measure_block one = {.r = r, .begin = 0, .end = r->shape_count, .draws = 1};
+        return measure_shapes(&one);
+    }
+    measure_block *blocks = calloc(workers, sizeof *blocks);
+    pthread_t *ids = calloc(workers, sizeof *ids);
+    int code = blocks && ids ? 0 : cli_usage_error("transfer", "out of memory");
+    for (uint32_t w = 0; w < workers && code == 0; w++) {
+        measure_block *b = &blocks[w];
+        b->r = r, b->draws = w == 0;
+        b->begin = (uint32_t)((uint64_t)r->shape_count * w / workers);
+        b->end = (uint32_t)((uint64_t)r->shape_count * (w + 1) / workers);
+        int32_t status = vebs_context_create(&b->ctx);
+        if (status == VEBS_OK)
+            status = vebs_context_set_i32(b->ctx, VEBS_CONTEXT_THREADS, threads / (int32_t)workers);
+        if (status != VEBS_OK)
+            code = cli_fail("transfer", "context", status);
+    }
+    uint32_t started = 0; /* blocks 1 .. started-1 run on their own threads, block 0 on this one */
+    for (started = 1; code == 0 && started < workers; started++)
+        if (pthread_create(&ids[started], NULL, measure_thread, &blocks[started]) != 0)
+            break;
+    if (code == 0) /* blocks that got no thread run here after block 0 */
+        for (uint32_t w = 0; w < workers; w++)
+            if (w == 0 || w >= started)
+                blocks[w].code = measure_shapes(&blocks[w]);
+    for (uint32_t w = 1; code == 0 && w < started; w++)
+        pthread_join(ids[w], NULL);
+    for (uint32_t w = 0; blocks && w < workers; w++) {
+        code = code ? code : blocks[w].code;
+        vebs_context_destroy(blocks[w].ctx);
+    }
+    free(blocks);
+    free(ids);
+    return code;
 }
 
 static int measure(run *r)
@@ -512,41 +639,9 @@ static int measure(run *r)
             most = r->labels[v] > most ? r->labels[v] : most;
         r->parts = (uint32_t)most + 1;
     }
-    if ((status = vebs_intersector_create(r->ctx, r->target, &r->isect)) < 0 ||
-        (r->labels && (status = vebs_intersector_set_labels(r->isect, r->labels, r->nt)) < 0))
-        return cli_fail("transfer", "intersector", status);
-    for (uint32_t s = 0; s < r->shape_count; s++) {
-        shape_result *res = &r->results[s];
-        const double *src = r->source + 3 * (size_t)r->ns * s, *out = r->out + 3 * (size_t)r->nt * s;
-        if (r->parts && (res->by_part = calloc(4 * (size_t)r->parts * r->parts, sizeof *res->by_part)) == NULL)
-            return cli_usage_error("transfer", "out of memory");
-        /* Other topology: the source's triangles are not the target's, so the reference is the target
-         * rest (set at creation) and there is no source count. */
-        if (!o->corr.markers_path &&
-            ((status = vebs_intersector_update(r->isect, src, r->ns, 24, VEBS_TYPE_FLOAT64)) < 0 ||
-             (status = vebs_intersector_set_reference(r->isect, src, r->ns, 24, VEBS_TYPE_FLOAT64)) < 0))
-            return cli_fail("transfer", res->name, status);
-        if (!o->corr.markers_path && count_pairs(r, res, 0, 0, &res->source_pairs) != 0)
-            return 1;
-        if ((status = vebs_intersector_update(r->isect, out, r->nt, 24, VEBS_TYPE_FLOAT64)) < 0)
-            return cli_fail("transfer", res->name, status);
-        if (count_pairs(r, res, 1, 0, &res->pairs) != 0 || count_pairs(r, res, 2, 1, &res->new_pairs) != 0)
-            return 1;
-        if (r->plain) {
-            if ((status = vebs_intersector_update(r->isect, r->plain + 3 * (size_t)r->nt * s, r->nt, 24,
-                                                  VEBS_TYPE_FLOAT64)) < 0)
-                return cli_fail("transfer", res->name, status);
-            if (count_pairs(r, res, 3, 1, &res->plain_new_pairs) != 0)
-                return 1;
-        }
-        if (o->have_opening &&
-            ((status = vebs_measure_separation(out, r->nt, 24, VEBS_TYPE_FLOAT64, o->opening, 1, &res->opening)) < 0 ||
-             (!o->corr.markers_path && /* other topology: A and B are target vertices */
-              (status = vebs_measure_separation(src, r->ns, 24, VEBS_TYPE_FLOAT64, o->opening, 1, &res->source_opening)) < 0)))
-            return cli_fail("transfer", "--opening", status);
-        if (r->bar.enabled)
-            cli_progress_draw("measuring", (double)(s + 1) / r->shape_count);
-    }
+    if (measure_in_blocks(r) != 0)
+        return 1;
+    r->measured = 1;
     r->seconds.measure = cli_now() - t0;
     return 0;
 }
@@ -634,7 +729,7 @@ static int write_report(const run *r)
         cli_json_object(&j, NULL);
         cli_json_string(&j, "name", res->name);
         cli_json_string(&j, "source", r->paths[s]);
-        if (r->isect) {
+        if (r->measured) {
             cli_json_integer(&j, "source_intersecting_pairs", (int64_t)res->source_pairs);
             cli_json_integer(&j, "intersecting_pairs", (int64_t)res->pairs);
             cli_json_integer(&j, "new_intersecting_pairs", (int64_t)res->new_pairs);
@@ -800,7 +895,7 @@ static int run_command(int argc, char **argv)
            r.seconds.solve, 1e3 * r.seconds.solve / r.shape_count, r.seconds.write, r.seconds.measure, stages,
            r.seconds.total);
     printf("%-24s %.3f s after loading\n", "transfer total", transfer_seconds);
-    if (r.isect)
+    if (r.measured)
         print_pairs(&r);
     if (r.o.out)
         printf("%-24s %s\n", "results in", r.o.out);
