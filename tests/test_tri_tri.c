@@ -425,6 +425,50 @@ static void test_general_position(void **state)
     assert_true(meet > 3000 && meet < 27000);
 }
 
+/* Pairs where each triangle crosses the other's plane strictly (all six corner orientations nonzero,
+ * neither triple alike), on a small lattice and in general position: the case the library decides
+ * with two orientations (Guigue and Devillers) instead of the edge crossings. On the lattice, edges of
+ * the two triangles are often coplanar (an orientation of two edges is 0), so the two segments on
+ * the planes' line often touch at an end. */
+static void test_crossing_planes(void **state)
+{
+    (void)state;
+    uint64_t seed = 23;
+    int strict = 0, meet = 0, coplanar_edges = 0;
+    for (int trial = 0; trial < 200000; trial++) {
+        ipoint a[3], b[3];
+        int64_t range = trial % 2 ? 4 : 2000;
+        for (int k = 0; k < 3; k++) {
+            a[k] = (ipoint){rand_int(&seed, 0, range), rand_int(&seed, 0, range), rand_int(&seed, 0, range)};
+            b[k] = (ipoint){rand_int(&seed, 0, range), rand_int(&seed, 0, range), rand_int(&seed, 0, range)};
+        }
+        int sa[3], sb[3], crossing = 1;
+        for (int k = 0; k < 3; k++) {
+            sa[k] = iorient3d(b[0], b[1], b[2], a[k]);
+            sb[k] = iorient3d(a[0], a[1], a[2], b[k]);
+            crossing &= sa[k] != 0 && sb[k] != 0;
+        }
+        crossing &= !(sa[0] == sa[1] && sa[1] == sa[2]) && !(sb[0] == sb[1] && sb[1] == sb[2]);
+        if (!crossing)
+            continue;
+        strict++;
+        int zero = 0;
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++)
+                zero |= iorient3d(a[i], a[(i + 1) % 3], b[j], b[(j + 1) % 3]) == 0;
+        coplanar_edges += zero;
+        int want = reference_meet(a, b);
+        meet += want;
+        assert_int_equal(library_meet(a, b, 0.25), want);
+        assert_int_equal(library_meet(b, a, 0.25), want);
+        check_symmetric(a, b, 0.25, want);
+    }
+    print_message("crossing planes: %d pairs, %d meet, %d with two coplanar edges\n", strict, meet, coplanar_edges);
+    assert_true(strict > 20000);
+    assert_true(meet > strict / 10 && meet < strict - strict / 10);
+    assert_true(coplanar_edges > 1000);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -436,6 +480,7 @@ int main(void)
         cmocka_unit_test(test_near_coplanar),
         cmocka_unit_test(test_slivers),
         cmocka_unit_test(test_general_position),
+        cmocka_unit_test(test_crossing_planes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
