@@ -15,7 +15,7 @@ typedef struct {
     const double *centroids; /* 3 per triangle: sums of the corners (three times the centroid) */
     uint32_t *order;
     vebs__bvh_node *nodes;
-    uint32_t node_count;
+    uint32_t node_count, leaf_size;
 } builder;
 
 /* Orders slots by centroid coordinate along `axis`, then by triangle id, so every key is distinct
@@ -77,7 +77,7 @@ static void build_range(builder *b, uint32_t lo, uint32_t hi)
 {
     uint32_t id = b->node_count++;
     vebs__bvh_node *node = &b->nodes[id];
-    if (hi - lo <= VEBS__BVH_LEAF_SIZE) {
+    if (hi - lo <= b->leaf_size) {
         node->index = lo;
         node->count = hi - lo;
         return;
@@ -106,6 +106,12 @@ static void build_range(builder *b, uint32_t lo, uint32_t hi)
 int32_t vebs__bvh_build(vebs_context *ctx, const uint32_t *triangles, uint32_t triangle_count,
                         const double *positions, vebs__bvh *bvh)
 {
+    return vebs__bvh_build_leaves(ctx, triangles, triangle_count, positions, VEBS__BVH_LEAF_SIZE, bvh);
+}
+
+int32_t vebs__bvh_build_leaves(vebs_context *ctx, const uint32_t *triangles, uint32_t triangle_count,
+                               const double *positions, uint32_t leaf_size, vebs__bvh *bvh)
+{
     memset(bvh, 0, sizeof *bvh);
     bvh->triangle_count = triangle_count;
     if (triangle_count == 0)
@@ -128,7 +134,7 @@ int32_t vebs__bvh_build(vebs_context *ctx, const uint32_t *triangles, uint32_t t
                                            positions[3 * (size_t)triangles[3 * (size_t)t + 1] + c] +
                                            positions[3 * (size_t)triangles[3 * (size_t)t + 2] + c];
     }
-    builder b = {centroids, bvh->order, bvh->nodes, 0};
+    builder b = {centroids, bvh->order, bvh->nodes, 0, leaf_size ? leaf_size : 1};
     build_range(&b, 0, triangle_count);
     bvh->node_count = b.node_count;
     vebs__free(ctx, centroids);

@@ -13,7 +13,7 @@
 typedef struct {
     float box[6];   /* lo xyz, hi xyz */
     uint32_t index; /* leaf: first slot of its triangles; inner: its right child */
-    uint32_t count; /* leaf: number of triangles (1 .. VEBS__BVH_LEAF_SIZE); inner: VEBS__BVH_INNER | the
+    uint32_t count; /* leaf: number of triangles (1 .. the leaf size of the build); inner: VEBS__BVH_INNER | the
                      * number of triangles below it */
 } vebs__bvh_node;
 
@@ -27,7 +27,7 @@ typedef struct {
     float *boxes;      /* per slot: lo xyz, hi xyz of the triangle in the last refitted pose */
 } vebs__bvh;
 
-/* Most triangles in a leaf. */
+/* Most triangles in a leaf, by default (vebs__bvh_build). */
 #define VEBS__BVH_LEAF_SIZE 16
 
 /* Builds the tree for `triangle_count` triangles (3 vertex ids each) at `positions` (packed xyz) and
@@ -35,6 +35,9 @@ typedef struct {
  * is at most 1 + log2(triangle_count) whatever the geometry. An empty mesh gives an empty tree. */
 int32_t vebs__bvh_build(vebs_context *ctx, const uint32_t *triangles, uint32_t triangle_count,
                         const double *positions, vebs__bvh *bvh);
+/* The same with leaves of at most `leaf_size` (>= 1) triangles instead of VEBS__BVH_LEAF_SIZE. */
+int32_t vebs__bvh_build_leaves(vebs_context *ctx, const uint32_t *triangles, uint32_t triangle_count,
+                               const double *positions, uint32_t leaf_size, vebs__bvh *bvh);
 void vebs__bvh_free(vebs_context *ctx, vebs__bvh *bvh);
 /* Refits every box to `positions` (same vertex numbering as at build). */
 void vebs__bvh_refit(vebs__bvh *bvh, const double *positions);

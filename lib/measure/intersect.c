@@ -32,6 +32,10 @@
 
 /* Tasks per worker: enough to balance uneven subtrees. */
 #define TASKS_PER_WORKER 32
+/* Most triangles in a leaf of the intersector's tree: with the box tests over a leaf's lanes
+ * vectorised, leaves of 32 took 0.93 of the time of leaves of 16 on the ICT poses (48 and 64: more
+ * again; bench/README.md). */
+#define LEAF_SIZE 32
 
 struct vebs_intersector {
     vebs_context *ctx;
@@ -46,7 +50,7 @@ struct vebs_intersector {
     uint8_t *slot_moved;    /* search scratch, per tree slot: its triangle moved; lane_stride, zero-padded */
     float *lanes;           /* per search: the tree's slot boxes slot-major (6 x lane_stride, padded) */
     uint32_t *lane_corners; /* the slots' corners slot-major (3 x lane_stride, padded) */
-    size_t lane_stride;     /* triangle_count + VEBS__BVH_LEAF_SIZE */
+    size_t lane_stride;     /* triangle_count + LEAF_SIZE */
     uint8_t *node_moved;    /* search scratch, per tree node: a moved triangle below it */
     uint64_t *pairs;        /* current pairs, sorted keys */
     uint8_t *is_new;        /* per current pair: absent from the reference */
@@ -79,7 +83,7 @@ typedef struct {
     const float *lanes;          /* the boxes slot-major: lo x, y, z, hi x, y, z, each lane_stride floats */
     const uint32_t *lane_corners; /* the corners slot-major: 3 x lane_stride */
     const uint8_t *lane_active;   /* per slot: its triangle moved (zero past the last slot) */
-    size_t lane_stride;           /* slots + VEBS__BVH_LEAF_SIZE of padding */
+    size_t lane_stride;           /* slots + LEAF_SIZE of padding */
     int32_t all_active;           /* a full search: every pair is searched */
     const double *positions;
     const uint32_t *tasks; /* 2 node ids per task */
@@ -124,7 +128,7 @@ static void lanes_touching(const float *restrict lanes, size_t stride, const uin
 {
     const float *lx = lanes, *ly = lanes + stride, *lz = lanes + 2 * stride, *hx = lanes + 3 * stride,
                 *hy = lanes + 4 * stride, *hz = lanes + 5 * stride;
-    for (uint32_t y = 0; y < VEBS__BVH_LEAF_SIZE; y++)
+    for (uint32_t y = 0; y < LEAF_SIZE; y++)
         pass[y] = (active | lane_active[y]) & (lo[0] <= hx[y]) & (lx[y] <= hi[0]) & (lo[1] <= hy[y]) &
                   (ly[y] <= hi[1]) & (lo[2] <= hz[y]) & (lz[y] <= hi[2]);
 }
@@ -155,8 +159,8 @@ static void visit_leaf_pair(void *arg, uint32_t a, uint32_t b)
     const float *lanes_b = job->lanes + nb->index;
     const uint8_t *active = job->lane_active, *active_b = active + nb->index;
     const uint32_t *cb = job->lane_corners + nb->index;
-    int32_t pass[VEBS__BVH_LEAF_SIZE];
-    uint32_t xs[VEBS__BVH_LEAF_SIZE], ka = na->count;
+    int32_t pass[LEAF_SIZE];
+    uint32_t xs[LEAF_SIZE], ka = na->count;
     if (a == b) {
         for (uint32_t x = 0; x < ka; x++)
             xs[x] = x;
@@ -166,7 +170,7 @@ static void visit_leaf_pair(void *arg, uint32_t a, uint32_t b)
             return;
     }
     for (uint32_t k = 0; k < ka; k++) {
-        uint32_t i = na->index + xs[k], hits[VEBS__BVH_LEAF_SIZE];
+        uint32_t i = na->index + xs[k], hits[LEAF_SIZE];
         const float *bi = bvh->boxes + 6 * (size_t)i;
         const uint32_t *u = bvh->corners + 3 * (size_t)i;
         lanes_touching(lanes_b, stride, active_b, job->all_active | active[i], bi, bi + 3, pass);
@@ -455,7 +459,7 @@ VEBS_API int32_t vebs_intersector_create(vebs_context *ctx, const vebs_mesh *mes
     isect->reference_pose = vebs__malloc_array(ctx, 3 * (size_t)isect->vertex_count, sizeof *isect->reference_pose);
     isect->vertex_moved = vebs__malloc(ctx, isect->vertex_count);
     isect->moved = vebs__malloc(ctx, isect->triangle_count);
-    isect->lane_stride = (size_t)isect->triangle_count + VEBS__BVH_LEAF_SIZE;
+    isect->lane_stride = (size_t)isect->triangle_count + LEAF_SIZE;
     isect->slot_moved = vebs__calloc(ctx, isect->lane_stride, 1);
     isect->lanes = vebs__calloc(ctx, 6 * isect->lane_stride, sizeof *isect->lanes);
     isect->lane_corners = vebs__calloc(ctx, 3 * isect->lane_stride, sizeof *isect->lane_corners);
@@ -465,7 +469,8 @@ VEBS_API int32_t vebs_intersector_create(vebs_context *ctx, const vebs_mesh *mes
     if (status == VEBS_OK)
         status = load_pose(isect, NULL, 0, 0, 0, "mesh positions");
     if (status == VEBS_OK)
-        status = vebs__bvh_build(ctx, mesh->topo->triangles, isect->triangle_count, isect->scratch, &isect->bvh);
+        status = vebs__bvh_build_leaves(ctx, mesh->topo->triangles, isect->triangle_count, isect->scratch, LEAF_SIZE,
+                                        &isect->bvh);
     if (status == VEBS_OK && (isect->node_moved = vebs__malloc(ctx, isect->bvh.node_count)) == NULL)
         status = vebs__out_of_memory("the triangle tree");
     for (size_t slot = 0; status == VEBS_OK && slot < isect->triangle_count; slot++)
