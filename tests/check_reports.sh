@@ -10,6 +10,7 @@
 # for its plain transfer (another code path: the demo's pipeline); the same file without the names gives the
 # whole-head total and says so; a malformed '# part' line fails before anything is written.
 # --compare-plain: plain transfer's counts in the same run equal the separate --ve off run's.
+# --threads 1 and 3 (the measuring in one block and in three): the same reports and results.
 # A file name that is not UTF-8 and a report that cannot be written: below.
 set -euo pipefail
 src=$1 build=$2
@@ -28,6 +29,20 @@ rest=$d/template/neutral.obj
 run transfer --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj" --out "$work/transfer" \
   --parts "$d/labels.txt" --quiet --report "$work/transfer.json" --compare-plain
 cp "$work/log" "$work/compared.log"
+# The measuring runs in blocks of shapes on the threads (one intersector each): with 1 thread and with
+# 3 (three blocks, each from the target rest) the reports agree but for the timings and the thread
+# count, and so do the results.
+for t in 1 3; do
+  run transfer --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj" --out "$work/threads$t" \
+    --parts "$d/labels.txt" --quiet --report "$work/threads$t.json" --compare-plain --threads $t
+done
+diff -r "$work/threads1" "$work/threads3" > /dev/null || fail "--threads 1 and 3 write different results"
+python3 -c 'import json, sys
+def load(p):
+    r = json.load(open(p)); r.pop("seconds"); r["options"].pop("threads"); return r
+a, b = load(sys.argv[1]), load(sys.argv[2])
+assert len(a["shapes"]) >= 3 and a == b, "the reports of --threads 1 and 3 differ"' "$work/threads1.json" "$work/threads3.json" ||
+  fail "measuring in blocks: the reports of --threads 1 and 3 differ"
 run transfer --source-rest "$rest" --source-dir "$d/template" --target "$d/target.obj" --out "$work/named" \
   --parts "$d/labels.txt" --ve off --quiet --report "$work/named.json" # plain transfer: pairs to count
 cp "$work/log" "$work/named.log"
