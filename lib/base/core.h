@@ -25,6 +25,16 @@
 #define VEBS__ALWAYS_INLINE inline
 #endif
 
+/* A hot loop compiled twice, for AVX2 and for the build's baseline, the version picked once at load
+ * time by the CPU (GCC's target_clones; x86-64 ELF only, elsewhere one version). AVX2 without FMA:
+ * the same IEEE operations on vectors twice as wide, nothing fused, so both versions give the same
+ * bits. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__)
+#define VEBS__WIDE_VECTORS __attribute__((target_clones("avx2", "default")))
+#else
+#define VEBS__WIDE_VECTORS
+#endif
+
 struct vebs_context {
     int32_t refs; /* atomic: the host's reference plus one per live handle made from it */
     vebs_malloc_fn malloc_fn;

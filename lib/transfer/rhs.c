@@ -22,25 +22,31 @@
 
 #define LANES VEBS__RHS_LANES
 
-int32_t vebs__rhs_scratch_alloc(const vebs_solver *s, const vebs__system *sys, int32_t parallel,
+/* One shape at a time (`one_shape`) needs the parallel path's corner terms and one lane of the rest;
+ * more need the lanes' buffers. */
+int32_t vebs__rhs_scratch_alloc(const vebs_solver *s, const vebs__system *sys, int32_t one_shape,
                                 vebs__rhs_scratch *scratch)
 {
     vebs_context *ctx = s->base.ctx;
     uint32_t m = s->target->topo->triangle_count;
-    size_t lanes3 = 3 * (size_t)LANES, ns = s->source->topo->vertex_count, nt = s->target->topo->vertex_count;
+    size_t lanes3 = 3 * (size_t)(one_shape ? 1 : LANES), ns = s->source->topo->vertex_count,
+           nt = s->target->topo->vertex_count;
     int gradient_mode = s->mode == VEBS_VE_MODE_GRADIENT && sys->edge_count > 0;
     memset(scratch, 0, sizeof *scratch);
-    if (parallel)
+    if (one_shape)
         scratch->corner_terms = vebs__malloc_array(ctx, 9 * (size_t)m, sizeof(double));
     scratch->vertex_sums = vebs__malloc_array(ctx, lanes3 * nt, sizeof(double));
     /* Zeroed: a group of fewer shapes than lanes computes its empty lanes from finite values. */
-    scratch->source = vebs__calloc(ctx, lanes3 * ns, sizeof(double));
-    scratch->displacement = vebs__calloc(ctx, lanes3 * ns, sizeof(double));
+    if (!one_shape) {
+        scratch->source = vebs__calloc(ctx, lanes3 * ns, sizeof(double));
+        scratch->displacement = vebs__calloc(ctx, lanes3 * ns, sizeof(double));
+    }
     scratch->edge_offsets = vebs__malloc_array(ctx, lanes3 * (sys->edge_count ? sys->edge_count : 1), sizeof(double));
     if (gradient_mode)
         scratch->gradient_offsets = vebs__malloc_array(ctx, 9 * (size_t)m, sizeof(double));
-    if ((parallel && !scratch->corner_terms) || !scratch->vertex_sums || !scratch->source || !scratch->displacement ||
-        !scratch->edge_offsets || (gradient_mode && !scratch->gradient_offsets)) {
+    if ((one_shape && !scratch->corner_terms) || !scratch->vertex_sums ||
+        (!one_shape && (!scratch->source || !scratch->displacement)) || !scratch->edge_offsets ||
+        (gradient_mode && !scratch->gradient_offsets)) {
         vebs__rhs_scratch_free(s, scratch);
         return vebs__out_of_memory("the right-hand side's scratch");
     }
@@ -138,7 +144,7 @@ static VEBS__ALWAYS_INLINE void triangle_terms(const rhs_job *j, uint32_t t, uin
     }
 }
 
-static void triangle_terms_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+VEBS__WIDE_VECTORS static void triangle_terms_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
 {
     const rhs_job *j = arg;
     (void)worker;
@@ -229,7 +235,7 @@ void vebs__vedge_offset(const vebs_solver *s, int32_t mode, uint32_t a, uint32_t
     relative_offset(mode, u0, u0u0, u0u0 > e0e0 ? sqrt(e0e0 / u0u0) : 1, d, offset);
 }
 
-static void vedge_offsets_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+VEBS__WIDE_VECTORS static void vedge_offsets_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
 {
     (void)worker;
     vedge_offsets_lanes(arg, begin, end, 1);
@@ -293,7 +299,7 @@ static VEBS__ALWAYS_INLINE void finish_row(const rhs_job *j, uint32_t r, uint32_
             j->b[l * j->shape_stride + c * j->column_stride + j->position[r]] = acc[c * lanes + l];
 }
 
-static void rhs_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+VEBS__WIDE_VECTORS static void rhs_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
 {
     const rhs_job *j = arg;
     const vebs_solver *s = j->s;
@@ -336,7 +342,7 @@ static VEBS__ALWAYS_INLINE void rhs_serial(const rhs_job *j, uint32_t lanes)
 
 /* Every index is computed alone, so the serial path (a worker that already has shapes of its own)
  * gives the same bits as the parallel one. */
-void vebs__rhs(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shape, vebs__rhs_scratch *scratch,
+VEBS__WIDE_VECTORS void vebs__rhs(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shape, vebs__rhs_scratch *scratch,
                int32_t parallel, const uint32_t *position, double *b, size_t column_stride)
 {
     rhs_job j = one_shape_job(s, sys, shape);
@@ -374,7 +380,7 @@ int32_t vebs__rhs_queue(const vebs_solver *s, const vebs__system *sys, const veb
     return 1;
 }
 
-void vebs__rhs_lanes(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shapes, uint32_t count,
+VEBS__WIDE_VECTORS void vebs__rhs_lanes(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shapes, uint32_t count,
                      vebs__rhs_scratch *scratch, const uint32_t *position, double *b, size_t column_stride,
                      size_t shape_stride)
 {

@@ -637,6 +637,7 @@ typedef struct {
     double *source;       /* the shape's source positions (ns * 3) */
     double *displacement; /* the same minus the source rest */
     double *gradients;    /* given gradients turned into the working frame (9 per target triangle), or NULL */
+    double *result;       /* one shape's target positions (nt * 3) */
     vebs__rhs_scratch rhs;
 } shape_buffers;
 
@@ -647,7 +648,6 @@ typedef struct {
     int32_t *status;    /* per shape of a chunk: its loading's status */
     double *b;          /* right-hand sides: unknowns x 3 columns per shape of a chunk */
     double *pins;       /* pin values of the chunk's shapes (3 per pin per shape) */
-    double *result;     /* one shape's target positions (nt * 3) */
     uint32_t *position; /* per unknown: its row in the factor's permuted order (P^T), where its right-hand
                          * side is written and its solution read, so CHOLMOD permutes nothing */
     double *floors;     /* ONE_SIDED: the floors of the chunk's shapes (edge_count each), else NULL */
@@ -667,13 +667,13 @@ static void free_buffers(const vebs_solver *s, solve_buffers *w)
         vebs__free(s->base.ctx, w->shape[k].source);
         vebs__free(s->base.ctx, w->shape[k].displacement);
         vebs__free(s->base.ctx, w->shape[k].gradients);
+        vebs__free(s->base.ctx, w->shape[k].result);
         vebs__rhs_scratch_free(s, &w->shape[k].rhs);
     }
     vebs__free(s->base.ctx, w->shape);
     vebs__free(s->base.ctx, w->status);
     vebs__free(s->base.ctx, w->b);
     vebs__free(s->base.ctx, w->pins);
-    vebs__free(s->base.ctx, w->result);
     vebs__free(s->base.ctx, w->position);
     vebs__free(s->base.ctx, w->floors);
     vebs__cholmod_work_destroy(w->work);
@@ -698,21 +698,21 @@ static int32_t alloc_buffers(const vebs_solver *s, const solve_request *r, uint3
     w->status = vebs__malloc_array(ctx, chunk, sizeof *w->status);
     w->b = vebs__malloc_array(ctx, columns * (sys->unknown_count ? sys->unknown_count : 1), sizeof(double));
     w->pins = vebs__malloc_array(ctx, columns * (s->pin_count ? s->pin_count : 1), sizeof(double));
-    w->result = vebs__malloc_array(ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
     w->position = vebs__malloc_array(ctx, sys->unknown_count ? sys->unknown_count : 1, sizeof *w->position);
     if (needs_plain(s, s->system))
         w->floors = vebs__malloc_array(ctx, (size_t)chunk * s->system->edge_count, sizeof *w->floors);
     int32_t status = VEBS_OK;
-    if (!w->shape || !w->status || !w->b || !w->pins || !w->result || !w->position ||
+    if (!w->shape || !w->status || !w->b || !w->pins || !w->position ||
         (needs_plain(s, s->system) && !w->floors))
         status = vebs__out_of_memory("a solve's buffers");
     int turned_gradients = r->gradients && frame_turns(s);
     for (uint32_t k = 0; status == VEBS_OK && k < w->workers; k++) {
         w->shape[k].source = vebs__malloc_array(ctx, ns3, sizeof(double));
         w->shape[k].displacement = vebs__malloc_array(ctx, ns3, sizeof(double));
+        w->shape[k].result = vebs__malloc_array(ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
         if (turned_gradients)
             w->shape[k].gradients = vebs__malloc_array(ctx, 9 * (size_t)s->target->topo->triangle_count, sizeof(double));
-        if (!w->shape[k].source || !w->shape[k].displacement || (turned_gradients && !w->shape[k].gradients))
+        if (!w->shape[k].source || !w->shape[k].displacement || !w->shape[k].result || (turned_gradients && !w->shape[k].gradients))
             status = vebs__out_of_memory("a solve's buffers");
         else
             status = vebs__rhs_scratch_alloc(s, sys, chunk == 1, &w->shape[k].rhs);
@@ -922,6 +922,36 @@ static int32_t build_chunk(const vebs_solver *s, const solve_request *r, solve_b
     return VEBS_OK;
 }
 
+typedef struct {
+    const vebs_solver *s;
+    const solve_request *r;
+    solve_buffers *w;
+    uint32_t first, count; /* the chunk's shapes */
+} finish_job;
+
+static void store_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+{
+    finish_job *job = arg;
+    size_t unknowns = job->s->system->unknown_count;
+    for (uint32_t j = begin; j < end; j++)
+        job->w->status[j] = store_shape(job->s, job->r, job->first + j, job->w->b + 3 * unknowns * j, unknowns,
+                                        job->w->position, job->w->pins + 3 * (size_t)job->s->pin_count * j,
+                                        job->w->shape[worker].result);
+}
+
+/* The chunk's shapes stored on the context's threads, each worker with its own result buffer. The
+ * first failing shape's status is returned, its message made again here. */
+static int32_t store_chunk(finish_job *job)
+{
+    vebs__parallel_for(job->s->base.ctx, job->count, 1, store_range, job);
+    for (uint32_t j = 0; j < job->count; j++)
+        if (job->w->status[j] != VEBS_OK) {
+            store_range(job, j, j + 1, 0);
+            return job->w->status[j];
+        }
+    return VEBS_OK;
+}
+
 /* Chunks of BATCH_CHUNK shapes and the rest (57: 32 + 25). The split is part of the result: the BLAS
  * kernels' blocking depends on the column count, so another split changes the last bits (by about
  * 2e-15 of the bounding box on ICT). */
@@ -939,6 +969,7 @@ static int32_t solve_shapes(const vebs_solver *s, const solve_request *r)
     phase_end(&ph->alloc, &mark);
     for (uint32_t first = 0; status == VEBS_OK && first < r->shape_count; first += chunk) {
         uint32_t count = r->shape_count - first < chunk ? r->shape_count - first : chunk;
+        finish_job job = {s, r, &w, first, count};
         status = build_chunk(s, r, &w, first, count);
         phase_end(&ph->rhs, &mark);
         if (status == VEBS_OK && unknowns > 0)
@@ -948,9 +979,8 @@ static int32_t solve_shapes(const vebs_solver *s, const solve_request *r)
             status = vebs__onesided_correct(s->base.ctx, s->system, s->target->positions, w.position, unknowns,
                                             count, w.floors, w.b, NULL, &ph->onesided);
         phase_end(&ph->correct, &mark);
-        for (uint32_t j = 0; status == VEBS_OK && j < count; j++)
-            status = store_shape(s, r, first + j, w.b + 3 * unknowns * j, unknowns, w.position,
-                                 w.pins + 3 * (size_t)s->pin_count * j, w.result);
+        if (status == VEBS_OK)
+            status = store_chunk(&job);
         phase_end(&ph->store, &mark);
         ph->shapes += count, ph->chunks++;
         if (status == VEBS_OK && r->report_progress)

@@ -115,14 +115,15 @@ typedef struct vebs__shape {
 /* Per-call scratch of a right-hand side: sized by vebs__rhs_scratch_alloc for the current mode. */
 typedef struct vebs__rhs_scratch {
     double *corner_terms;     /* transfer term per triangle corner (3 per corner, corner 3t + i): the
-                               * parallel path only (allocated when `parallel`) */
+                               * parallel path only (allocated for one shape at a time) */
     double *vertex_sums;      /* the serial paths' sums of them per target vertex (3 per vertex per lane) */
-    double *source;           /* the lanes' source positions and displacements, lane-interleaved */
+    double *source;           /* the lanes' source positions and displacements, lane-interleaved (not
+                               * allocated for one shape at a time: one lane needs neither) */
     double *displacement;
     double *gradient_offsets; /* D_t = R_t - k_t I (9 per target triangle): the gradient mode only */
     double *edge_offsets;     /* g_e - e0 (3 per system edge per lane) */
 } vebs__rhs_scratch;
-int32_t vebs__rhs_scratch_alloc(const vebs_solver *solver, const vebs__system *system, int32_t parallel,
+int32_t vebs__rhs_scratch_alloc(const vebs_solver *solver, const vebs__system *system, int32_t one_shape,
                                 vebs__rhs_scratch *s);
 void vebs__rhs_scratch_free(const vebs_solver *solver, vebs__rhs_scratch *s);
 
