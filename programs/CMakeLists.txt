@@ -4,5 +4,5 @@
 file(GLOB VEBS_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/vebs/*.c)
 add_executable(vebs_cli ${VEBS_CLI_SOURCES})
 set_target_properties(vebs_cli PROPERTIES OUTPUT_NAME vebs RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
-target_link_libraries(vebs_cli PRIVATE vebs PkgConfig::JANSSON m) # jansson: the reports (cli_json.c)
+target_link_libraries(vebs_cli PRIVATE vebs PkgConfig::JANSSON m ${CMAKE_DL_LIBS}) # jansson: the reports (cli_json.c); dl: cli_blas.c
 target_compile_definitions(vebs_cli PRIVATE _GNU_SOURCE)

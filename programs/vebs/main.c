@@ -1,4 +1,5 @@
 /* vebs: the command-line host of libvebs. Each subcommand lives in cmd_<name>.c. */
+#include "cli_blas.h"
 #include "commands.h"
 #include "vebs/vebs.h"
 
@@ -52,6 +53,7 @@ int main(int argc, char **argv)
                 cli_usage(stdout, COMMANDS[i].name, COMMANDS[i].command);
                 return 0;
             }
+            cli_blas_one_thread();
             return COMMANDS[i].command->run(argc - 1, argv + 1);
         }
     fprintf(stderr, "vebs: unknown command '%s'\n\n", argv[1]);
