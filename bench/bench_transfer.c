@@ -32,7 +32,10 @@
 static const char *VARIANT_NAMES[VARIANTS] = {"plain", "gradient", "src-rel", "close-rel"};
 static vebs_context *g_ctx; /* all cores */
 
-/* The per-phase time of the solves made on this thread between two snapshots (transfer/solver.h), per shape. */
+/* The per-phase time of the solves made on this thread between two snapshots (transfer/solver.h), per shape.
+ * A batch's chunks but the last are solved beside the next chunk's right-hand sides ("overlapped", of
+ * which the solve's own wall time in brackets); the first chunk's right-hand sides and the last
+ * chunk's solve run alone. */
 static void print_phases(const char *what, const vebs__solve_phases *before, const vebs__solve_phases *now_)
 {
     double shapes = (double)(now_->shapes - before->shapes);
@@ -40,11 +43,13 @@ static void print_phases(const char *what, const vebs__solve_phases *before, con
         return;
     double alloc = now_->alloc - before->alloc, rhs = now_->rhs - before->rhs;
     double solve = now_->solve - before->solve, store = now_->store - before->store;
-    double total = alloc + rhs + solve + store;
+    double overlap = now_->overlap - before->overlap, overlap_solve = now_->overlap_solve - before->overlap_solve;
+    double total = alloc + rhs + solve + overlap + store;
     printf("  %-17s ms a shape (wall, %.0f shapes in %llu chunks): buffers %.3f, load + right-hand sides %.3f, "
-           "CHOLMOD solve %.3f, store %.3f = %.3f\n",
+           "CHOLMOD solve %.3f, solve beside the next right-hand sides %.3f [solve %.3f], store %.3f = %.3f\n",
            what, shapes, (unsigned long long)(now_->chunks - before->chunks), 1e3 * alloc / shapes,
-           1e3 * rhs / shapes, 1e3 * solve / shapes, 1e3 * store / shapes, 1e3 * total / shapes);
+           1e3 * rhs / shapes, 1e3 * solve / shapes, 1e3 * overlap / shapes, 1e3 * overlap_solve / shapes,
+           1e3 * store / shapes, 1e3 * total / shapes);
 }
 
 /* ---- Part A ---------------------------------------------------------------------------------- */

@@ -23,10 +23,12 @@
 #define PARAMETER_MAX 1e9
 
 static void unprepare(vebs_solver *s);
+static void drop_cache(const vebs_solver *s);
 
 static void solver_free(vebs_solver *s)
 {
     vebs_context *ctx = s->base.ctx;
+    drop_cache(s);
     vebs__system_free(ctx, s->system);
     vebs__system_free(ctx, s->plain_system);
     vebs__free(ctx, s->pins);
@@ -369,6 +371,7 @@ VEBS_API int32_t vebs_solver_set_i32(vebs_solver *solver, int32_t key, int32_t v
     /* Only the alignment marks stale: the working target changes, and with it the whole matrix. */
     status = set_frame(solver);
     solver->state = VEBS__SOLVER_NOT_ASSEMBLED;
+    drop_cache(solver);
     vebs__system_free(solver->base.ctx, solver->system);
     vebs__system_free(solver->base.ctx, solver->plain_system);
     solver->system = NULL;
@@ -566,6 +569,7 @@ VEBS_API int32_t vebs_solver_assemble(vebs_solver *solver)
         vebs__system_free(solver->base.ctx, sys);
         return status;
     }
+    drop_cache(solver);
     vebs__system_free(solver->base.ctx, solver->system);
     vebs__system_free(solver->base.ctx, solver->plain_system);
     solver->system = sys;
@@ -641,16 +645,32 @@ typedef struct {
     vebs__rhs_scratch rhs;
 } shape_buffers;
 
-/* Per-call buffers: nothing is shared between calls, so calls may run at once on one solver. */
+/* One chunk's buffers. */
 typedef struct {
+    int32_t *status;    /* per shape of the chunk: its loading's (then its storing's) status */
+    double *b;          /* right-hand sides: unknowns x 3 columns per shape of the chunk */
+    double *pins;       /* pin values of the chunk's shapes (3 per pin per shape) */
+    double *floors;     /* ONE_SIDED: the floors of the chunk's shapes (edge_count each), else NULL */
+} chunk_slot;
+
+/* What a call's buffers are sized for (compared whole: zeroed before it is filled). */
+typedef struct {
+    const vebs__system *system; /* the system they serve (the cache is dropped before a system is freed) */
+    uint32_t chunk, slots, workers;
+    int32_t floors, gradient_mode, turned_gradients;
+} buffers_key;
+
+/* Per-call buffers: nothing is shared between calls, so calls may run at once on one solver. Two
+ * chunk slots when there is more than one chunk: the next chunk is built in one while the other's is
+ * solved. */
+typedef struct {
+    buffers_key key;
     uint32_t workers;   /* shapes built at once, one per worker (1: one shape at a time, on all threads) */
     shape_buffers *shape; /* one per worker */
-    int32_t *status;    /* per shape of a chunk: its loading's status */
-    double *b;          /* right-hand sides: unknowns x 3 columns per shape of a chunk */
-    double *pins;       /* pin values of the chunk's shapes (3 per pin per shape) */
+    chunk_slot slot[2];
+    uint32_t slots;
     uint32_t *position; /* per unknown: its row in the factor's permuted order (P^T), where its right-hand
                          * side is written and its solution read, so CHOLMOD permutes nothing */
-    double *floors;     /* ONE_SIDED: the floors of the chunk's shapes (edge_count each), else NULL */
     vebs__cholmod_work *work;
 } solve_buffers;
 
@@ -671,11 +691,13 @@ static void free_buffers(const vebs_solver *s, solve_buffers *w)
         vebs__rhs_scratch_free(s, &w->shape[k].rhs);
     }
     vebs__free(s->base.ctx, w->shape);
-    vebs__free(s->base.ctx, w->status);
-    vebs__free(s->base.ctx, w->b);
-    vebs__free(s->base.ctx, w->pins);
+    for (uint32_t k = 0; k < 2; k++) {
+        vebs__free(s->base.ctx, w->slot[k].status);
+        vebs__free(s->base.ctx, w->slot[k].b);
+        vebs__free(s->base.ctx, w->slot[k].pins);
+        vebs__free(s->base.ctx, w->slot[k].floors);
+    }
     vebs__free(s->base.ctx, w->position);
-    vebs__free(s->base.ctx, w->floors);
     vebs__cholmod_work_destroy(w->work);
     memset(w, 0, sizeof *w);
 }
@@ -687,25 +709,45 @@ static int frame_turns(const vebs_solver *s)
              R[7] == 0);
 }
 
+static buffers_key buffers_for(const vebs_solver *s, const solve_request *r, uint32_t chunk)
+{
+    buffers_key key;
+    memset(&key, 0, sizeof key);
+    key.system = first_system(s);
+    key.chunk = chunk;
+    key.slots = r->shape_count > chunk ? 2 : 1;
+    key.workers = vebs__parallel_workers(s->base.ctx, chunk, 1);
+    key.floors = needs_plain(s, s->system);
+    key.gradient_mode = s->mode == VEBS_VE_MODE_GRADIENT && key.system->edge_count > 0;
+    key.turned_gradients = r->gradients && frame_turns(s);
+    return key;
+}
+
 static int32_t alloc_buffers(const vebs_solver *s, const solve_request *r, uint32_t chunk, solve_buffers *w)
 {
     const vebs__system *sys = first_system(s);
     vebs_context *ctx = s->base.ctx;
     memset(w, 0, sizeof *w);
+    w->key = buffers_for(s, r, chunk);
     size_t columns = 3 * (size_t)chunk, ns3 = 3 * (size_t)s->source->topo->vertex_count;
-    w->workers = vebs__parallel_workers(ctx, chunk, 1);
+    w->workers = w->key.workers;
     w->shape = vebs__calloc(ctx, w->workers, sizeof *w->shape);
-    w->status = vebs__malloc_array(ctx, chunk, sizeof *w->status);
-    w->b = vebs__malloc_array(ctx, columns * (sys->unknown_count ? sys->unknown_count : 1), sizeof(double));
-    w->pins = vebs__malloc_array(ctx, columns * (s->pin_count ? s->pin_count : 1), sizeof(double));
+    w->slots = w->key.slots;
     w->position = vebs__malloc_array(ctx, sys->unknown_count ? sys->unknown_count : 1, sizeof *w->position);
-    if (needs_plain(s, s->system))
-        w->floors = vebs__malloc_array(ctx, (size_t)chunk * s->system->edge_count, sizeof *w->floors);
     int32_t status = VEBS_OK;
-    if (!w->shape || !w->status || !w->b || !w->pins || !w->position ||
-        (needs_plain(s, s->system) && !w->floors))
+    if (!w->shape || !w->position)
         status = vebs__out_of_memory("a solve's buffers");
-    int turned_gradients = r->gradients && frame_turns(s);
+    for (uint32_t k = 0; status == VEBS_OK && k < w->slots; k++) {
+        chunk_slot *c = &w->slot[k];
+        c->status = vebs__malloc_array(ctx, chunk, sizeof *c->status);
+        c->b = vebs__malloc_array(ctx, columns * (sys->unknown_count ? sys->unknown_count : 1), sizeof(double));
+        c->pins = vebs__malloc_array(ctx, columns * (s->pin_count ? s->pin_count : 1), sizeof(double));
+        if (w->key.floors)
+            c->floors = vebs__malloc_array(ctx, (size_t)chunk * s->system->edge_count, sizeof *c->floors);
+        if (!c->status || !c->b || !c->pins || (w->key.floors && !c->floors))
+            status = vebs__out_of_memory("a solve's buffers");
+    }
+    int turned_gradients = w->key.turned_gradients;
     for (uint32_t k = 0; status == VEBS_OK && k < w->workers; k++) {
         w->shape[k].source = vebs__malloc_array(ctx, ns3, sizeof(double));
         w->shape[k].displacement = vebs__malloc_array(ctx, ns3, sizeof(double));
@@ -730,6 +772,61 @@ static int32_t alloc_buffers(const vebs_solver *s, const solve_request *r, uint3
     if (status != VEBS_OK)
         free_buffers(s, w);
     return status;
+}
+
+/* A call's buffers: the solver's cached set when it was made for the same sizes (the last call's,
+ * kept so that a call neither allocates nor faults in fresh pages: on ICT they are 20 MB a chunk
+ * slot), else new ones. The cache holds one set for one shape and one for more, so that single and
+ * batch solves in turn keep theirs; a call running at once with another finds the set taken and
+ * allocates its own, and give_back keeps whichever set comes back last. */
+static void **cache_of(const vebs_solver *s, uint32_t chunk) { return (void **)&s->solve_cache[chunk > 1]; }
+
+static int32_t take_buffers(const vebs_solver *s, const solve_request *r, uint32_t chunk, solve_buffers **out)
+{
+    void **cache = cache_of(s, chunk);
+    solve_buffers *w = __atomic_exchange_n(cache, NULL, __ATOMIC_ACQ_REL);
+    buffers_key key = buffers_for(s, r, chunk);
+    *out = NULL;
+    if (w && memcmp(&w->key, &key, sizeof key) == 0) {
+        *out = w;
+        return VEBS_OK;
+    }
+    if (w) {
+        free_buffers(s, w);
+        vebs__free(s->base.ctx, w);
+    }
+    w = vebs__malloc(s->base.ctx, sizeof *w);
+    if (w == NULL)
+        return vebs__out_of_memory("a solve's buffers");
+    int32_t status = alloc_buffers(s, r, chunk, w);
+    if (status != VEBS_OK) {
+        vebs__free(s->base.ctx, w);
+        return status;
+    }
+    *out = w;
+    return VEBS_OK;
+}
+
+static void give_back(const vebs_solver *s, solve_buffers *w)
+{
+    solve_buffers *old = __atomic_exchange_n(cache_of(s, w->key.chunk), w, __ATOMIC_ACQ_REL);
+    if (old) {
+        free_buffers(s, old);
+        vebs__free(s->base.ctx, old);
+    }
+}
+
+/* Before the system the cached buffers were made for is freed (their CHOLMOD workspace refers to its
+ * factor), and at the solver's end. Never while the solver solves (assembly may not run then). */
+static void drop_cache(const vebs_solver *s)
+{
+    for (uint32_t chunk = 1; chunk <= 2; chunk++) {
+        solve_buffers *w = __atomic_exchange_n(cache_of(s, chunk), NULL, __ATOMIC_ACQ_REL);
+        if (w) {
+            free_buffers(s, w);
+            vebs__free(s->base.ctx, w);
+        }
+    }
 }
 
 /* Loads shape `index`: source positions (checked finite), given gradients (checked finite) and pin
@@ -848,28 +945,28 @@ static void phase_end(double *phase, double *mark)
 }
 
 /* Shapes `first + j` .. `first + j + count - 1` (count <= VEBS__RHS_LANES) into column blocks j .. of
- * b: each loaded (statuses into w->status) and put in its lane, then their right-hand sides, on the
- * context's threads when `parallel` (one shape), else on the calling thread (rhs.c: in lanes, or one
- * by one as each is loaded). `worker` picks the shape buffers. */
-static void build_shapes(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first, uint32_t j,
-                         uint32_t count, uint32_t worker, int32_t parallel)
+ * the slot's b: each loaded (statuses into the slot) and put in its lane, then their right-hand
+ * sides, on the context's threads when `parallel` (one shape), else on the calling thread (rhs.c: in
+ * lanes, or one by one as each is loaded). `worker` picks the shape buffers. */
+static void build_shapes(const vebs_solver *s, const solve_request *r, solve_buffers *w, chunk_slot *c, uint32_t first,
+                         uint32_t j, uint32_t count, uint32_t worker, int32_t parallel)
 {
     const vebs__system *sys = first_system(s);
     size_t unknowns = sys->unknown_count;
     vebs__shape shapes[VEBS__RHS_LANES];
     vebs__rhs_scratch *scratch = &w->shape[worker].rhs;
-    double *b = w->b + 3 * unknowns * j;
+    double *b = c->b + 3 * unknowns * j;
     int32_t status = VEBS_OK, queued = 0;
     for (uint32_t k = 0; k < count; k++) {
-        double *pins = w->pins + 3 * (size_t)s->pin_count * (j + k);
-        if ((w->status[j + k] = load_shape(s, r, first + j + k, &w->shape[worker], pins, &shapes[k])) != VEBS_OK) {
-            status = w->status[j + k];
+        double *pins = c->pins + 3 * (size_t)s->pin_count * (j + k);
+        if ((c->status[j + k] = load_shape(s, r, first + j + k, &w->shape[worker], pins, &shapes[k])) != VEBS_OK) {
+            status = c->status[j + k];
             continue;
         }
         /* ONE_SIDED: the floors now, while the worker's buffers hold this shape's displacements. */
-        if (w->floors)
+        if (c->floors)
             vebs__onesided_floors(s, s->system, shapes[k].displacement, s->ve_floor,
-                                  w->floors + (size_t)s->system->edge_count * (j + k));
+                                  c->floors + (size_t)s->system->edge_count * (j + k));
         if (parallel)
             vebs__rhs(s, sys, &shapes[k], scratch, 1, w->position, b, unknowns);
         else
@@ -884,6 +981,7 @@ typedef struct {
     const vebs_solver *s;
     const solve_request *r;
     solve_buffers *w;
+    chunk_slot *slot;
     uint32_t first, count, group; /* the chunk's shapes, and shapes a worker builds at once */
 } chunk_job;
 
@@ -895,37 +993,88 @@ static void build_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker
     const chunk_job *job = arg;
     for (uint32_t g = begin; g < end; g++) {
         uint32_t j = g * job->group, count = job->count - j < job->group ? job->count - j : job->group;
-        build_shapes(job->s, job->r, job->w, job->first, j, count, worker, 0);
+        build_shapes(job->s, job->r, job->w, job->slot, job->first, j, count, worker, 0);
     }
 }
 
-/* The right-hand sides of shapes first .. first + count - 1: one shape alone on all threads, more in
- * groups of up to VEBS__RHS_LANES, as many groups as workers at least. On a failure the first failing
- * shape's status is returned; it is loaded again here, for its message (found on another thread). */
-static int32_t build_chunk(const vebs_solver *s, const solve_request *r, solve_buffers *w, uint32_t first,
-                           uint32_t count)
+/* The build of shapes first .. first + count - 1 into `slot`: groups of up to VEBS__RHS_LANES, as
+ * many groups as workers at least. */
+static chunk_job chunk_build(const vebs_solver *s, const solve_request *r, solve_buffers *w, chunk_slot *slot,
+                             uint32_t first, uint32_t count)
 {
-    if (count == 1 && vebs__parallel_workers(s->base.ctx, 2, 1) > 1) {
-        build_shapes(s, r, w, first, 0, 1, 0, 1);
-    } else {
-        uint32_t group = (count + w->workers - 1) / w->workers;
-        group = group < VEBS__RHS_LANES ? group : VEBS__RHS_LANES;
-        chunk_job job = {s, r, w, first, count, group};
-        vebs__parallel_for(s->base.ctx, (count + group - 1) / group, 1, build_range, &job);
-    }
-    for (uint32_t j = 0; j < count; j++)
-        if (w->status[j] != VEBS_OK) {
+    uint32_t group = (count + w->workers - 1) / w->workers;
+    group = group < VEBS__RHS_LANES ? group : VEBS__RHS_LANES;
+    chunk_job job = {s, r, w, slot, first, count, group};
+    return job;
+}
+
+static uint32_t chunk_groups(const chunk_job *job) { return (job->count + job->group - 1) / job->group; }
+
+/* After a chunk's build: on a failure the first failing shape's status, the shape loaded again here
+ * for its message (found on another thread). */
+static int32_t chunk_built(const chunk_job *job)
+{
+    for (uint32_t j = 0; j < job->count; j++)
+        if (job->slot->status[j] != VEBS_OK) {
             vebs__shape shape;
-            int32_t status = load_shape(s, r, first + j, &w->shape[0], w->pins + 3 * (size_t)s->pin_count * j, &shape);
-            return status != VEBS_OK ? status : w->status[j];
+            int32_t status = load_shape(job->s, job->r, job->first + j, &job->w->shape[0],
+                                        job->slot->pins + 3 * (size_t)job->s->pin_count * j, &shape);
+            return status != VEBS_OK ? status : job->slot->status[j];
         }
     return VEBS_OK;
+}
+
+/* The right-hand sides of a chunk alone: one shape on all threads, more in groups on the workers. */
+static int32_t build_chunk(const chunk_job *job)
+{
+    if (job->count == 1 && vebs__parallel_workers(job->s->base.ctx, 2, 1) > 1)
+        build_shapes(job->s, job->r, job->w, job->slot, job->first, 0, 1, 0, 1);
+    else
+        vebs__parallel_for(job->s->base.ctx, chunk_groups(job), 1, build_range, (void *)job);
+    return chunk_built(job);
+}
+
+/* A chunk's solve beside the next chunk's build: the items are the next chunk's groups; the calling
+ * thread (worker 0) solves before its first item while the other workers take the groups, and joins
+ * them when done. The solve stays on the calling thread because OpenBLAS sets up buffers for every
+ * new thread that calls it (the library's workers are new threads each loop). Both run the code that
+ * runs them alone, so nothing changes but the time. */
+typedef struct {
+    chunk_job next;
+    vebs__cholmod_work *work;
+    double *b;
+    uint32_t columns, solved; /* solved: worker 0 only */
+    int32_t status;
+    double seconds; /* the solve's own wall time */
+} overlap_job;
+
+static void overlap_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+{
+    overlap_job *job = arg;
+    if (worker == 0 && !job->solved) {
+        double t = phase_clock();
+        job->status = vebs__cholmod_solve_permuted(job->work, job->b, job->columns);
+        job->seconds = phase_clock() - t;
+        job->solved = 1;
+    }
+    build_range(&job->next, begin, end, worker);
+}
+
+/* Solves the chunk in `b` while the next one is built, on the calling thread: the solve's status, the
+ * build's statuses left in its slot for chunk_built. */
+static int32_t solve_beside(overlap_job *job)
+{
+    vebs__parallel_for(job->next.s->base.ctx, chunk_groups(&job->next), 1, overlap_range, job);
+    if (!job->solved) /* the other workers took every group before the calling thread asked */
+        overlap_range(job, 0, 0, 0);
+    return job->status;
 }
 
 typedef struct {
     const vebs_solver *s;
     const solve_request *r;
     solve_buffers *w;
+    chunk_slot *slot;
     uint32_t first, count; /* the chunk's shapes */
 } finish_job;
 
@@ -934,9 +1083,9 @@ static void store_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker
     finish_job *job = arg;
     size_t unknowns = job->s->system->unknown_count;
     for (uint32_t j = begin; j < end; j++)
-        job->w->status[j] = store_shape(job->s, job->r, job->first + j, job->w->b + 3 * unknowns * j, unknowns,
-                                        job->w->position, job->w->pins + 3 * (size_t)job->s->pin_count * j,
-                                        job->w->shape[worker].result);
+        job->slot->status[j] = store_shape(job->s, job->r, job->first + j, job->slot->b + 3 * unknowns * j, unknowns,
+                                           job->w->position, job->slot->pins + 3 * (size_t)job->s->pin_count * j,
+                                           job->w->shape[worker].result);
 }
 
 /* The chunk's shapes stored on the context's threads, each worker with its own result buffer. The
@@ -945,9 +1094,9 @@ static int32_t store_chunk(finish_job *job)
 {
     vebs__parallel_for(job->s->base.ctx, job->count, 1, store_range, job);
     for (uint32_t j = 0; j < job->count; j++)
-        if (job->w->status[j] != VEBS_OK) {
+        if (job->slot->status[j] != VEBS_OK) {
             store_range(job, j, j + 1, 0);
-            return job->w->status[j];
+            return job->slot->status[j];
         }
     return VEBS_OK;
 }
@@ -962,32 +1111,56 @@ static int32_t solve_shapes(const vebs_solver *s, const solve_request *r)
     uint32_t chunk = r->shape_count < BATCH_CHUNK ? r->shape_count : BATCH_CHUNK;
     vebs__solve_phases *ph = &t_phases;
     double mark = phase_clock();
-    solve_buffers w;
-    int32_t status = alloc_buffers(s, r, chunk, &w);
+    solve_buffers *w = NULL;
+    int32_t status = take_buffers(s, r, chunk, &w);
     if (status == VEBS_OK && r->report_progress)
         status = vebs__progress(s->base.ctx, VEBS_STAGE_SOLVE, 0);
     phase_end(&ph->alloc, &mark);
-    for (uint32_t first = 0; status == VEBS_OK && first < r->shape_count; first += chunk) {
-        uint32_t count = r->shape_count - first < chunk ? r->shape_count - first : chunk;
-        finish_job job = {s, r, &w, first, count};
-        status = build_chunk(s, r, &w, first, count);
+    /* Chunk i is in slot i % 2; the first is built alone, every later one beside its predecessor's
+     * solve. */
+    chunk_job built = {0};
+    if (status == VEBS_OK) {
+        built = chunk_build(s, r, w, &w->slot[0], 0, chunk);
+        status = build_chunk(&built);
         phase_end(&ph->rhs, &mark);
-        if (status == VEBS_OK && unknowns > 0)
-            status = vebs__cholmod_solve_permuted(w.work, w.b, 3 * count);
-        phase_end(&ph->solve, &mark);
-        if (status == VEBS_OK && w.floors)
-            status = vebs__onesided_correct(s->base.ctx, s->system, s->target->positions, w.position, unknowns,
-                                            count, w.floors, w.b, NULL, &ph->onesided);
+    }
+    for (uint32_t first = 0, i = 0; status == VEBS_OK && first < r->shape_count; first += chunk, i++) {
+        uint32_t count = r->shape_count - first < chunk ? r->shape_count - first : chunk;
+        chunk_slot *slot = &w->slot[i % 2];
+        finish_job job = {s, r, w, slot, first, count};
+        uint32_t next = first + count, next_count = r->shape_count - next < chunk ? r->shape_count - next : chunk;
+        if (next < r->shape_count && unknowns > 0) {
+            overlap_job o = {chunk_build(s, r, w, &w->slot[(i + 1) % 2], next, next_count), w->work, slot->b,
+                             3 * count, 0, VEBS_OK, 0};
+            status = solve_beside(&o);
+            built = o.next;
+            ph->overlap_solve += o.seconds;
+            phase_end(&ph->overlap, &mark);
+        } else if (next < r->shape_count) {
+            built = chunk_build(s, r, w, &w->slot[(i + 1) % 2], next, next_count);
+        } else if (unknowns > 0) {
+            status = vebs__cholmod_solve_permuted(w->work, slot->b, 3 * count);
+            phase_end(&ph->solve, &mark);
+        }
+        if (status == VEBS_OK && slot->floors)
+            status = vebs__onesided_correct(s->base.ctx, s->system, s->target->positions, w->position, unknowns,
+                                            count, slot->floors, slot->b, NULL, &ph->onesided);
         phase_end(&ph->correct, &mark);
         if (status == VEBS_OK)
             status = store_chunk(&job);
         phase_end(&ph->store, &mark);
+        /* The next chunk's build statuses (its build ran beside this chunk's solve, or runs now). */
+        if (status == VEBS_OK && next < r->shape_count) {
+            status = unknowns > 0 ? chunk_built(&built) : build_chunk(&built);
+            phase_end(&ph->rhs, &mark);
+        }
         ph->shapes += count, ph->chunks++;
         if (status == VEBS_OK && r->report_progress)
             status = vebs__progress(s->base.ctx, VEBS_STAGE_SOLVE, (double)(first + count) / r->shape_count);
         mark = phase_clock();
     }
-    free_buffers(s, &w);
+    if (w)
+        give_back(s, w);
     phase_end(&ph->alloc, &mark);
     return status;
 }

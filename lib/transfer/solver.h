@@ -76,6 +76,8 @@ struct vebs_solver {
     int32_t state;            /* VEBS__SOLVER_* */
     vebs__system *system;     /* when assembled (or stale) */
     vebs__system *plain_system; /* ONE_SIDED with virtual edges: the same without them (H_0), else NULL */
+    void *solve_cache[2];     /* the last solve's buffers for one shape and for more, for the next
+                               * (solver.c: take_buffers), or NULL */
 };
 
 /* What the rig reads of a solver, without its struct: the rest meshes, the valid correspondence pairs
@@ -174,7 +176,10 @@ typedef struct vebs__solve_phases {
     double alloc; /* the call's buffers and CHOLMOD workspace, allocated and freed */
     double rhs;   /* the shapes loaded (source positions imported and checked, displacements, pins)
                    * and their right-hand sides */
-    double solve; /* CHOLMOD's forward and backward substitution */
+    double solve; /* CHOLMOD's forward and backward substitution (of a batch's last chunk) */
+    double overlap; /* a chunk's solve beside the next chunk's right-hand sides (every chunk of a
+                     * batch but the last), */
+    double overlap_solve; /* of which the solve's own time (on whichever worker ran it) */
     double correct; /* ONE_SIDED's corrections (transfer/onesided.h) */
     double store; /* x = x0 + u, the finiteness checks, the export into the caller's buffer */
     uint64_t shapes, chunks;
