@@ -372,11 +372,23 @@ static void test_allocations_routed(void **state)
     assert_true(c.bytes - before >= 8 * nonzeros);
     uint32_t n = R.src.n;
     double *poses = all_poses(&R), *out = malloc(3 * (size_t)n * SHAPES * sizeof *out);
-    int64_t live = c.live;
-    CHECK_OK(vebs_solver_solve_batch(R.solver, SHAPES, poses, n, 24 * (uint64_t)n, 24, VEBS_TYPE_FLOAT64, NULL, out, n,
-                                     24 * (uint64_t)n, 24, VEBS_TYPE_FLOAT64));
-    CHECK_OK(vebs_solver_solve(R.solver, poses, n, 24, VEBS_TYPE_FLOAT64, NULL, out, n, 24, VEBS_TYPE_FLOAT64));
-    assert_int_equal(c.live, live); /* solves return what they take */
+    /* The first batch and single solve leave their buffers with the solver (one set each); the same
+     * solves again allocate nothing and return what they take. */
+    int64_t calls = 0, live = 0;
+    for (int round = 0; round < 3; round++) {
+        CHECK_OK(vebs_solver_solve_batch(R.solver, SHAPES, poses, n, 24 * (uint64_t)n, 24, VEBS_TYPE_FLOAT64, NULL,
+                                         out, n, 24 * (uint64_t)n, 24, VEBS_TYPE_FLOAT64));
+        CHECK_OK(vebs_solver_solve(R.solver, poses, n, 24, VEBS_TYPE_FLOAT64, NULL, out, n, 24, VEBS_TYPE_FLOAT64));
+        if (round > 0) {
+            assert_int_equal(c.live, live);
+            assert_int_equal(c.calls, calls);
+        }
+        live = c.live, calls = c.calls;
+    }
+    /* Assembling again drops them (they were made for the old factor). */
+    int64_t kept = c.live;
+    CHECK_OK(vebs_solver_assemble(R.solver));
+    assert_true(c.live < kept);
     rig_free(&R);
     vebs_context_destroy(ctx);
     assert_int_equal(c.live, 0);

@@ -7,6 +7,7 @@
  * vebs_vedges_estimate_tau_d_auto, the detection's other defaults, thinning at 0.4 x the target's
  * mean edge length, CLOSING_RELATIVE mode, alpha 1, eps 1e-3.
  */
+#include "cli_blas.h"     /* OpenBLAS on one thread */
 #include "cli_check.h"    /* inputs readable, outputs writable, before anything is loaded */
 #include "cli_corr.h"     /* other topology: --markers, --source-vertices */
 #include "cli_files.h"
@@ -745,6 +746,7 @@ static int run_command(int argc, char **argv)
     int code = parse(argc, argv, &r.o);
     if (code != 0)
         return code;
+    cli_blas_one_thread();
     double start = cli_now();
     if ((code = cli_transfer_context("transfer", &r.o.t, &r.bar, &r.ctx)) != 0)
         goto done;

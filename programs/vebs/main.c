@@ -1,5 +1,4 @@
 /* vebs: the command-line host of libvebs. Each subcommand lives in cmd_<name>.c. */
-#include "cli_blas.h"
 #include "commands.h"
 #include "vebs/vebs.h"
 
@@ -53,7 +52,6 @@ int main(int argc, char **argv)
                 cli_usage(stdout, COMMANDS[i].name, COMMANDS[i].command);
                 return 0;
             }
-            cli_blas_one_thread();
             return COMMANDS[i].command->run(argc - 1, argv + 1);
         }
     fprintf(stderr, "vebs: unknown command '%s'\n\n", argv[1]);
