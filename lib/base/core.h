@@ -28,8 +28,10 @@
 /* A hot loop compiled twice, for AVX2 and for the build's baseline, the version picked once at load
  * time by the CPU (GCC's target_clones; x86-64 ELF only, elsewhere one version). AVX2 without FMA:
  * the same IEEE operations on vectors twice as wide, nothing fused, so both versions give the same
- * bits. */
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__)
+ * bits. Static functions only (a clone's dispatcher would be exported); not under the sanitizers,
+ * whose runtimes are not ready when the dispatchers run at load time. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__) && \
+    !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
 #define VEBS__WIDE_VECTORS __attribute__((target_clones("avx2", "default")))
 #else
 #define VEBS__WIDE_VECTORS

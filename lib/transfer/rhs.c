@@ -342,8 +342,9 @@ static VEBS__ALWAYS_INLINE void rhs_serial(const rhs_job *j, uint32_t lanes)
 
 /* Every index is computed alone, so the serial path (a worker that already has shapes of its own)
  * gives the same bits as the parallel one. */
-VEBS__WIDE_VECTORS void vebs__rhs(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shape, vebs__rhs_scratch *scratch,
-               int32_t parallel, const uint32_t *position, double *b, size_t column_stride)
+static VEBS__WIDE_VECTORS void rhs_one(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shape,
+                                        vebs__rhs_scratch *scratch, int32_t parallel, const uint32_t *position,
+                                        double *b, size_t column_stride)
 {
     rhs_job j = one_shape_job(s, sys, shape);
     j.gradients = scratch->gradient_offsets, j.offsets = scratch->edge_offsets;
@@ -360,6 +361,12 @@ VEBS__WIDE_VECTORS void vebs__rhs(const vebs_solver *s, const vebs__system *sys,
     }
     j.terms = scratch->vertex_sums;
     rhs_serial(&j, 1);
+}
+
+void vebs__rhs(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shape, vebs__rhs_scratch *scratch,
+               int32_t parallel, const uint32_t *position, double *b, size_t column_stride)
+{
+    rhs_one(s, sys, shape, scratch, parallel, position, b, column_stride);
 }
 
 /* Lanes apply to groups of more than one shape without given gradients outside the gradient mode;
@@ -380,11 +387,13 @@ int32_t vebs__rhs_queue(const vebs_solver *s, const vebs__system *sys, const veb
     return 1;
 }
 
-VEBS__WIDE_VECTORS void vebs__rhs_lanes(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shapes, uint32_t count,
+static VEBS__WIDE_VECTORS void rhs_lanes(const rhs_job *j) { rhs_serial(j, LANES); }
+
+void vebs__rhs_lanes(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shapes, uint32_t count,
                      vebs__rhs_scratch *scratch, const uint32_t *position, double *b, size_t column_stride,
                      size_t shape_stride)
 {
     rhs_job j = {s, sys, shapes, count, LANES, scratch->source, scratch->displacement, scratch->vertex_sums, NULL,
                  scratch->edge_offsets, b, position, column_stride, shape_stride};
-    rhs_serial(&j, LANES);
+    rhs_lanes(&j);
 }
