@@ -76,6 +76,8 @@ struct vebs_solver {
     int32_t state;            /* VEBS__SOLVER_* */
     vebs__system *system;     /* when assembled (or stale) */
     vebs__system *plain_system; /* ONE_SIDED with virtual edges: the same without them (H_0), else NULL */
+    void *solve_cache[2];     /* the last solve's buffers for one shape and for more, for the next
+                               * (solver.c: take_buffers), or NULL */
 };
 
 /* What the rig reads of a solver, without its struct: the rest meshes, the valid correspondence pairs
@@ -115,14 +117,15 @@ typedef struct vebs__shape {
 /* Per-call scratch of a right-hand side: sized by vebs__rhs_scratch_alloc for the current mode. */
 typedef struct vebs__rhs_scratch {
     double *corner_terms;     /* transfer term per triangle corner (3 per corner, corner 3t + i): the
-                               * parallel path only (allocated when `parallel`) */
+                               * parallel path only (allocated for one shape at a time) */
     double *vertex_sums;      /* the serial paths' sums of them per target vertex (3 per vertex per lane) */
-    double *source;           /* the lanes' source positions and displacements, lane-interleaved */
+    double *source;           /* the lanes' source positions and displacements, lane-interleaved (not
+                               * allocated for one shape at a time: one lane needs neither) */
     double *displacement;
     double *gradient_offsets; /* D_t = R_t - k_t I (9 per target triangle): the gradient mode only */
     double *edge_offsets;     /* g_e - e0 (3 per system edge per lane) */
 } vebs__rhs_scratch;
-int32_t vebs__rhs_scratch_alloc(const vebs_solver *solver, const vebs__system *system, int32_t parallel,
+int32_t vebs__rhs_scratch_alloc(const vebs_solver *solver, const vebs__system *system, int32_t one_shape,
                                 vebs__rhs_scratch *s);
 void vebs__rhs_scratch_free(const vebs_solver *solver, vebs__rhs_scratch *s);
 
@@ -173,7 +176,10 @@ typedef struct vebs__solve_phases {
     double alloc; /* the call's buffers and CHOLMOD workspace, allocated and freed */
     double rhs;   /* the shapes loaded (source positions imported and checked, displacements, pins)
                    * and their right-hand sides */
-    double solve; /* CHOLMOD's forward and backward substitution */
+    double solve; /* CHOLMOD's forward and backward substitution (of a batch's last chunk) */
+    double overlap; /* a chunk's solve beside the next chunk's right-hand sides (every chunk of a
+                     * batch but the last), */
+    double overlap_solve; /* of which the solve's own time (on whichever worker ran it) */
     double correct; /* ONE_SIDED's corrections (transfer/onesided.h) */
     double store; /* x = x0 + u, the finiteness checks, the export into the caller's buffer */
     uint64_t shapes, chunks;
