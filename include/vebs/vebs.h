@@ -734,7 +734,10 @@ VEBS_API int32_t vebs_solver_copy_triangle_flags(const vebs_solver *solver, uint
  * default pin values, or 3 doubles per pinned vertex in the order given to vebs_solver_set_pins.
  * Returns VEBS_ERROR_NOT_ASSEMBLED / VEBS_ERROR_STALE before a (fresh) assembly, and
  * VEBS_ERROR_NUMERICAL if a result coordinate would not be finite (`out` is then undefined).
- * Thread-safe on an assembled solver: calls share no scratch.
+ * Thread-safe on an assembled solver. The solver keeps the buffers of its last single solve and of its
+ * last batch for the next call of the same kind (on the 26,719-vertex ICT head about 20 MB a chunk of
+ * a batch, two chunks), so that repeated calls allocate nothing; a call made while another holds them
+ * allocates its own. Assembly, a change of VEBS_SOLVER_ALIGN and vebs_solver_destroy free them.
  */
 VEBS_API int32_t vebs_solver_solve(const vebs_solver *solver, const void *source_positions,
                                    uint32_t source_count, uint32_t source_stride, int32_t source_type,

@@ -178,7 +178,7 @@ typedef struct vebs__solve_phases {
                    * and their right-hand sides */
     double solve; /* CHOLMOD's forward and backward substitution (of a batch's last chunk) */
     double overlap; /* a chunk's solve beside the next chunk's right-hand sides (every chunk of a
-                     * batch but the last), */
+                     * batch but the last) */
     double overlap_solve; /* of which the solve's own time (on whichever worker ran it) */
     double correct; /* ONE_SIDED's corrections (transfer/onesided.h) */
     double store; /* x = x0 + u, the finiteness checks, the export into the caller's buffer */
