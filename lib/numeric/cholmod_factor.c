@@ -3,6 +3,8 @@
  * per-call workspace, and CHOLMOD statuses mapped to vebs statuses with messages. */
 #include "numeric/cholmod_factor.h"
 
+#include "numeric/supernodal_solve.h"
+
 #include <cholmod.h>
 #include <pthread.h>
 #include <stdlib.h>
@@ -13,6 +15,8 @@ struct vebs__cholmod {
     cholmod_factor *factor;
     uint32_t n;
     double nonzeros;
+    vebs__supernodal view;         /* of a supernodal factor, for the few-column solve */
+    vebs__supernodal_split split;
 };
 
 /* ---- Allocation scopes ---------------------------------------------------------------------- */
@@ -139,6 +143,14 @@ static int32_t numeric(cholmod_sparse *a, cholmod_factor *factor, cholmod_common
     return vebs__fail(VEBS_ERROR_NOT_POSITIVE_DEFINITE, "%s: not positive definite at unknown %u", what, column);
 }
 
+/* The few-column solve's view of a supernodal factor's arrays (valid until it is freed). */
+static void set_view(vebs__cholmod *f)
+{
+    const cholmod_factor *L = f->factor;
+    vebs__supernodal v = {f->n, (uint32_t)L->nsuper, L->super, L->pi, L->px, L->s, L->x};
+    f->view = v;
+}
+
 /* Ordering: AMD alone (nmethods = 1). On meshes it finds a fill within a few percent of METIS's nested
  * dissection at a fraction of the analysis time, it is deterministic, and all its memory comes from
  * SuiteSparse's hooks (METIS allocates on its own). */
@@ -169,8 +181,14 @@ int32_t vebs__cholmod_factorize(vebs_context *ctx, uint32_t n, const int32_t *co
         f->nonzeros = cc.lnz;
         status = numeric(&a, factor, &cc, "factorizing the system matrix", failed_column);
     }
+    f->factor = factor;
+    f->n = n;
+    if (status == VEBS_OK && factor->is_super) {
+        set_view(f);
+        status = vebs__supernodal_split_make(ctx, &f->view, &f->split);
+    }
     if (status != VEBS_OK)
-        cholmod_free_factor(&factor, &cc);
+        cholmod_free_factor(&f->factor, &cc);
     cholmod_finish(&cc);
     scope_leave(previous);
     if (status != VEBS_OK) {
@@ -179,8 +197,6 @@ int32_t vebs__cholmod_factorize(vebs_context *ctx, uint32_t n, const int32_t *co
     }
     f->ctx = ctx;
     vebs__context_retain(ctx);
-    f->factor = factor;
-    f->n = n;
     *out = f;
     return VEBS_OK;
 }
@@ -199,6 +215,8 @@ int32_t vebs__cholmod_refactorize(vebs__cholmod *f, const int32_t *column_start,
     cholmod_sparse a;
     matrix_view(f->n, column_start, row, value, &a);
     int32_t status = numeric(&a, f->factor, &cc, "refactorizing the system matrix", failed_column);
+    if (f->factor->is_super)
+        set_view(f);
     cholmod_finish(&cc);
     scope_leave(previous);
     return status;
@@ -211,6 +229,7 @@ struct vebs__cholmod_work {
     double *x;             /* vebs__cholmod_solve's permuted block and solution, columns x n each, */
     double *y;             /* grown on demand */
     size_t x_capacity;     /* doubles in x and in y */
+    double *rows, *second; /* the few-column solve's row-interleaved blocks, n x VEBS__FEW_COLUMNS */
 };
 
 int32_t vebs__cholmod_work_create(const vebs__cholmod *f, vebs__cholmod_work **out)
@@ -238,6 +257,8 @@ void vebs__cholmod_work_destroy(vebs__cholmod_work *w)
     scope_leave(previous);
     vebs__free(ctx, w->x);
     vebs__free(ctx, w->y);
+    vebs__free(ctx, w->rows);
+    vebs__free(ctx, w->second);
     vebs__free(ctx, w);
 }
 
@@ -256,6 +277,31 @@ static void dense_view(uint32_t n, uint32_t columns, double *values, cholmod_den
     d->dtype = CHOLMOD_DOUBLE;
 }
 
+/* Up to VEBS__FEW_COLUMNS columns of n into the work's row-interleaved block, solved there
+ * (numeric/supernodal_solve.h), and back. */
+static int32_t solve_few(vebs__cholmod_work *w, double *y, uint32_t rhs_count)
+{
+    const vebs__cholmod *f = w->factor;
+    size_t n = f->n, lanes = VEBS__FEW_COLUMNS;
+    if (w->rows == NULL) {
+        w->rows = vebs__malloc_array(f->ctx, n * lanes, sizeof *w->rows);
+        w->second = vebs__malloc_array(f->ctx, n * lanes, sizeof *w->second);
+        if (w->rows == NULL || w->second == NULL) {
+            vebs__free(f->ctx, w->rows), vebs__free(f->ctx, w->second);
+            w->rows = w->second = NULL;
+            return vebs__out_of_memory("the solve's rows");
+        }
+    }
+    for (size_t i = 0; i < n; i++)
+        for (size_t c = 0; c < lanes; c++)
+            w->rows[i * lanes + c] = c < rhs_count ? y[c * n + i] : 0;
+    vebs__supernodal_solve(f->ctx, &f->view, &f->split, w->rows, w->second);
+    for (size_t c = 0; c < rhs_count; c++)
+        for (size_t i = 0; i < n; i++)
+            y[c * n + i] = w->rows[i * lanes + c];
+    return VEBS_OK;
+}
+
 /* Y <- L^-T L^-1 Y, all columns at once: for a supernodal factor cholmod_super_lsolve and
  * cholmod_super_ltsolve, one dtrsm and one dgemm per supernode over every column (BLAS-3), on the
  * caller's block itself, with E (columns x maxesize) reused between calls; for a simplicial one
@@ -267,6 +313,8 @@ int32_t vebs__cholmod_solve_permuted(vebs__cholmod_work *w, double *y, uint32_t 
     cholmod_factor *L = f->factor;
     if (f->n == 0 || rhs_count == 0)
         return VEBS_OK;
+    if (L->is_super && rhs_count <= VEBS__FEW_COLUMNS)
+        return solve_few(w, y, rhs_count);
     vebs_context *previous = scope_enter(f->ctx);
     cholmod_dense block;
     dense_view(f->n, rhs_count, y, &block);
@@ -338,6 +386,7 @@ void vebs__cholmod_destroy(vebs__cholmod *f)
     cholmod_free_factor(&f->factor, &cc);
     cholmod_finish(&cc);
     scope_leave(previous);
+    vebs__supernodal_split_free(ctx, &f->split);
     vebs__free(ctx, f);
     vebs__context_release(ctx);
 }
