@@ -664,11 +664,10 @@ typedef struct {
  * chunk slots when there is more than one chunk: the next chunk is built in one while the other's is
  * solved. */
 typedef struct {
-    buffers_key key;
-    uint32_t workers;   /* shapes built at once, one per worker (1: one shape at a time, on all threads) */
+    buffers_key key;      /* key.workers: shapes built at once, one per worker (1: one shape at a time, on
+                           * all threads); key.slots: the chunk slots in use */
     shape_buffers *shape; /* one per worker */
     chunk_slot slot[2];
-    uint32_t slots;
     uint32_t *position; /* per unknown: its row in the factor's permuted order (P^T), where its right-hand
                          * side is written and its solution read, so CHOLMOD permutes nothing */
     vebs__cholmod_work *work;
@@ -683,7 +682,7 @@ static const vebs__system *first_system(const vebs_solver *s)
 
 static void free_buffers(const vebs_solver *s, solve_buffers *w)
 {
-    for (uint32_t k = 0; w->shape && k < w->workers; k++) {
+    for (uint32_t k = 0; w->shape && k < w->key.workers; k++) {
         vebs__free(s->base.ctx, w->shape[k].source);
         vebs__free(s->base.ctx, w->shape[k].displacement);
         vebs__free(s->base.ctx, w->shape[k].gradients);
@@ -700,6 +699,15 @@ static void free_buffers(const vebs_solver *s, solve_buffers *w)
     vebs__free(s->base.ctx, w->position);
     vebs__cholmod_work_destroy(w->work);
     memset(w, 0, sizeof *w);
+}
+
+/* A set of buffers and its handle (NULL: nothing). */
+static void discard_buffers(const vebs_solver *s, solve_buffers *w)
+{
+    if (w == NULL)
+        return;
+    free_buffers(s, w);
+    vebs__free(s->base.ctx, w);
 }
 
 static int frame_turns(const vebs_solver *s)
@@ -730,14 +738,12 @@ static int32_t alloc_buffers(const vebs_solver *s, const solve_request *r, uint3
     memset(w, 0, sizeof *w);
     w->key = buffers_for(s, r, chunk);
     size_t columns = 3 * (size_t)chunk, ns3 = 3 * (size_t)s->source->topo->vertex_count;
-    w->workers = w->key.workers;
-    w->shape = vebs__calloc(ctx, w->workers, sizeof *w->shape);
-    w->slots = w->key.slots;
+    w->shape = vebs__calloc(ctx, w->key.workers, sizeof *w->shape);
     w->position = vebs__malloc_array(ctx, sys->unknown_count ? sys->unknown_count : 1, sizeof *w->position);
     int32_t status = VEBS_OK;
     if (!w->shape || !w->position)
         status = vebs__out_of_memory("a solve's buffers");
-    for (uint32_t k = 0; status == VEBS_OK && k < w->slots; k++) {
+    for (uint32_t k = 0; status == VEBS_OK && k < w->key.slots; k++) {
         chunk_slot *c = &w->slot[k];
         c->status = vebs__malloc_array(ctx, chunk, sizeof *c->status);
         c->b = vebs__malloc_array(ctx, columns * (sys->unknown_count ? sys->unknown_count : 1), sizeof(double));
@@ -748,7 +754,7 @@ static int32_t alloc_buffers(const vebs_solver *s, const solve_request *r, uint3
             status = vebs__out_of_memory("a solve's buffers");
     }
     int turned_gradients = w->key.turned_gradients;
-    for (uint32_t k = 0; status == VEBS_OK && k < w->workers; k++) {
+    for (uint32_t k = 0; status == VEBS_OK && k < w->key.workers; k++) {
         w->shape[k].source = vebs__malloc_array(ctx, ns3, sizeof(double));
         w->shape[k].displacement = vebs__malloc_array(ctx, ns3, sizeof(double));
         w->shape[k].result = vebs__malloc_array(ctx, 3 * (size_t)s->target->topo->vertex_count, sizeof(double));
@@ -791,10 +797,7 @@ static int32_t take_buffers(const vebs_solver *s, const solve_request *r, uint32
         *out = w;
         return VEBS_OK;
     }
-    if (w) {
-        free_buffers(s, w);
-        vebs__free(s->base.ctx, w);
-    }
+    discard_buffers(s, w);
     w = vebs__malloc(s->base.ctx, sizeof *w);
     if (w == NULL)
         return vebs__out_of_memory("a solve's buffers");
@@ -809,24 +812,15 @@ static int32_t take_buffers(const vebs_solver *s, const solve_request *r, uint32
 
 static void give_back(const vebs_solver *s, solve_buffers *w)
 {
-    solve_buffers *old = __atomic_exchange_n(cache_of(s, w->key.chunk), w, __ATOMIC_ACQ_REL);
-    if (old) {
-        free_buffers(s, old);
-        vebs__free(s->base.ctx, old);
-    }
+    discard_buffers(s, __atomic_exchange_n(cache_of(s, w->key.chunk), w, __ATOMIC_ACQ_REL));
 }
 
 /* Before the system the cached buffers were made for is freed (their CHOLMOD workspace refers to its
  * factor), and at the solver's end. Never while the solver solves (assembly may not run then). */
 static void drop_cache(const vebs_solver *s)
 {
-    for (uint32_t chunk = 1; chunk <= 2; chunk++) {
-        solve_buffers *w = __atomic_exchange_n(cache_of(s, chunk), NULL, __ATOMIC_ACQ_REL);
-        if (w) {
-            free_buffers(s, w);
-            vebs__free(s->base.ctx, w);
-        }
-    }
+    for (uint32_t chunk = 1; chunk <= 2; chunk++)
+        discard_buffers(s, __atomic_exchange_n(cache_of(s, chunk), NULL, __ATOMIC_ACQ_REL));
 }
 
 /* Loads shape `index`: source positions (checked finite), given gradients (checked finite) and pin
@@ -1002,7 +996,7 @@ static void build_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker
 static chunk_job chunk_build(const vebs_solver *s, const solve_request *r, solve_buffers *w, chunk_slot *slot,
                              uint32_t first, uint32_t count)
 {
-    uint32_t group = (count + w->workers - 1) / w->workers;
+    uint32_t group = (count + w->key.workers - 1) / w->key.workers;
     group = group < VEBS__RHS_LANES ? group : VEBS__RHS_LANES;
     chunk_job job = {s, r, w, slot, first, count, group};
     return job;
