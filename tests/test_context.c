@@ -5,6 +5,7 @@
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 typedef struct {
     int64_t live, total;
@@ -63,6 +64,19 @@ static void test_parameters(void **state)
     CHECK_OK(vebs_context_set_i32(ctx, VEBS_CONTEXT_THREADS, 4));
     CHECK_OK(vebs_context_get_i32(ctx, VEBS_CONTEXT_THREADS, &v));
     assert_int_equal(v, 4);
+    CHECK_OK(vebs_context_get_i32(ctx, VEBS_CONTEXT_THREADS_IN_USE, &v));
+    assert_int_equal(v, 4);
+    /* 0 = all cores: the query says how many, the parameter still reads 0. */
+    CHECK_OK(vebs_context_set_i32(ctx, VEBS_CONTEXT_THREADS, 0));
+    CHECK_OK(vebs_context_get_i32(ctx, VEBS_CONTEXT_THREADS_IN_USE, &v));
+    long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    assert_int_equal(v, cores < 1 ? 1 : cores > 256 ? 256 : cores);
+    CHECK_OK(vebs_context_get_i32(ctx, VEBS_CONTEXT_THREADS, &v));
+    assert_int_equal(v, 0);
+    /* A query is not a parameter. */
+    assert_int_equal(vebs_context_set_i32(ctx, VEBS_CONTEXT_THREADS_IN_USE, 2), VEBS_ERROR_UNKNOWN_KEY);
+    double lo, hi;
+    assert_int_equal(vebs_context_bounds_f64(VEBS_CONTEXT_THREADS_IN_USE, &lo, &hi), VEBS_ERROR_UNKNOWN_KEY);
     assert_int_equal(vebs_context_set_i32(ctx, VEBS_CONTEXT_THREADS, -1), VEBS_ERROR_INVALID_ARGUMENT);
     assert_int_equal(vebs_context_set_i32(ctx, 999, 1), VEBS_ERROR_UNKNOWN_KEY);
     assert_int_equal(vebs_context_get_i32(ctx, 999, &v), VEBS_ERROR_UNKNOWN_KEY);

@@ -143,6 +143,9 @@ typedef int32_t (*vebs_progress_fn)(void *user, int32_t stage, double fraction);
 /** Context parameters (pinned). */
 #define VEBS_CONTEXT_THREADS 1   /**< i32: worker threads for parallel work; 0 = all cores (default 1) */
 #define VEBS_CONTEXT_LOG_LEVEL 2 /**< i32: most verbose level passed to the log hook (default WARNING) */
+/** Context queries (pinned). */
+#define VEBS_CONTEXT_THREADS_IN_USE 3 /**< i32: the threads parallel work uses: VEBS_CONTEXT_THREADS, or for 0
+                                           the cores online now (at most 256) */
 
 /**
  * Creates a context with the default allocator (malloc), no log, no progress hook and one thread.
@@ -160,7 +163,7 @@ VEBS_API int32_t vebs_context_set_progress(vebs_context *ctx, vebs_progress_fn p
 /** Sets VEBS_CONTEXT_THREADS (0..256) or VEBS_CONTEXT_LOG_LEVEL (0..VEBS_LOG_DEBUG); a value outside
  * gives VEBS_ERROR_INVALID_ARGUMENT and keeps the old one, another key VEBS_ERROR_UNKNOWN_KEY. */
 VEBS_API int32_t vebs_context_set_i32(vebs_context *ctx, int32_t key, int32_t value);
-/** Reads VEBS_CONTEXT_THREADS or VEBS_CONTEXT_LOG_LEVEL into `*value`. */
+/** Reads VEBS_CONTEXT_THREADS, VEBS_CONTEXT_LOG_LEVEL or the query VEBS_CONTEXT_THREADS_IN_USE into `*value`. */
 VEBS_API int32_t vebs_context_get_i32(const vebs_context *ctx, int32_t key, int32_t *value);
 /** Inclusive bounds of a context parameter, as doubles: exactly the values vebs_context_set_i32 accepts. */
 VEBS_API int32_t vebs_context_bounds_f64(int32_t key, double *min_value, double *max_value);

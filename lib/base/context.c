@@ -198,9 +198,17 @@ VEBS_API int32_t vebs_context_set_i32(vebs_context *ctx, int32_t key, int32_t va
     return vebs__param_set_i32(&TABLE, ctx, key, value, NULL);
 }
 
+static int context_query_i32(const void *object, int32_t key, int32_t *value)
+{
+    if (key != VEBS_CONTEXT_THREADS_IN_USE)
+        return 0;
+    *value = vebs__context_threads(object);
+    return 1;
+}
+
 VEBS_API int32_t vebs_context_get_i32(const vebs_context *ctx, int32_t key, int32_t *value)
 {
-    return vebs__param_get_i32(&TABLE, ctx, key, value, NULL);
+    return vebs__param_get_i32(&TABLE, ctx, key, value, context_query_i32);
 }
 
 VEBS_API void vebs_context_destroy(vebs_context *ctx)

@@ -1,3 +1,5 @@
+import os
+
 import numpy as np
 import pytest
 
@@ -60,6 +62,10 @@ def test_obj_round_trip(tmp_path):
 def test_context_threads():
     ctx = vebs.Context(threads=2)
     assert ctx.threads == 2
+    assert ctx.threads_in_use == 2
+    ctx.threads = 0
+    assert ctx.threads == 0
+    assert ctx.threads_in_use == min(os.cpu_count(), 256)
     p, t = quad_grid(1, 1)
     m = vebs.Mesh(p, t, ctx=ctx)
     ctx.close()  # the mesh keeps the context alive

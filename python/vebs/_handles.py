@@ -210,6 +210,11 @@ class Context(Handle):
     def threads(self, value):
         n.call("vebs_context_set_i32", self, 1, int(value))
 
+    @property
+    def threads_in_use(self):
+        """The threads parallel work uses: `threads`, or for 0 the cores online now."""
+        return self._query("vebs_context_get_i32", 3, ctypes.c_int32)
+
     def set_log(self, log, level="warning"):
         """Calls log(level_name, message) for library messages up to `level` ("error", "warning",
         "info", "debug"); None removes the hook. May be called from the library's worker threads."""
