@@ -16,6 +16,7 @@
 
 #include "base/params.h"
 #include "base/text.h"
+#include "base/utf8.h"
 #include "geometry/normals.h"
 
 #include <float.h>
@@ -39,28 +40,15 @@
 /* Checks on host input                                                                            */
 /* ---------------------------------------------------------------------------------------------- */
 
-/* Byte offset of the first invalid UTF-8 sequence in s (overlong forms, surrogates and code points
- * above U+10FFFF are invalid, as JSON text must be Unicode), or -1 when all of s is valid. */
+/* Byte offset of the first invalid UTF-8 sequence in s (JSON text must be Unicode), or -1 when all
+ * of s is valid. */
 static long utf8_error_offset(const char *s)
 {
-    const unsigned char *p = (const unsigned char *)s, *start = p;
-    while (*p) {
-        unsigned c = *p;
-        int extra = c < 0x80 ? 0 : (c & 0xE0) == 0xC0 ? 1 : (c & 0xF0) == 0xE0 ? 2 : (c & 0xF8) == 0xF0 ? 3 : -1;
-        if (extra < 0)
-            return (long)(p - start);
-        uint32_t code = extra == 0 ? c : extra == 1 ? (c & 0x1F) : extra == 2 ? (c & 0x0F) : (c & 0x07);
-        for (int k = 1; k <= extra; k++) {
-            if ((p[k] & 0xC0) != 0x80)
-                return (long)(p - start);
-            code = code << 6 | (p[k] & 0x3F);
-        }
-        static const uint32_t least[4] = {0, 0x80, 0x800, 0x10000};
-        if (code < least[extra] || code > 0x10FFFF || (code >= 0xD800 && code <= 0xDFFF))
-            return (long)(p - start);
-        p += 1 + extra;
-    }
-    return -1;
+    const unsigned char *p = (const unsigned char *)s;
+    size_t n = strlen(s), i = 0, k;
+    while (i < n && (k = vebs__utf8_length(p + i, n - i)) > 0)
+        i += k;
+    return i == n ? -1 : (long)i;
 }
 
 /* A copy of a name for the JSON: non-empty valid UTF-8. `what` names it in messages. */

@@ -5,6 +5,7 @@
  * sequence. */
 #include "cli_json.h"
 
+#include "base/utf8.h"
 #include "vebs/vebs.h"
 
 #include <errno.h>
@@ -59,35 +60,12 @@ void cli_json_integer(cli_json *j, const char *key, int64_t value)
     add(j, key, json_integer((json_int_t)value));
 }
 
-/* The length of the UTF-8 sequence at p (`left` bytes remain), or 0 when p begins none. RFC 3629's
- * table: the lead byte gives the length and the range of the second byte (which rules out overlong
- * forms, the surrogates D800..DFFF and code points above U+10FFFF); the others are 80..BF. */
-static size_t utf8_length(const unsigned char *p, size_t left)
-{
-    unsigned lead = p[0], lo = 0x80, hi = 0xBF;
-    size_t n = lead < 0x80 ? 1 : lead < 0xC2 ? 0 : lead < 0xE0 ? 2 : lead < 0xF0 ? 3 : lead < 0xF5 ? 4 : 0;
-    if (lead == 0xE0)
-        lo = 0xA0;
-    else if (lead == 0xED)
-        hi = 0x9F;
-    else if (lead == 0xF0)
-        lo = 0x90;
-    else if (lead == 0xF4)
-        hi = 0x8F;
-    if (n == 0 || n > left || (n > 1 && (p[1] < lo || p[1] > hi)))
-        return 0;
-    for (size_t k = 2; k < n; k++)
-        if (p[k] < 0x80 || p[k] > 0xBF)
-            return 0;
-    return n;
-}
-
 /* `text` as a JSON string, each byte that begins no UTF-8 sequence replaced by U+FFFD. */
 static json_t *utf8_string(const char *text)
 {
     const unsigned char *t = (const unsigned char *)text;
     size_t n = strlen(text), i = 0, k;
-    while (i < n && (k = utf8_length(t + i, n - i)) > 0)
+    while (i < n && (k = vebs__utf8_length(t + i, n - i)) > 0)
         i += k;
     if (i == n)
         return json_stringn(text, n);
@@ -95,7 +73,7 @@ static json_t *utf8_string(const char *text)
     if (copy == NULL)
         return NULL;
     for (i = 0; i < n; i += k ? k : 1) {
-        k = utf8_length(t + i, n - i);
+        k = vebs__utf8_length(t + i, n - i);
         memcpy(out, k ? text + i : "\xEF\xBF\xBD", k ? k : 3);
         out += k ? k : 3;
     }
