@@ -46,7 +46,7 @@ static void print_phases(const char *what, const vebs__solve_phases *before, con
     double overlap = now_->overlap - before->overlap, overlap_solve = now_->overlap_solve - before->overlap_solve;
     double total = alloc + rhs + solve + overlap + store;
     printf("  %-17s ms a shape (wall, %.0f shapes in %llu chunks): buffers %.3f, load + right-hand sides %.3f, "
-           "CHOLMOD solve %.3f, solve beside the next right-hand sides %.3f [solve %.3f], store %.3f = %.3f\n",
+           "solve with the factor %.3f, solve beside the next right-hand sides %.3f [solve %.3f], store %.3f = %.3f\n",
            what, shapes, (unsigned long long)(now_->chunks - before->chunks), 1e3 * alloc / shapes,
            1e3 * rhs / shapes, 1e3 * solve / shapes, 1e3 * overlap / shapes, 1e3 * overlap_solve / shapes,
            1e3 * store / shapes, 1e3 * total / shapes);
