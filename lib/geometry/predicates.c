@@ -165,35 +165,43 @@ static int orient3d_filtered(const double *a, const double *n, const double *m, 
     double wx = d[0] - a[0], wy = d[1] - a[1], wz = d[2] - a[2];
     double det = wx * n[0] + wy * n[1] + wz * n[2];
     double bound = 9.0 * U * (fabs(wx) * m[0] + fabs(wy) * m[1] + fabs(wz) * m[2]);
-    return det > bound ? 1 : det < -bound ? -1 : 2;
+    return (det > bound) - (det < -bound); /* 0: uncertain; no branch (mispredicted often on a plane's
+                                             * neighbours, which lie on both sides) */
 }
 
 /* The cross product n = u x v of u = b - a, v = c - a, and m = the magnitudes of its two products per
  * component, |uy vz| + |uz vy| etc., which the filter's permanent needs. */
-static void plane_of(const double *a, const double *b, const double *c, double *n, double *m)
+void vebs__plane_of(const double *a, const double *b, const double *c, vebs__plane *plane)
 {
     double ux = b[0] - a[0], uy = b[1] - a[1], uz = b[2] - a[2];
     double vx = c[0] - a[0], vy = c[1] - a[1], vz = c[2] - a[2];
     double p1 = uy * vz, p2 = uz * vy, p3 = uz * vx, p4 = ux * vz, p5 = ux * vy, p6 = uy * vx;
+    double *n = plane->n, *m = plane->m;
     n[0] = p1 - p2, n[1] = p3 - p4, n[2] = p5 - p6;
     m[0] = fabs(p1) + fabs(p2), m[1] = fabs(p3) + fabs(p4), m[2] = fabs(p5) + fabs(p6);
 }
 
 int vebs__orient3d(const double *a, const double *b, const double *c, const double *d)
 {
-    double n[3], m[3];
-    plane_of(a, b, c, n, m);
-    int sign = orient3d_filtered(a, n, m, d);
-    return sign != 2 ? sign : orient3d_exact(a, b, c, d);
+    vebs__plane plane;
+    vebs__plane_of(a, b, c, &plane);
+    int sign = orient3d_filtered(a, plane.n, plane.m, d);
+    return sign != 0 ? sign : orient3d_exact(a, b, c, d);
+}
+
+void vebs__orient3d_plane_signs(const double *a, const double *b, const double *c, const vebs__plane *plane,
+                                const double *const *points, int count, signed char *signs)
+{
+    for (int k = 0; k < count; k++) {
+        int sign = orient3d_filtered(a, plane->n, plane->m, points[k]);
+        signs[k] = (signed char)(sign != 0 ? sign : orient3d_exact(a, b, c, points[k]));
+    }
 }
 
 void vebs__orient3d_plane(const double *a, const double *b, const double *c, const double *const *points,
                           int count, signed char *signs)
 {
-    double n[3], m[3];
-    plane_of(a, b, c, n, m);
-    for (int k = 0; k < count; k++) {
-        int sign = orient3d_filtered(a, n, m, points[k]);
-        signs[k] = (signed char)(sign != 2 ? sign : orient3d_exact(a, b, c, points[k]));
-    }
+    vebs__plane plane;
+    vebs__plane_of(a, b, c, &plane);
+    vebs__orient3d_plane_signs(a, b, c, &plane, points, count, signs);
 }

@@ -16,6 +16,16 @@ int vebs__orient2d(double ax, double ay, double bx, double by, double cx, double
 /* Sign (-1, 0, 1) of det[b - a; c - a; d - a] = (d - a) . ((b - a) x (c - a)): 1 when d lies on the side
  * of the plane of a, b, c that the normal (b - a) x (c - a) points to, 0 when the four are coplanar. */
 int vebs__orient3d(const double *a, const double *b, const double *c, const double *d);
+/* The plane of a, b, c as orient3d's filter uses it: the cross product n = (b - a) x (c - a) and, per
+ * component, the sum m of the magnitudes of its two products (the filter's error bound). */
+typedef struct {
+    double n[3], m[3];
+} vebs__plane;
+void vebs__plane_of(const double *a, const double *b, const double *c, vebs__plane *plane);
+/* signs[k] = vebs__orient3d(a, b, c, points[k]) for k < count, given plane = vebs__plane_of(a, b, c)
+ * (computed once for a triangle tested against many points). */
+void vebs__orient3d_plane_signs(const double *a, const double *b, const double *c, const vebs__plane *plane,
+                                const double *const *points, int count, signed char *signs);
 /* signs[k] = vebs__orient3d(a, b, c, points[k]) for k < count, sharing the plane's cross product. */
 void vebs__orient3d_plane(const double *a, const double *b, const double *c, const double *const *points,
                           int count, signed char *signs);

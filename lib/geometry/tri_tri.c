@@ -181,14 +181,14 @@ static int all_strictly_one_side(const signed char *s)
     return (s[0] > 0 && s[1] > 0 && s[2] > 0) || (s[0] < 0 && s[1] < 0 && s[2] < 0);
 }
 
-int vebs__tri_tri(const double *a, const double *b, const double *c, const double *d, const double *e,
-                  const double *f)
+int vebs__tri_tri_planes(const double *a, const double *b, const double *c, const vebs__plane *abc, const double *d,
+                         const double *e, const double *f, const vebs__plane *def)
 {
     pair pr = {{{{a, b, c}, -2}, {{d, e, f}, -2}}, {{0}}, {{2, 2, 2}, {2, 2, 2}, {2, 2, 2}}};
-    vebs__orient3d_plane(a, b, c, pr.t[1].v, 3, pr.side[1]);
+    vebs__orient3d_plane_signs(a, b, c, abc, pr.t[1].v, 3, pr.side[1]);
     if (all_strictly_one_side(pr.side[1]))
         return 0;
-    vebs__orient3d_plane(d, e, f, pr.t[0].v, 3, pr.side[0]);
+    vebs__orient3d_plane_signs(d, e, f, def, pr.t[0].v, 3, pr.side[0]);
     if (all_strictly_one_side(pr.side[0]))
         return 0;
     if (pr.side[0][0] * pr.side[0][1] * pr.side[0][2] * pr.side[1][0] * pr.side[1][1] * pr.side[1][2] != 0)
@@ -198,4 +198,13 @@ int vebs__tri_tri(const double *a, const double *b, const double *c, const doubl
             if (edge_triangle(&pr, k, edge))
                 return 1;
     return 0;
+}
+
+int vebs__tri_tri(const double *a, const double *b, const double *c, const double *d, const double *e,
+                  const double *f)
+{
+    vebs__plane abc, def;
+    vebs__plane_of(a, b, c, &abc);
+    vebs__plane_of(d, e, f, &def);
+    return vebs__tri_tri_planes(a, b, c, &abc, d, e, f, &def);
 }

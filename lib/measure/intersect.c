@@ -49,6 +49,7 @@ struct vebs_intersector {
     uint8_t *moved;         /* search scratch, per triangle id: a vertex moved */
     uint8_t *slot_moved;    /* search scratch, per tree slot: its triangle moved; lane_stride, zero-padded */
     float *lanes;           /* per search: the tree's slot boxes slot-major (6 x lane_stride, padded) */
+    vebs__plane *planes;    /* per search: each slot's triangle plane (its corners in the tree's order) */
     uint32_t *lane_corners; /* the slots' corners slot-major (3 x lane_stride, padded) */
     size_t lane_stride;     /* triangle_count + LEAF_SIZE */
     uint8_t *node_moved;    /* search scratch, per tree node: a moved triangle below it */
@@ -83,6 +84,7 @@ typedef struct {
     const float *lanes;          /* the boxes slot-major: lo x, y, z, hi x, y, z, each lane_stride floats */
     const uint32_t *lane_corners; /* the corners slot-major: 3 x lane_stride */
     const uint8_t *lane_active;   /* per slot: its triangle moved (zero past the last slot) */
+    const vebs__plane *planes;    /* per slot: its triangle's plane in this pose */
     size_t lane_stride;           /* slots + LEAF_SIZE of padding */
     int32_t all_active;           /* a full search: every pair is searched */
     const double *positions;
@@ -118,77 +120,99 @@ static void append_key(vebs_context *ctx, worker_result *r, uint64_t key)
     r->keys[r->count++] = key;
 }
 
-/* Lane y of a leaf is its slot index + y. pass[y] = 1 when lane y's closed box and the box (lo, hi)
- * share a point and the caller's triangle or lane y is active (bitwise &: no branch; a fixed trip
- * count over the slot-major copies of the boxes, so the compiler vectorises it). Lanes past the leaf's
- * end are other leaves' slots (or the zero padding): the callers take only y < count. */
-static void lanes_touching(const float *restrict lanes, size_t stride, const uint8_t *restrict lane_active,
-                           int32_t active, const float *restrict lo, const float *restrict hi,
-                           int32_t *restrict pass)
+/* Lane y of a leaf is its slot index + y; a set of lanes is a mask, bit y for lane y. */
+static const uint32_t LANE_BIT[LEAF_SIZE] = {
+    1u << 0,  1u << 1,  1u << 2,  1u << 3,  1u << 4,  1u << 5,  1u << 6,  1u << 7,  1u << 8,  1u << 9,  1u << 10,
+    1u << 11, 1u << 12, 1u << 13, 1u << 14, 1u << 15, 1u << 16, 1u << 17, 1u << 18, 1u << 19, 1u << 20, 1u << 21,
+    1u << 22, 1u << 23, 1u << 24, 1u << 25, 1u << 26, 1u << 27, 1u << 28, 1u << 29, 1u << 30, 1u << 31};
+
+/* The lanes of a leaf of `count` triangles. */
+static uint32_t leaf_lanes(uint32_t count) { return count >= LEAF_SIZE ? ~0u : (1u << count) - 1; }
+
+/* The lowest lane of a nonempty mask. */
+static uint32_t lowest_lane(uint32_t mask)
+{
+#if defined(__GNUC__)
+    return (uint32_t)__builtin_ctz(mask);
+#else
+    uint32_t y = 0;
+    while (!(mask & 1u))
+        mask >>= 1, y++;
+    return y;
+#endif
+}
+
+/* The lanes whose closed box shares a point with the box (lo, hi): a fixed trip count over the
+ * slot-major copies of the boxes, each lane's six comparisons anded (bitwise: no branch) and its bit
+ * or-ed in, which the compiler vectorises. Lanes past the leaf's end are other leaves' slots (or the
+ * zero padding): callers mask them off. */
+static VEBS__ALWAYS_INLINE uint32_t lanes_touching(const float *restrict lanes, size_t stride,
+                                                  const float *restrict lo, const float *restrict hi)
 {
     const float *lx = lanes, *ly = lanes + stride, *lz = lanes + 2 * stride, *hx = lanes + 3 * stride,
                 *hy = lanes + 4 * stride, *hz = lanes + 5 * stride;
+    uint32_t mask = 0;
     for (uint32_t y = 0; y < LEAF_SIZE; y++)
-        pass[y] = (active | lane_active[y]) & (lo[0] <= hx[y]) & (lx[y] <= hi[0]) & (lo[1] <= hy[y]) &
-                  (ly[y] <= hi[1]) & (lo[2] <= hz[y]) & (lz[y] <= hi[2]);
+        mask |= LANE_BIT[y] & -(uint32_t)((lo[0] <= hx[y]) & (lx[y] <= hi[0]) & (lo[1] <= hy[y]) & (ly[y] <= hi[1]) &
+                                          (lo[2] <= hz[y]) & (lz[y] <= hi[2]));
+    return mask;
 }
 
-/* The lanes from <= y < count that pass, into out (their indices); their number. */
-static uint32_t compress_lanes(const int32_t *pass, uint32_t from, uint32_t count, uint32_t *out)
+/* The lanes whose flag is set. */
+static uint32_t lanes_flagged(const uint8_t *restrict flags)
 {
-    uint32_t k = 0;
-    for (uint32_t y = from; y < count; y++) {
-        out[k] = y;
-        k += (uint32_t)pass[y];
-    }
-    return k;
+    uint32_t mask = 0;
+    for (uint32_t y = 0; y < LEAF_SIZE; y++)
+        mask |= LANE_BIT[y] & -(uint32_t)(flags[y] != 0);
+    return mask;
 }
 
 /* The triangle pairs of one pair of leaves (a == b: the pairs within one leaf). Between two leaves,
- * only triangles of a that touch b's box can pair. For each such triangle of a, the box test against
- * all of b's lanes, and then the shared vertex test of those that pass, are loops without branches
- * that write the indices that pass (most do not: mispredicted branches were most of the cost). */
+ * only triangles of a that touch b's box can pair; with an incremental search, a pair needs a moved
+ * side. For each such triangle of a, the box test against all of b's lanes gives the mask of its
+ * partners, whose bits are visited in order: the shared vertex test, then the exact test with the
+ * two triangles' planes of this pose (computed once per slot). The tests over lanes have no branch
+ * (mispredicted branches were most of the cost). */
 static void visit_leaf_pair(void *arg, uint32_t a, uint32_t b)
 {
     leaf_visit *lv = arg;
     const search_job *job = lv->job;
     const vebs__bvh *bvh = job->bvh;
     const double *p = job->positions;
+    const vebs__plane *planes = job->planes;
     const vebs__bvh_node *na = &bvh->nodes[a], *nb = &bvh->nodes[b];
     const size_t stride = job->lane_stride;
     const float *lanes_b = job->lanes + nb->index;
-    const uint8_t *active = job->lane_active, *active_b = active + nb->index;
+    const uint8_t *active = job->lane_active;
     const uint32_t *cb = job->lane_corners + nb->index;
-    int32_t pass[LEAF_SIZE];
-    uint32_t xs[LEAF_SIZE], ka = na->count;
-    if (a == b) {
-        for (uint32_t x = 0; x < ka; x++)
-            xs[x] = x;
-    } else {
-        lanes_touching(job->lanes + na->index, stride, active + na->index, 1, nb->box, nb->box + 3, pass);
-        if ((ka = compress_lanes(pass, 0, na->count, xs)) == 0)
-            return;
+    uint32_t xs = leaf_lanes(na->count), in_b = leaf_lanes(nb->count), active_b = in_b;
+    if (!job->all_active) {
+        active_b &= lanes_flagged(active + nb->index);
+        if (active_b == 0)
+            xs &= lanes_flagged(active + na->index);
     }
-    for (uint32_t k = 0; k < ka; k++) {
-        uint32_t i = na->index + xs[k], hits[LEAF_SIZE];
+    if (a != b)
+        xs &= lanes_touching(job->lanes + na->index, stride, nb->box, nb->box + 3);
+    for (; xs != 0; xs &= xs - 1) {
+        uint32_t x = lowest_lane(xs), i = na->index + x;
         const float *bi = bvh->boxes + 6 * (size_t)i;
         const uint32_t *u = bvh->corners + 3 * (size_t)i;
-        lanes_touching(lanes_b, stride, active_b, job->all_active | active[i], bi, bi + 3, pass);
-        uint32_t h = compress_lanes(pass, a == b ? xs[k] + 1 : 0, nb->count, hits), kept = 0;
-        for (uint32_t m = 0; m < h; m++) {
-            uint32_t y = hits[m];
-            int shared = 0;
+        uint32_t hits = lanes_touching(lanes_b, stride, bi, bi + 3) & (job->all_active | active[i] ? in_b : active_b);
+        if (a == b)
+            hits &= ~1u << x; /* the lanes after x */
+        uint32_t kept = hits;
+        for (; hits != 0; hits &= hits - 1) {
+            uint32_t y = lowest_lane(hits), shared = 0;
             for (int c = 0; c < 3; c++)
                 shared |= (u[0] == cb[c * stride + y]) | (u[1] == cb[c * stride + y]) | (u[2] == cb[c * stride + y]);
-            hits[kept] = y;
-            kept += (uint32_t)!shared;
+            kept &= ~(shared << y);
         }
-        lv->candidates += kept;
-        for (uint32_t m = 0; m < kept; m++) {
-            uint32_t j = nb->index + hits[m];
+        for (; kept != 0; kept &= kept - 1) {
+            uint32_t j = nb->index + lowest_lane(kept);
+            lv->candidates++;
             const uint32_t *v = bvh->corners + 3 * (size_t)j;
-            if (vebs__tri_tri(p + 3 * (size_t)u[0], p + 3 * (size_t)u[1], p + 3 * (size_t)u[2],
-                              p + 3 * (size_t)v[0], p + 3 * (size_t)v[1], p + 3 * (size_t)v[2])) {
+            if (vebs__tri_tri_planes(p + 3 * (size_t)u[0], p + 3 * (size_t)u[1], p + 3 * (size_t)u[2], &planes[i],
+                                     p + 3 * (size_t)v[0], p + 3 * (size_t)v[1], p + 3 * (size_t)v[2], &planes[j])) {
                 uint64_t s = bvh->order[i], t = bvh->order[j];
                 append_key(job->ctx, lv->result, s < t ? (s << 32 | t) : (t << 32 | s));
             }
@@ -266,13 +290,18 @@ static uint64_t *merge_unmoved_reference(vebs_intersector *isect, const uint64_t
     return all;
 }
 
-/* The refitted slot boxes copied slot-major for the leaf loop (the padding stays zero). */
+/* The refitted slot boxes copied slot-major for the leaf loop (the padding stays zero), and each
+ * slot's plane in the pose being searched. */
 static void fill_lanes(vebs_intersector *isect)
 {
     const float *boxes = isect->bvh.boxes;
-    for (size_t slot = 0; slot < isect->triangle_count; slot++)
+    const double *p = isect->scratch;
+    for (size_t slot = 0; slot < isect->triangle_count; slot++) {
         for (int c = 0; c < 6; c++)
             isect->lanes[c * isect->lane_stride + slot] = boxes[6 * slot + c];
+        const uint32_t *u = isect->bvh.corners + 3 * slot;
+        vebs__plane_of(p + 3 * (size_t)u[0], p + 3 * (size_t)u[1], p + 3 * (size_t)u[2], &isect->planes[slot]);
+    }
 }
 
 /* Finds the intersecting pairs of isect->scratch: sorted keys into *keys (from ctx). `incremental`:
@@ -310,6 +339,7 @@ static int32_t search(vebs_intersector *isect, int incremental, uint64_t **keys,
                           .lanes = isect->lanes,
                           .lane_corners = isect->lane_corners,
                           .lane_active = isect->slot_moved,
+                          .planes = isect->planes,
                           .lane_stride = isect->lane_stride,
                           .all_active = !incremental,
                           .positions = isect->scratch,
@@ -426,6 +456,7 @@ VEBS_API void vebs_intersector_destroy(vebs_intersector *isect)
     vebs__free(ctx, isect->moved);
     vebs__free(ctx, isect->slot_moved);
     vebs__free(ctx, isect->lanes);
+    vebs__free(ctx, isect->planes);
     vebs__free(ctx, isect->lane_corners);
     vebs__free(ctx, isect->node_moved);
     vebs__free(ctx, isect->pairs);
@@ -463,8 +494,9 @@ VEBS_API int32_t vebs_intersector_create(vebs_context *ctx, const vebs_mesh *mes
     isect->slot_moved = vebs__calloc(ctx, isect->lane_stride, 1);
     isect->lanes = vebs__calloc(ctx, 6 * isect->lane_stride, sizeof *isect->lanes);
     isect->lane_corners = vebs__calloc(ctx, 3 * isect->lane_stride, sizeof *isect->lane_corners);
+    isect->planes = vebs__malloc_array(ctx, isect->triangle_count, sizeof *isect->planes);
     if (!isect->scratch || !isect->current || !isect->reference_pose || !isect->vertex_moved || !isect->moved ||
-        !isect->slot_moved || !isect->lanes || !isect->lane_corners)
+        !isect->slot_moved || !isect->lanes || !isect->lane_corners || (!isect->planes && isect->triangle_count > 0))
         status = vebs__out_of_memory("the intersector's positions");
     if (status == VEBS_OK)
         status = load_pose(isect, NULL, 0, 0, 0, "mesh positions");
