@@ -50,6 +50,7 @@ struct vebs_intersector {
     uint8_t *slot_moved;    /* search scratch, per tree slot: its triangle moved; lane_stride, zero-padded */
     float *lanes;           /* per search: the tree's slot boxes slot-major (6 x lane_stride, padded) */
     vebs__plane *planes;    /* per search: each slot's triangle plane (its corners in the tree's order) */
+    uint32_t *leaf_shared;  /* per slot: the lanes of its leaf whose triangles share a vertex with it */
     uint32_t *lane_corners; /* the slots' corners slot-major (3 x lane_stride, padded) */
     size_t lane_stride;     /* triangle_count + LEAF_SIZE */
     uint8_t *node_moved;    /* search scratch, per tree node: a moved triangle below it */
@@ -85,6 +86,7 @@ typedef struct {
     const uint32_t *lane_corners; /* the corners slot-major: 3 x lane_stride */
     const uint8_t *lane_active;   /* per slot: its triangle moved (zero past the last slot) */
     const vebs__plane *planes;    /* per slot: its triangle's plane in this pose */
+    const uint32_t *leaf_shared;  /* per slot: the lanes of its own leaf that share a vertex with it */
     size_t lane_stride;           /* slots + LEAF_SIZE of padding */
     int32_t all_active;           /* a full search: every pair is searched */
     const double *positions;
@@ -158,6 +160,20 @@ static VEBS__ALWAYS_INLINE uint32_t lanes_touching(const float *restrict lanes, 
     return mask;
 }
 
+/* The lanes whose triangle shares a vertex index with u (its three corners), from the corners
+ * slot-major (3 x stride). */
+static VEBS__ALWAYS_INLINE uint32_t lanes_sharing(const uint32_t *restrict corners, size_t stride,
+                                                  const uint32_t *restrict u)
+{
+    const uint32_t *c0 = corners, *c1 = corners + stride, *c2 = corners + 2 * stride;
+    uint32_t mask = 0;
+    for (uint32_t y = 0; y < LEAF_SIZE; y++)
+        mask |= LANE_BIT[y] & -(uint32_t)((u[0] == c0[y]) | (u[1] == c0[y]) | (u[2] == c0[y]) | (u[0] == c1[y]) |
+                                          (u[1] == c1[y]) | (u[2] == c1[y]) | (u[0] == c2[y]) | (u[1] == c2[y]) |
+                                          (u[2] == c2[y]));
+    return mask;
+}
+
 /* The lanes whose flag is set. */
 static uint32_t lanes_flagged(const uint8_t *restrict flags)
 {
@@ -173,7 +189,7 @@ static uint32_t lanes_flagged(const uint8_t *restrict flags)
  * partners, whose bits are visited in order: the shared vertex test, then the exact test with the
  * two triangles' planes of this pose (computed once per slot). The tests over lanes have no branch
  * (mispredicted branches were most of the cost). */
-static void visit_leaf_pair(void *arg, uint32_t a, uint32_t b)
+VEBS__WIDE_VECTORS static void visit_leaf_pair(void *arg, uint32_t a, uint32_t b)
 {
     leaf_visit *lv = arg;
     const search_job *job = lv->job;
@@ -198,14 +214,11 @@ static void visit_leaf_pair(void *arg, uint32_t a, uint32_t b)
         const float *bi = bvh->boxes + 6 * (size_t)i;
         const uint32_t *u = bvh->corners + 3 * (size_t)i;
         uint32_t hits = lanes_touching(lanes_b, stride, bi, bi + 3) & (job->all_active | active[i] ? in_b : active_b);
-        if (a == b)
-            hits &= ~1u << x; /* the lanes after x */
         uint32_t kept = hits;
-        for (; hits != 0; hits &= hits - 1) {
-            uint32_t y = lowest_lane(hits), shared = 0;
-            for (int c = 0; c < 3; c++)
-                shared |= (u[0] == cb[c * stride + y]) | (u[1] == cb[c * stride + y]) | (u[2] == cb[c * stride + y]);
-            kept &= ~(shared << y);
+        if (a == b) {
+            kept &= ~1u << x & ~job->leaf_shared[i]; /* the lanes after x that share no vertex with it */
+        } else if (kept != 0) {
+            kept &= ~lanes_sharing(cb, stride, u);
         }
         for (; kept != 0; kept &= kept - 1) {
             uint32_t j = nb->index + lowest_lane(kept);
@@ -340,6 +353,7 @@ static int32_t search(vebs_intersector *isect, int incremental, uint64_t **keys,
                           .lane_corners = isect->lane_corners,
                           .lane_active = isect->slot_moved,
                           .planes = isect->planes,
+                          .leaf_shared = isect->leaf_shared,
                           .lane_stride = isect->lane_stride,
                           .all_active = !incremental,
                           .positions = isect->scratch,
@@ -457,6 +471,7 @@ VEBS_API void vebs_intersector_destroy(vebs_intersector *isect)
     vebs__free(ctx, isect->slot_moved);
     vebs__free(ctx, isect->lanes);
     vebs__free(ctx, isect->planes);
+    vebs__free(ctx, isect->leaf_shared);
     vebs__free(ctx, isect->lane_corners);
     vebs__free(ctx, isect->node_moved);
     vebs__free(ctx, isect->pairs);
@@ -508,6 +523,19 @@ VEBS_API int32_t vebs_intersector_create(vebs_context *ctx, const vebs_mesh *mes
     for (size_t slot = 0; status == VEBS_OK && slot < isect->triangle_count; slot++)
         for (int c = 0; c < 3; c++)
             isect->lane_corners[c * isect->lane_stride + slot] = isect->bvh.corners[3 * slot + c];
+    if (status == VEBS_OK &&
+        (isect->leaf_shared = vebs__malloc_array(ctx, isect->triangle_count, sizeof *isect->leaf_shared)) == NULL &&
+        isect->triangle_count > 0)
+        status = vebs__out_of_memory("the triangle tree");
+    for (uint32_t k = 0; status == VEBS_OK && k < isect->bvh.node_count; k++) {
+        const vebs__bvh_node *leaf = &isect->bvh.nodes[k];
+        if (leaf->count & VEBS__BVH_INNER)
+            continue;
+        for (uint32_t slot = leaf->index; slot < leaf->index + leaf->count; slot++)
+            isect->leaf_shared[slot] = lanes_sharing(isect->lane_corners + leaf->index, isect->lane_stride,
+                                                     isect->bvh.corners + 3 * (size_t)slot) &
+                                       leaf_lanes(leaf->count);
+    }
     if (status == VEBS_OK)
         status = search(isect, 0, &isect->pairs, &isect->pair_count, &isect->candidate_count);
     if (status == VEBS_OK) {
