@@ -13,7 +13,7 @@
 
 #include <math.h>
 
-#define U 0x1p-53
+#define U VEBS__PREDICATE_U
 /* Veltkamp's splitter 2^27 + 1: splits a double into two halves of at most 26 significant bits. */
 #define SPLITTER 134217729.0
 
@@ -141,7 +141,7 @@ static int same_point(const double *p, const double *q) { return p[0] == q[0] &&
  *   det[b - a; c - a; d - a] = det[b; c; d] - det[a; c; d] + det[a; b; d] - det[a; b; c],
  * 24 monomials of degree three in the input coordinates, each split exactly into four doubles.
  * Two equal points make it 0 at once (meshes are full of coincident distinct vertices: seams, layers). */
-static int orient3d_exact(const double *a, const double *b, const double *c, const double *d)
+int vebs__orient3d_exact(const double *a, const double *b, const double *c, const double *d)
 {
     if (same_point(a, b) || same_point(a, c) || same_point(a, d) || same_point(b, c) || same_point(b, d) ||
         same_point(c, d))
@@ -153,20 +153,6 @@ static int orient3d_exact(const double *a, const double *b, const double *c, con
     n = add_det3(h, n, 1.0, a, b, d);
     n = add_det3(h, n, -1.0, a, b, c);
     return expansion_sign(h, n);
-}
-
-/* Filter: with u = b - a, v = c - a, w = d - a, the determinant w . (u x v) is computed with nine
- * differences, six products of differences, three differences of products, three products and two
- * sums: each term passes through at most eight roundings, so the error is at most gamma_8 * P with
- * the permanent P = |wx|(|uy vz| + |uz vy|) + |wy|(|uz vx| + |ux vz|) + |wz|(|ux vy| + |uy vx|); the
- * computed permanent is within a factor (1 - gamma_8) of P, hence |d~ - d| < 9 u P~. */
-static int orient3d_filtered(const double *a, const double *n, const double *m, const double *d)
-{
-    double wx = d[0] - a[0], wy = d[1] - a[1], wz = d[2] - a[2];
-    double det = wx * n[0] + wy * n[1] + wz * n[2];
-    double bound = 9.0 * U * (fabs(wx) * m[0] + fabs(wy) * m[1] + fabs(wz) * m[2]);
-    return (det > bound) - (det < -bound); /* 0: uncertain; no branch (mispredicted often on a plane's
-                                             * neighbours, which lie on both sides) */
 }
 
 /* The cross product n = u x v of u = b - a, v = c - a, and m = the magnitudes of its two products per
@@ -185,17 +171,8 @@ int vebs__orient3d(const double *a, const double *b, const double *c, const doub
 {
     vebs__plane plane;
     vebs__plane_of(a, b, c, &plane);
-    int sign = orient3d_filtered(a, plane.n, plane.m, d);
-    return sign != 0 ? sign : orient3d_exact(a, b, c, d);
-}
-
-void vebs__orient3d_plane_signs(const double *a, const double *b, const double *c, const vebs__plane *plane,
-                                const double *const *points, int count, signed char *signs)
-{
-    for (int k = 0; k < count; k++) {
-        int sign = orient3d_filtered(a, plane->n, plane->m, points[k]);
-        signs[k] = (signed char)(sign != 0 ? sign : orient3d_exact(a, b, c, points[k]));
-    }
+    int sign = vebs__orient3d_filter(a, &plane, d);
+    return sign != 0 ? sign : vebs__orient3d_exact(a, b, c, d);
 }
 
 void vebs__orient3d_plane(const double *a, const double *b, const double *c, const double *const *points,

@@ -625,6 +625,10 @@ static int measure(run *r)
     double t0 = cli_now();
     if (o->compare_plain && solve_plain(r) != 0)
         return 1;
+    /* The solves are done: the factor and the solver's buffers (about 30 MB on ICT) go before the
+     * intersectors come, which keeps the peak memory of a run with the report near a plain run's. */
+    vebs_solver_destroy(r->solver);
+    r->solver = NULL;
     cli_progress_stage(&r->bar, "measuring");
     r->bar.stage = VEBS_STAGE_INTERSECT; /* the library's intersection stage is this one */
     if (o->parts) {
