@@ -492,16 +492,17 @@ static int solve_plain(run *r)
     return 0;
 }
 
-/* The measuring is split into contiguous blocks of shapes, one per worker thread, each with its own
- * intersector (one per thread, vebs.h) on a context with its share of the threads. Within a block
- * each source shape is searched incrementally against the one before it, as in one sequence over all
- * shapes; the pairs are a property of each pose, whatever the reference (docs/measures.md), so the
- * counts do not depend on the split or the thread count. */
+/* The measuring runs on worker threads, each with its own intersector (one per thread, vebs.h) on a
+ * context with its share of the threads, each taking the next shape not yet taken (a shared counter:
+ * shapes differ in cost, so fixed blocks left one thread waiting for the other). Each source shape is
+ * searched incrementally against the worker's previous one; the pairs are a property of each pose,
+ * whatever the reference (docs/measures.md), so the counts do not depend on the order, the split or
+ * the thread count. */
 typedef struct {
     run *r;
-    vebs_context *ctx; /* the block's own (NULL: the run's) */
-    uint32_t begin, end;
-    int draws; /* the block on the calling thread: it draws the progress bar */
+    vebs_context *ctx; /* the worker's own (NULL: the run's) */
+    uint32_t *next;    /* atomic, shared by the workers: the next shape to measure */
+    int draws;         /* the worker on the calling thread: it draws the progress bar */
     int code;
 } measure_block;
 
@@ -516,7 +517,8 @@ static int measure_shapes(measure_block *b)
     if ((status = vebs_intersector_create(ctx, r->target, &isect)) < 0 ||
         (r->labels && (status = vebs_intersector_set_labels(isect, r->labels, r->nt)) < 0))
         code = cli_fail("transfer", "intersector", status);
-    for (uint32_t s = b->begin; s < b->end && code == 0; s++) {
+    uint32_t s;
+    while (code == 0 && (s = __atomic_fetch_add(b->next, 1, __ATOMIC_RELAXED)) < r->shape_count) {
         shape_result *res = &r->results[s];
         const double *src = r->source + 3 * (size_t)r->ns * s, *out = r->out + 3 * (size_t)r->nt * s;
         if (r->parts && (res->by_part = calloc(4 * (size_t)r->parts * r->parts, sizeof *res->by_part)) == NULL) {
@@ -557,8 +559,10 @@ static int measure_shapes(measure_block *b)
             break;
         }
         if (b->draws && r->bar.enabled)
-            cli_progress_draw("measuring", (double)(s + 1 - b->begin) / (b->end - b->begin));
+            cli_progress_draw("measuring", (double)(s + 1) / r->shape_count);
     }
+    if (code != 0) /* the other workers take no further shape */
+        __atomic_store_n(b->next, r->shape_count, __ATOMIC_RELAXED);
     vebs_intersector_destroy(isect);
     return code;
 }
@@ -570,7 +574,7 @@ static void *measure_thread(void *arg)
     return NULL;
 }
 
-/* Workers: the context's threads (0: the cores), at most one per shape; each block's context gets
+/* Workers: the context's threads (0: the cores), at most one per shape; each worker's context gets
  * threads / workers of them for its searches. One worker measures on the run's context. */
 static int measure_in_blocks(run *r)
 {
@@ -580,9 +584,9 @@ static int measure_in_blocks(run *r)
         long cores = sysconf(_SC_NPROCESSORS_ONLN);
         threads = cores > 1 ? (int32_t)(cores < 256 ? cores : 256) : 1;
     }
-    uint32_t workers = (uint32_t)threads < r->shape_count ? (uint32_t)threads : r->shape_count;
+    uint32_t workers = (uint32_t)threads < r->shape_count ? (uint32_t)threads : r->shape_count, next = 0;
     if (workers <= 1) {
-        measure_block one = {.r = r, .begin = 0, .end = r->shape_count, .draws = 1};
+        measure_block one = {.r = r, .next = &next, .draws = 1};
         return measure_shapes(&one);
     }
     measure_block *blocks = calloc(workers, sizeof *blocks);
@@ -590,9 +594,7 @@ static int measure_in_blocks(run *r)
     int code = blocks && ids ? 0 : cli_usage_error("transfer", "out of memory");
     for (uint32_t w = 0; w < workers && code == 0; w++) {
         measure_block *b = &blocks[w];
-        b->r = r, b->draws = w == 0;
-        b->begin = (uint32_t)((uint64_t)r->shape_count * w / workers);
-        b->end = (uint32_t)((uint64_t)r->shape_count * (w + 1) / workers);
+        b->r = r, b->draws = w == 0, b->next = &next;
         int32_t status = vebs_context_create(&b->ctx);
         if (status == VEBS_OK)
             status = vebs_context_set_i32(b->ctx, VEBS_CONTEXT_THREADS, threads / (int32_t)workers);
@@ -603,7 +605,7 @@ static int measure_in_blocks(run *r)
     for (started = 1; code == 0 && started < workers; started++)
         if (pthread_create(&ids[started], NULL, measure_thread, &blocks[started]) != 0)
             break;
-    if (code == 0) /* blocks that got no thread run here after block 0 */
+    if (code == 0) /* workers that got no thread run here after worker 0 (which leaves them no shape) */
         for (uint32_t w = 0; w < workers; w++)
             if (w == 0 || w >= started)
                 blocks[w].code = measure_shapes(&blocks[w]);
