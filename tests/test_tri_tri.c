@@ -179,7 +179,7 @@ static void test_orient3d_near_degenerate(void **state)
 {
     (void)state;
     uint64_t seed = 11;
-    int wrong_naive = 0, zeros = 0;
+    int wrong_naive = 0, zeros = 0, uncertain = 0;
     const double scales[3] = {0x1p-20, 0x1p260, 0x1p-240};
     const int64_t R = (int64_t)1 << 38;
     for (int trial = 0; trial < 40000; trial++) {
@@ -208,14 +208,23 @@ static void test_orient3d_near_degenerate(void **state)
         signed char sign;
         vebs__orient3d_plane(pa, pb, pc, pts, 1, &sign);
         assert_int_equal(sign, want);
+        /* the filter alone: the exact sign or 0 (uncertain), never the opposite; the exact stage alone */
+        vebs__plane plane;
+        vebs__plane_of(pa, pb, pc, &plane);
+        int filtered = vebs__orient3d_filter(pa, &plane, pd);
+        assert_true(filtered == want || filtered == 0);
+        uncertain += filtered == 0;
+        assert_int_equal(vebs__orient3d_exact(pa, pb, pc, pd), want);
         double ux = pb[0] - pa[0], uy = pb[1] - pa[1], uz = pb[2] - pa[2], vx = pc[0] - pa[0], vy = pc[1] - pa[1],
                vz = pc[2] - pa[2], wx = pd[0] - pa[0], wy = pd[1] - pa[1], wz = pd[2] - pa[2];
         double naive = ux * (vy * wz - vz * wy) + uy * (vz * wx - vx * wz) + uz * (vx * wy - vy * wx);
         wrong_naive += (naive > 0) - (naive < 0) != want;
     }
-    print_message("orient3d: %d near-degenerate cases where plain doubles get the sign wrong, %d exact zeros\n",
-                  wrong_naive, zeros);
+    print_message("orient3d: %d near-degenerate cases where plain doubles get the sign wrong, %d exact zeros, "
+                  "%d left uncertain by the filter\n",
+                  wrong_naive, zeros, uncertain);
     assert_true(wrong_naive > 1000); /* the cases exercise the exact stage */
+    assert_true(uncertain > zeros); /* and the exact stage decides nonzero signs too */
 }
 
 /* orient2d at the resolution of doubles: points 0.5 + i 2^-53 (Shewchuk's classic stress pattern,
