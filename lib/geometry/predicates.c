@@ -13,7 +13,7 @@
 
 #include <math.h>
 
-#define U 0x1p-53
+#define U VEBS__PREDICATE_U
 /* Veltkamp's splitter 2^27 + 1: splits a double into two halves of at most 26 significant bits. */
 #define SPLITTER 134217729.0
 
@@ -141,7 +141,7 @@ static int same_point(const double *p, const double *q) { return p[0] == q[0] &&
  *   det[b - a; c - a; d - a] = det[b; c; d] - det[a; c; d] + det[a; b; d] - det[a; b; c],
  * 24 monomials of degree three in the input coordinates, each split exactly into four doubles.
  * Two equal points make it 0 at once (meshes are full of coincident distinct vertices: seams, layers). */
-static int orient3d_exact(const double *a, const double *b, const double *c, const double *d)
+int vebs__orient3d_exact(const double *a, const double *b, const double *c, const double *d)
 {
     if (same_point(a, b) || same_point(a, c) || same_point(a, d) || same_point(b, c) || same_point(b, d) ||
         same_point(c, d))
@@ -155,45 +155,30 @@ static int orient3d_exact(const double *a, const double *b, const double *c, con
     return expansion_sign(h, n);
 }
 
-/* Filter: with u = b - a, v = c - a, w = d - a, the determinant w . (u x v) is computed with nine
- * differences, six products of differences, three differences of products, three products and two
- * sums: each term passes through at most eight roundings, so the error is at most gamma_8 * P with
- * the permanent P = |wx|(|uy vz| + |uz vy|) + |wy|(|uz vx| + |ux vz|) + |wz|(|ux vy| + |uy vx|); the
- * computed permanent is within a factor (1 - gamma_8) of P, hence |d~ - d| < 9 u P~. */
-static int orient3d_filtered(const double *a, const double *n, const double *m, const double *d)
-{
-    double wx = d[0] - a[0], wy = d[1] - a[1], wz = d[2] - a[2];
-    double det = wx * n[0] + wy * n[1] + wz * n[2];
-    double bound = 9.0 * U * (fabs(wx) * m[0] + fabs(wy) * m[1] + fabs(wz) * m[2]);
-    return det > bound ? 1 : det < -bound ? -1 : 2;
-}
-
 /* The cross product n = u x v of u = b - a, v = c - a, and m = the magnitudes of its two products per
  * component, |uy vz| + |uz vy| etc., which the filter's permanent needs. */
-static void plane_of(const double *a, const double *b, const double *c, double *n, double *m)
+void vebs__plane_of(const double *a, const double *b, const double *c, vebs__plane *plane)
 {
     double ux = b[0] - a[0], uy = b[1] - a[1], uz = b[2] - a[2];
     double vx = c[0] - a[0], vy = c[1] - a[1], vz = c[2] - a[2];
     double p1 = uy * vz, p2 = uz * vy, p3 = uz * vx, p4 = ux * vz, p5 = ux * vy, p6 = uy * vx;
+    double *n = plane->n, *m = plane->m;
     n[0] = p1 - p2, n[1] = p3 - p4, n[2] = p5 - p6;
     m[0] = fabs(p1) + fabs(p2), m[1] = fabs(p3) + fabs(p4), m[2] = fabs(p5) + fabs(p6);
 }
 
 int vebs__orient3d(const double *a, const double *b, const double *c, const double *d)
 {
-    double n[3], m[3];
-    plane_of(a, b, c, n, m);
-    int sign = orient3d_filtered(a, n, m, d);
-    return sign != 2 ? sign : orient3d_exact(a, b, c, d);
+    vebs__plane plane;
+    vebs__plane_of(a, b, c, &plane);
+    int sign = vebs__orient3d_filter(a, &plane, d);
+    return sign != 0 ? sign : vebs__orient3d_exact(a, b, c, d);
 }
 
 void vebs__orient3d_plane(const double *a, const double *b, const double *c, const double *const *points,
                           int count, signed char *signs)
 {
-    double n[3], m[3];
-    plane_of(a, b, c, n, m);
-    for (int k = 0; k < count; k++) {
-        int sign = orient3d_filtered(a, n, m, points[k]);
-        signs[k] = (signed char)(sign != 2 ? sign : orient3d_exact(a, b, c, points[k]));
-    }
+    vebs__plane plane;
+    vebs__plane_of(a, b, c, &plane);
+    vebs__orient3d_plane_signs(a, b, c, &plane, points, count, signs);
 }
