@@ -574,16 +574,12 @@ static void *measure_thread(void *arg)
     return NULL;
 }
 
-/* Workers: the context's threads (0: the cores), at most one per shape; each worker's context gets
+/* Workers: the context's threads in use, at most one per shape; each worker's context gets
  * threads / workers of them for its searches. One worker measures on the run's context. */
 static int measure_in_blocks(run *r)
 {
     int32_t threads = 1;
-    vebs_context_get_i32(r->ctx, VEBS_CONTEXT_THREADS, &threads);
-    if (threads == 0) {
-        long cores = sysconf(_SC_NPROCESSORS_ONLN);
-        threads = cores > 1 ? (int32_t)(cores < 256 ? cores : 256) : 1;
-    }
+    vebs_context_get_i32(r->ctx, VEBS_CONTEXT_THREADS_IN_USE, &threads);
     uint32_t workers = (uint32_t)threads < r->shape_count ? (uint32_t)threads : r->shape_count, next = 0;
     if (workers <= 1) {
         measure_block one = {.r = r, .next = &next, .draws = 1};
