@@ -715,41 +715,46 @@ static void test_one_round(void **state)
 }
 
 /* The anchor's weights (VEBS_RIG_FIT_ANCHORED), computed here: each shape's weights in w (m x SHAPES)
- * divided by its scale s_i = sum_v o_iv . t_iv / sum_v |o_iv|^2 against its transfer (o, t: the
- * vertex rows of B_i - B0, B_i the rig's current shape, and T_i - B0, T_i the shape's transfer solved
- * here; whatever the weight step's norm), capped at 1. Returns whether some used shape's scale is off
- * 1 by more than 1e-3. */
+ * divided by its scale s_i = sum_v o_iv . t_iv / sum_v |o_iv|^2 against the template's own motion
+ * (o: the vertex rows of B_i - B0, B_i the rig's current shape; t_v = s R (A_i - A0)_v, the sheet's
+ * identity correspondence and the solver's alignment s R when it applies one, the identity
+ * otherwise; whatever the weight step's norm), capped at 1. Returns whether some used shape's scale
+ * is off 1 by more than 1e-3. */
 static int anchor_weights(const sheet *s, const vebs_rig *rig, double *w, uint32_t m)
 {
-    double *shape = malloc(3 * (size_t)s->nv * sizeof *shape), *transfer = malloc(3 * (size_t)s->nv * sizeof *transfer);
-    uint32_t *rows = malloc(2 * 3 * (size_t)s->nt * sizeof *rows);
-    assert_non_null(shape), assert_non_null(transfer), assert_non_null(rows);
-    uint32_t count = weight_rows(s, VEBS_RIG_NORM_VERTICES, rows);
+    double *shape = malloc(3 * (size_t)s->nv * sizeof *shape), similarity[13];
+    int32_t aligned = 0;
+    assert_non_null(shape);
+    CHECK_OK(vebs_solver_get_i32(s->solver, VEBS_SOLVER_ALIGNED, &aligned));
+    CHECK_OK(vebs_solver_copy_alignment(s->solver, similarity, 13));
+    double scale = aligned ? similarity[0] : 1, R[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    if (aligned)
+        memcpy(R, similarity + 1, sizeof R);
     int moved = 0;
     for (uint32_t i = 0; i < SHAPES; i++) {
         CHECK_OK(vebs_rig_copy_shape(rig, i, shape, s->nv, 24, VEBS_TYPE_FLOAT64));
-        CHECK_OK(vebs_solver_solve_batch(s->solver, 1, s->pa[i], s->nv, 0, 24, VEBS_TYPE_FLOAT64, NULL, transfer, s->nv,
-                                         0, 24, VEBS_TYPE_FLOAT64));
         double along = 0, length = 0;
-        for (uint32_t r = 0; r < count; r++) {
-            double o[3], t[3];
-            row_of(s, rows + 2 * r, shape, o);
-            row_of(s, rows + 2 * r, transfer, t);
-            for (int c = 0; c < 3; c++)
-                along += o[c] * t[c], length += o[c] * o[c];
+        for (uint32_t v = 0; v < s->nv; v++) {
+            const double *a = s->pa[i] + 3 * (size_t)v, *a0 = s->pa0 + 3 * (size_t)v;
+            double d[3] = {a[0] - a0[0], a[1] - a0[1], a[2] - a0[2]};
+            for (int c = 0; c < 3; c++) {
+                double t = scale * (R[3 * c] * d[0] + R[3 * c + 1] * d[1] + R[3 * c + 2] * d[2]);
+                double o = shape[3 * (size_t)v + c] - s->pb0[3 * (size_t)v + c];
+                along += o * t, length += o * o;
+            }
         }
-        double scale = along > 0 && length > 0 ? along / length : 1;
-        moved |= i != UNUSED_SHAPE && fabs(scale - 1) > 1e-3;
+        double sigma = along > 0 && length > 0 ? along / length : 1;
+        moved |= i != UNUSED_SHAPE && fabs(sigma - 1) > 1e-3;
         for (uint32_t j = 0; j < m; j++)
-            w[(size_t)j * SHAPES + i] = fmin(1, w[(size_t)j * SHAPES + i] / scale);
+            w[(size_t)j * SHAPES + i] = fmin(1, w[(size_t)j * SHAPES + i] / sigma);
     }
-    free(shape), free(transfer), free(rows);
+    free(shape);
     return moved;
 }
 
 /* Two rounds, for both weight fits, from guesses 0.25 low or high: the last blendshape step uses
  * beta_end with the weights of the first round (those of a one-round run; with the anchored fit
- * divided by the shapes' scales against their transfers, anchor_weights), and the last weight step
+ * divided by the shapes' scales against the template's motion, anchor_weights), and the last weight step
  * eta_end, not anchored (its weights satisfy the KKT conditions, over the guesses' nonzeros with the
  * anchored fit). */
 static void test_schedule_last_round(void **state)

@@ -327,35 +327,36 @@ static void check_noisy_weights(const char *file, int with_vedges, double used_b
     target_free(&s);
 }
 
-/* Without virtual edges on identity_b. Measured (docs/rig.md): 0.545 of plain transfer's error,
- * largest weight error 0.077 (the initial guesses are up to 0.198 off; with the anchor's scale in the
- * edge norm 0.537 and 0.087, with the free weight fit 0.561 and 0.073). Unused shapes: their
- * transfer, to rounding. */
+/* Without virtual edges on identity_b. Measured (docs/rig.md): 0.472 of plain transfer's error,
+ * largest weight error 0.089 (the initial guesses are up to 0.198 off; with the anchor to the
+ * transfer's scale before issue 19's fourth pass 0.545 and 0.077, with the free weight fit 0.561 and
+ * 0.073). Unused shapes: their transfer, to rounding. */
 static void test_noisy_weights(void **state)
 {
     (void)state;
-    check_noisy_weights("identity_b.obj", 0, 0.56, 0.09, UNUSED_BOUND);
+    check_noisy_weights("identity_b.obj", 0, 0.48, 0.09, UNUSED_BOUND);
 }
 
 /* With the rig's virtual edges (the defaults: their targets fitted to the examples, the anchored
  * weight fit), on identity_b and on the third person of the identity model. Measured (docs/rig.md):
- * identity_b 0.629 of plain transfer's error, largest weight error 0.087; person_d 0.437, 0.078; the
- * unused shapes their transfer (before: the anchor's scale in the edge norm 0.631, 0.127 and 0.513,
- * 0.069; the free fit 0.670, 0.180, 1.011 and 0.545, 0.105, 1.003; the template's targets 1.343,
- * 0.940, 1.007 and 0.833, 0.388, 1.000). The issue's goals (0.5, 0.05) are met only for person_d's
- * shapes; these bounds hold the measured levels. */
+ * identity_b 0.560 of plain transfer's error, largest weight error 0.118; person_d 0.381, 0.076; the
+ * unused shapes their transfer (before: anchored to the virtual-edge transfer's scale 0.629, 0.087
+ * and 0.437, 0.078; in the edge norm 0.631, 0.127 and 0.513, 0.069; the free fit 0.670, 0.180, 1.011
+ * and 0.545, 0.105, 1.003; the template's targets 1.343, 0.940, 1.007 and 0.833, 0.388, 1.000). The
+ * issue's goals (0.5, 0.05) are met only for person_d's shapes; these bounds hold the measured
+ * levels. */
 static void test_noisy_weights_vedges(void **state)
 {
     (void)state;
-    check_noisy_weights("identity_b.obj", 1, 0.64, 0.095, UNUSED_BOUND);
-    check_noisy_weights(PERSON, 1, 0.45, 0.085, UNUSED_BOUND);
+    check_noisy_weights("identity_b.obj", 1, 0.57, 0.12, UNUSED_BOUND);
+    check_noisy_weights(PERSON, 1, 0.39, 0.08, UNUSED_BOUND);
 }
 
 /* Virtual edges on the thin-cheeked target, the defaults: the refined shapes add no skin /
- * mouth-socket pairs, and their accuracy beside it. Measured (docs/rig.md): the used shapes at 0.454
+ * mouth-socket pairs, and their accuracy beside it. Measured (docs/rig.md): the used shapes at 0.414
  * of plain transfer's error (the issue's 0.5 met), the unused their transfer, the largest weight error
- * 0.162 (example 11's mouthFrown_L, true 0.723, guess 0.885; the goal 0.05 is not met, this bound
- * holds the measured level), mouthClose 154 pairs (its template 251). */
+ * 0.112 (example 11's mouthFrown_L, true 0.723, guess 0.885; the goal 0.05 is not met, this bound
+ * holds the measured level), mouthClose 175 pairs (its template 251). */
 static void test_thin_cheek_penetration(void **state)
 {
     (void)state;
@@ -375,7 +376,7 @@ static void test_thin_cheek_penetration(void **state)
                   e.rig_used, e.plain_used, e.rig_used / e.plain_used, e.worst_unused_ratio, worst_w);
     assert_true(e.rig_used <= 0.5 * e.plain_used);
     assert_true(e.worst_unused_ratio <= UNUSED_BOUND);
-    assert_true(worst_w < 0.17);
+    assert_true(worst_w < 0.12);
     ict_skin_socket ss;
     CHECK_OK(ict_skin_socket_init(&ss, T.ctx, s.b0m, T.nv));
     double *shape = malloc(3 * (size_t)T.nv * sizeof *shape), *truth = malloc(3 * (size_t)T.nv * sizeof *truth);

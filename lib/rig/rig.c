@@ -911,7 +911,9 @@ VEBS_API int32_t vebs_rig_run(vebs_rig *rig)
         if (status < 0)
             break;
         if (rig->weight_fit == VEBS_RIG_FIT_ANCHORED && done < rounds - 1)
-            vebs__rig_anchor_weights(rig, (const vebs_mesh *const *)r.results, r.transfers, r.weights);
+            status = vebs__rig_anchor_weights(rig, (const vebs_mesh *const *)r.results, r.weights);
+        if (status < 0)
+            break;
         double shape_change = sqrt(shape_change2 / vertices) / h;
         change = shape_change > weight_change ? shape_change : weight_change;
         converged = rig->tolerance > 0 && change < rig->tolerance;

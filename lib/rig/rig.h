@@ -101,8 +101,8 @@ void vebs__rig_edge_targets(const vebs_rig *rig, const vebs__rig_fit *fit, uint3
 int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shapes, double eta, double *weights,
                               double *change);
 /* VEBS_RIG_FIT_ANCHORED's anchor (rig_weights.c): each shape's weights divided by its scale s_i against
- * its transfer `transfers` (n x 3 nt) over the vertices, capped at 1. */
-void vebs__rig_anchor_weights(const vebs_rig *rig, const vebs_mesh *const *shapes, const double *transfers,
-                              double *weights);
+ * the template shape's displacement carried to the target (the correspondence's points, the solver's
+ * alignment) over the vertices, capped at 1. Fails only for want of memory. */
+int32_t vebs__rig_anchor_weights(const vebs_rig *rig, const vebs_mesh *const *shapes, double *weights);
 
 #endif

@@ -188,35 +188,48 @@ int32_t vebs__rig_weight_step(const vebs_rig *rig, const vebs_mesh *const *shape
  * not change when a shape's offset B_i - B0 is scaled by s and its weights w_ji by 1 / s; only the
  * blendshape step's prior (beta c_i, small in the last rounds) and eta's pull towards the guesses
  * tell the two apart, so a weight guessed too low stays low while its shape grows to match. After
- * every weight step but the last, each shape's scale against its transfer T_i over the vertices v,
+ * every weight step but the last, each shape's scale against the template's own displacement carried
+ * to the target, over the target vertices v,
  *
- *     s_i = sum_v o_iv . t_iv / sum_v |o_iv|^2,    o_iv = (B_i - B0)_v,  t_iv = (T_i - B0)_v,
+ *     s_i = sum_v o_iv . t_iv / sum_v |o_iv|^2,    o_iv = (B_i - B0)_v,
+ *     t_iv = s R (A_i(p_v) - A0(p_v)),
  *
- * (the factor that brings B_i - B0 closest to T_i - B0; 1 when either sum is not positive) divides
- * its weights, w_ji <- min(1, w_ji / s_i): a shape grown to twice its transfer has its weights
- * doubled, and the next blendshape step fits it with them, back near its transfer's size. The scale
- * is the whole displacement's, whatever the weight step's norm: the edge norm is blind to how far a
- * part moves as a whole (a jaw, an eyeball), so a shape could grow there under an edge-norm anchor
- * (on the ICT known answer identity_b's mouthLowerDown_R ended 1.088 times the truth's size over
- * the vertices, its transfers 1.015 and 1.025; docs/rig.md). The last weight step is not anchored,
- * so the results are a consistent pair (the weights the step's minimisers for the shapes returned).
- * Serial sums in vertex order. */
-void vebs__rig_anchor_weights(const vebs_rig *rig, const vebs_mesh *const *shapes, const double *transfers,
-                              double *weights)
+ * (p_v the correspondence's point of v on the source, s R the solver's alignment of the source's
+ * frame onto the target's; s_i = 1 when either sum is not positive) divides its weights,
+ * w_ji <- min(1, w_ji / s_i): a shape grown to twice the template's motion has its weights doubled,
+ * and the next blendshape step fits it with them, back near the template's size. So a weight means
+ * what it means on the template: w times the template's motion. A transfer as the reference (issue
+ * 19's third pass) carries the transfer's own scale errors into the weights: the virtual edges'
+ * closing-relative targets scale mouth shapes down (identity_b's mouthRollLower at 0.905 of the
+ * template's motion), and plain transfer carries a brow's motion to a larger brow at 1.09
+ * (docs/rig.md, fourth pass). The scale is the whole displacement's, whatever the weight step's
+ * norm: the edge norm is blind to how far a part moves as a whole (a jaw, an eyeball). The last
+ * weight step is not anchored, so the results are a consistent pair (the weights the step's
+ * minimisers for the shapes returned). Serial sums in vertex order. */
+int32_t vebs__rig_anchor_weights(const vebs_rig *rig, const vebs_mesh *const *shapes, double *weights)
 {
-    const vebs_mesh *b0 = vebs__solver_target(rig->solver);
+    const vebs_solver *solver = rig->solver;
+    const vebs_mesh *a0 = vebs__solver_source(solver), *b0 = vebs__solver_target(solver);
+    const vebs__similarity *frame = vebs__solver_frame(solver);
+    const double *R = frame->rotation;
     uint32_t n = rig->shape_count, m = rig->example_count;
-    weight_job job = {b0->topo, VEBS_RIG_NORM_VERTICES, b0->positions, shapes, rig->examples, n, m, 0, NULL, NULL, NULL};
-    job.rows = b0->topo->vertex_count;
-    size_t size = 3 * (size_t)b0->topo->vertex_count;
+    uint32_t ns = a0->topo->vertex_count, nt = b0->topo->vertex_count;
+    double *d = vebs__malloc_array(rig->base.ctx, 3 * (size_t)ns, sizeof *d);
+    if (d == NULL)
+        return vebs__out_of_memory("the anchor's template displacement");
     for (uint32_t i = 0; i < n; i++) {
+        const double *ai = rig->shapes[i]->positions, *bi = shapes[i]->positions;
+        for (size_t k = 0; k < 3 * (size_t)ns; k++)
+            d[k] = ai[k] - a0->positions[k];
         double along = 0, length = 0;
-        for (uint32_t r = 0; r < job.rows; r++) {
-            double o[3], t[3];
-            row_offset(&job, shapes[i]->positions, r, o);
-            row_offset(&job, transfers + i * size, r, t);
-            for (int c = 0; c < 3; c++)
-                along += o[c] * t[c], length += o[c] * o[c];
+        for (uint32_t v = 0; v < nt; v++) {
+            double p[3];
+            vebs__corr_point(vebs__solver_corr(solver), d, v, p);
+            for (int c = 0; c < 3; c++) {
+                double t = frame->scale * (R[3 * c] * p[0] + R[3 * c + 1] * p[1] + R[3 * c + 2] * p[2]);
+                double o = bi[3 * (size_t)v + c] - b0->positions[3 * (size_t)v + c];
+                along += o * t, length += o * o;
+            }
         }
         if (!(along > 0 && length > 0))
             continue;
@@ -226,4 +239,6 @@ void vebs__rig_anchor_weights(const vebs_rig *rig, const vebs_mesh *const *shape
             *w = *w / s > 1 ? 1 : *w / s;
         }
     }
+    vebs__free(rig->base.ctx, d);
+    return VEBS_OK;
 }

@@ -94,6 +94,9 @@ static inline double vebs__solver_mean_edge(const vebs_solver *s) { return s->re
 static inline int32_t vebs__solver_state(const vebs_solver *s) { return s->state; }
 static inline int32_t vebs__solver_mode(const vebs_solver *s) { return s->mode; }
 static inline const vebs_corr *vebs__solver_corr(const vebs_solver *s) { return s->corr; }
+/* The similarity applied: the working (source's) frame onto the host target's (a source displacement
+ * d is scale R d there). */
+static inline const vebs__similarity *vebs__solver_frame(const vebs_solver *s) { return &s->frame; }
 /* The assembled system (its virtual edges: edge_count, edges), or NULL before assembly. */
 static inline const vebs__system *vebs__solver_system(const vebs_solver *s) { return s->system; }
 
