@@ -25,10 +25,12 @@ typedef struct {
     int *first_column, *row_start, *value_start, *rows;
     double *values;
     uint32_t *parent;
+    vebs_context *ctx;
+    vebs__supernodal_split split; /* the library's split of this tree */
 } hand_factor;
 
 /* Supernodes 0 .. count - 1 with `columns[k]` columns each, numbered so that parent[k] > k
- * (UINT32_MAX for the root); values random, diagonals dominant. */
+ * (UINT32_MAX for the root); values random, diagonals dominant; and the library's split of it. */
 static void hand_make(hand_factor *h, uint32_t count, const int *columns, const uint32_t *parent, uint64_t *seed)
 {
     memset(h, 0, sizeof *h);
@@ -59,42 +61,49 @@ static void hand_make(hand_factor *h, uint32_t count, const int *columns, const 
     }
     vebs__supernodal L = {n, count, h->first_column, h->row_start, h->value_start, h->rows, h->values};
     h->L = L;
+    CHECK_OK(vebs_context_create(&h->ctx));
+    CHECK_OK(vebs__supernodal_split_make(h->ctx, &h->L, &h->split));
 }
 
 static void hand_free(hand_factor *h)
 {
     free(h->first_column), free(h->row_start), free(h->value_start), free(h->rows), free(h->values);
     free(h->parent);
+    vebs__supernodal_split_free(h->ctx, &h->split);
+    vebs_context_destroy(h->ctx);
+}
+
+/* out += L in (`transpose` 0) or L^T in, every entry L_rj of the supernodal storage once. */
+static void multiply_once(const hand_factor *h, const long double *in, long double *out, int transpose)
+{
+    for (uint32_t k = 0; k < h->L.supernode_count; k++) {
+        int k1 = h->first_column[k], nsrow = h->row_start[k + 1] - h->row_start[k];
+        for (int c = 0; c < h->first_column[k + 1] - k1; c++)
+            for (int e = c; e < nsrow; e++) {
+                long double l = h->values[h->value_start[k] + c * nsrow + e];
+                size_t r = (size_t)h->rows[h->row_start[k] + e] * LANES, j = (size_t)(k1 + c) * LANES;
+                for (int i = 0; i < LANES; i++) {
+                    if (transpose)
+                        out[j + i] += l * in[r + i];
+                    else
+                        out[r + i] += l * in[j + i];
+                }
+            }
+    }
 }
 
 /* y = L (L^T x) from the supernodal storage, in long double, row-interleaved. */
 static void multiply(const hand_factor *h, const double *x, double *y)
 {
-    uint32_t n = h->L.n;
-    long double *t = calloc((size_t)n * LANES, sizeof *t), *u = calloc((size_t)n * LANES, sizeof *u);
-    for (uint32_t k = 0; k < h->L.supernode_count; k++) {
-        int k1 = h->first_column[k], nsrow = h->row_start[k + 1] - h->row_start[k];
-        for (int c = 0; c < h->first_column[k + 1] - k1; c++)
-            for (int e = c; e < nsrow; e++) {
-                double l = h->values[h->value_start[k] + c * nsrow + e];
-                int r = h->rows[h->row_start[k] + e];
-                for (int i = 0; i < LANES; i++)
-                    t[(size_t)(k1 + c) * LANES + i] += (long double)l * x[(size_t)r * LANES + i]; /* L^T x */
-            }
-    }
-    for (uint32_t k = 0; k < h->L.supernode_count; k++) {
-        int k1 = h->first_column[k], nsrow = h->row_start[k + 1] - h->row_start[k];
-        for (int c = 0; c < h->first_column[k + 1] - k1; c++)
-            for (int e = c; e < nsrow; e++) {
-                double l = h->values[h->value_start[k] + c * nsrow + e];
-                int r = h->rows[h->row_start[k] + e];
-                for (int i = 0; i < LANES; i++)
-                    u[(size_t)r * LANES + i] += (long double)l * t[(size_t)(k1 + c) * LANES + i]; /* L t */
-            }
-    }
-    for (size_t i = 0; i < (size_t)n * LANES; i++)
+    size_t size = (size_t)h->L.n * LANES;
+    long double *in = calloc(size, sizeof *in), *t = calloc(size, sizeof *t), *u = calloc(size, sizeof *u);
+    for (size_t i = 0; i < size; i++)
+        in[i] = x[i];
+    multiply_once(h, in, t, 1);
+    multiply_once(h, t, u, 0);
+    for (size_t i = 0; i < size; i++)
         y[i] = (double)u[i];
-    free(t), free(u);
+    free(in), free(t), free(u);
 }
 
 /* Solves Y = L L^T X for a random X with `threads` threads; returns the largest error relative to
@@ -146,10 +155,8 @@ static void test_tree(void **state)
     uint64_t seed = 17;
     hand_factor h;
     hand_make(&h, 8, columns, parent, &seed);
-    vebs_context *ctx = NULL;
-    CHECK_OK(vebs_context_create(&ctx));
-    vebs__supernodal_split split;
-    CHECK_OK(vebs__supernodal_split_make(ctx, &h.L, &split));
+    vebs_context *ctx = h.ctx;
+    const vebs__supernodal_split split = h.split;
     assert_int_equal(split.part[7], 0);
     int used[3] = {0, 0, 0};
     for (uint32_t k = 0; k < 8; k++)
@@ -186,8 +193,6 @@ static void test_tree(void **state)
         assert_memory_equal(&full[i * LANES], &y[i * LANES], sizeof(double));
     free(x), free(y), free(second), free(full), free(one), free(two), free(three);
     free(whole.part), free(whole.top);
-    vebs__supernodal_split_free(ctx, &split);
-    vebs_context_destroy(ctx);
     hand_free(&h);
 }
 
@@ -199,16 +204,10 @@ static void test_chain(void **state)
     uint64_t seed = 3;
     hand_factor h;
     hand_make(&h, 4, columns, parent, &seed);
-    vebs_context *ctx = NULL;
-    CHECK_OK(vebs_context_create(&ctx));
-    vebs__supernodal_split split;
-    CHECK_OK(vebs__supernodal_split_make(ctx, &h.L, &split));
-    assert_int_equal(split.top_count, 4);
+    assert_int_equal(h.split.top_count, 4);
     double *out = malloc((size_t)h.L.n * LANES * sizeof *out);
-    assert_true(solve_known(&h, &split, 2, 9, out) < 1e-13);
+    assert_true(solve_known(&h, &h.split, 2, 9, out) < 1e-13);
     free(out);
-    vebs__supernodal_split_free(ctx, &split);
-    vebs_context_destroy(ctx);
     hand_free(&h);
 }
 

@@ -34,7 +34,9 @@ int32_t vebs__cholmod_refactorize(vebs__cholmod *factor, const int32_t *column_s
 
 /* Solves A X = B for `rhs_count` right-hand sides stored column after column (n doubles each) in `b`;
  * `*x` points at X (same layout) inside `work`, valid until its next solve. Many columns at once use
- * the supernodal BLAS-3 kernels. */
+ * CHOLMOD's supernodal BLAS-3 kernels; up to VEBS__FEW_COLUMNS (a shape's three coordinates) the
+ * library's own substitutions on two threads (numeric/supernodal_solve.h), whose bits differ from
+ * CHOLMOD's by rounding. */
 int32_t vebs__cholmod_solve(vebs__cholmod_work *work, const double *b, uint32_t rhs_count, const double **x);
 
 /* The fill-reducing permutation P (n entries): row i of the factorized system P A P^T is row perm[i]
