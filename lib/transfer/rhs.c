@@ -340,6 +340,60 @@ static VEBS__ALWAYS_INLINE void rhs_serial(const rhs_job *j, uint32_t lanes)
         finish_row(j, r, lanes, sums + 3 * (size_t)lanes * j->sys->vertex_of[r]);
 }
 
+/* One shape on the context's threads without the corner terms written out: worker w owns the target
+ * vertices [w nt / W, (w + 1) nt / W) and goes over every triangle in triangle order, adding the
+ * terms of those with a corner it owns into its own vertices' sums (a triangle across two ranges is
+ * computed by both). So every vertex's sum is made in triangle order, exactly as rhs_serial makes it.
+ * The virtual edges' offsets are further items of the same loop, then the rows in a loop of their
+ * own. Not in the gradient mode, whose edges read the triangles' gradients. */
+typedef struct {
+    const rhs_job *j;
+    uint32_t ranges; /* vertex ranges: items 0 .. ranges - 1; edge chunks after them */
+} split_job;
+
+#define EDGE_CHUNK 512
+
+VEBS__WIDE_VECTORS static void split_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+{
+    const split_job *sj = arg;
+    const rhs_job *j = sj->j;
+    const vebs_solver *s = j->s;
+    const uint32_t *triangles = s->target->topo->triangles;
+    uint32_t nt = s->target->topo->vertex_count, m = s->target->topo->triangle_count;
+    (void)worker;
+    for (uint32_t item = begin; item < end; item++) {
+        if (item >= sj->ranges) {
+            uint32_t first = (item - sj->ranges) * EDGE_CHUNK, last = first + EDGE_CHUNK;
+            vedge_offsets_lanes(j, first, last < j->sys->edge_count ? last : j->sys->edge_count, 1);
+            continue;
+        }
+        uint32_t lo = (uint32_t)((uint64_t)nt * item / sj->ranges), hi = (uint32_t)((uint64_t)nt * (item + 1) / sj->ranges);
+        memset(j->terms + 3 * (size_t)lo, 0, 3 * (size_t)(hi - lo) * sizeof *j->terms);
+        for (uint32_t t = 0; t < m; t++) {
+            const uint32_t *c = triangles + 3 * (size_t)t;
+            int mine[3] = {c[0] >= lo && c[0] < hi, c[1] >= lo && c[1] < hi, c[2] >= lo && c[2] < hi};
+            if (!(mine[0] | mine[1] | mine[2]))
+                continue;
+            double terms[9];
+            triangle_terms(j, t, 1, terms);
+            for (int i = 0; i < 3; i++)
+                if (mine[i]) {
+                    double *sum = j->terms + 3 * (size_t)c[i];
+                    for (int k = 0; k < 3; k++)
+                        sum[k] += terms[3 * i + k];
+                }
+        }
+    }
+}
+
+VEBS__WIDE_VECTORS static void rows_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
+{
+    const rhs_job *j = arg;
+    (void)worker;
+    for (uint32_t r = begin; r < end; r++)
+        finish_row(j, r, 1, j->terms + 3 * (size_t)j->sys->vertex_of[r]);
+}
+
 /* Every index is computed alone, so the serial path (a worker that already has shapes of its own)
  * gives the same bits as the parallel one. */
 static VEBS__WIDE_VECTORS void rhs_one(const vebs_solver *s, const vebs__system *sys, const vebs__shape *shape,
@@ -351,6 +405,14 @@ static VEBS__WIDE_VECTORS void rhs_one(const vebs_solver *s, const vebs__system 
     if (shape->edge_offsets) /* given (the rig's): read, never written */
         j.offsets = (double *)shape->edge_offsets;
     j.b = b, j.position = position, j.column_stride = column_stride;
+    if (parallel && j.gradients == NULL) {
+        j.terms = scratch->vertex_sums;
+        uint32_t edge_chunks = shape->edge_offsets ? 0 : (sys->edge_count + EDGE_CHUNK - 1) / EDGE_CHUNK;
+        split_job sj = {&j, vebs__parallel_workers(s->base.ctx, 2 * 4096, 4096)};
+        vebs__parallel_for(s->base.ctx, sj.ranges + edge_chunks, 1, split_range, &sj);
+        vebs__parallel_for(s->base.ctx, sys->unknown_count, 2048, rows_range, &j);
+        return;
+    }
     if (parallel) {
         j.terms = scratch->corner_terms;
         vebs__parallel_for(s->base.ctx, s->target->topo->triangle_count, 4096, triangle_terms_range, &j);
