@@ -22,8 +22,8 @@
 
 #define LANES VEBS__RHS_LANES
 
-/* One shape at a time (`one_shape`) needs the parallel path's corner terms and one lane of the rest;
- * more need the lanes' buffers. */
+/* One shape at a time (`one_shape`) needs one lane of the sums (and in the gradient mode the corner
+ * terms); more need the lanes' buffers. */
 int32_t vebs__rhs_scratch_alloc(const vebs_solver *s, const vebs__system *sys, int32_t one_shape,
                                 vebs__rhs_scratch *scratch)
 {
@@ -33,7 +33,7 @@ int32_t vebs__rhs_scratch_alloc(const vebs_solver *s, const vebs__system *sys, i
            nt = s->target->topo->vertex_count;
     int gradient_mode = s->mode == VEBS_VE_MODE_GRADIENT && sys->edge_count > 0;
     memset(scratch, 0, sizeof *scratch);
-    if (one_shape)
+    if (one_shape && gradient_mode) /* the parallel path's corner terms: only the gradient mode writes them */
         scratch->corner_terms = vebs__malloc_array(ctx, 9 * (size_t)m, sizeof(double));
     scratch->vertex_sums = vebs__malloc_array(ctx, lanes3 * nt, sizeof(double));
     /* Zeroed: a group of fewer shapes than lanes computes its empty lanes from finite values. */
@@ -44,7 +44,7 @@ int32_t vebs__rhs_scratch_alloc(const vebs_solver *s, const vebs__system *sys, i
     scratch->edge_offsets = vebs__malloc_array(ctx, lanes3 * (sys->edge_count ? sys->edge_count : 1), sizeof(double));
     if (gradient_mode)
         scratch->gradient_offsets = vebs__malloc_array(ctx, 9 * (size_t)m, sizeof(double));
-    if ((one_shape && !scratch->corner_terms) || !scratch->vertex_sums ||
+    if ((one_shape && gradient_mode && !scratch->corner_terms) || !scratch->vertex_sums ||
         (!one_shape && (!scratch->source || !scratch->displacement)) || !scratch->edge_offsets ||
         (gradient_mode && !scratch->gradient_offsets)) {
         vebs__rhs_scratch_free(s, scratch);

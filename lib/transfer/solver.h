@@ -120,8 +120,8 @@ typedef struct vebs__shape {
 /* Per-call scratch of a right-hand side: sized by vebs__rhs_scratch_alloc for the current mode. */
 typedef struct vebs__rhs_scratch {
     double *corner_terms;     /* transfer term per triangle corner (3 per corner, corner 3t + i): the
-                               * parallel path only (allocated for one shape at a time) */
-    double *vertex_sums;      /* the serial paths' sums of them per target vertex (3 per vertex per lane) */
+                               * gradient mode's parallel path only (one shape at a time) */
+    double *vertex_sums;      /* the sums of them per target vertex (3 per vertex per lane) */
     double *source;           /* the lanes' source positions and displacements, lane-interleaved (not
                                * allocated for one shape at a time: one lane needs neither) */
     double *displacement;
