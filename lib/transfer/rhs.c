@@ -22,6 +22,9 @@
 
 #define LANES VEBS__RHS_LANES
 
+/* Virtual edges a worker takes at a time. */
+#define EDGE_CHUNK 512
+
 /* One shape at a time (`one_shape`) needs one lane of the sums (and in the gradient mode the corner
  * terms); more need the lanes' buffers. */
 int32_t vebs__rhs_scratch_alloc(const vebs_solver *s, const vebs__system *sys, int32_t one_shape,
@@ -252,7 +255,7 @@ void vebs__vedge_offsets(const vebs_solver *s, const vebs__system *sys, const ve
 {
     rhs_job j = one_shape_job(s, sys, shape);
     j.gradients = gradient_offsets, j.offsets = offsets;
-    vebs__parallel_for(s->base.ctx, sys->edge_count, 512, vedge_offsets_range, &j);
+    vebs__parallel_for(s->base.ctx, sys->edge_count, EDGE_CHUNK, vedge_offsets_range, &j);
 }
 
 void vebs__default_pin(const vebs_solver *s, const double *displacement, uint32_t v, double *xyz)
@@ -319,25 +322,37 @@ VEBS__WIDE_VECTORS static void rhs_range(void *arg, uint32_t begin, uint32_t end
  * made, in triangle order, which is the order of every vertex's corner list (geometry/incidence.h):
  * the same sums in the same order as the parallel path's gather, without the 9-per-triangle array
  * written and read back at random. Then the edges and the rows. */
-static VEBS__ALWAYS_INLINE void rhs_serial(const rhs_job *j, uint32_t lanes)
+/* The sums of the target vertices lo .. hi - 1 (zeroed first): every triangle with a corner among
+ * them, in triangle order, adds its terms into those corners' sums. */
+static VEBS__ALWAYS_INLINE void vertex_sums(const rhs_job *j, uint32_t lanes, uint32_t lo, uint32_t hi)
 {
     const vebs_solver *s = j->s;
     const uint32_t *triangles = s->target->topo->triangles;
-    double *sums = j->terms;
-    memset(sums, 0, 3 * (size_t)lanes * s->target->topo->vertex_count * sizeof *sums);
+    size_t width = 3 * (size_t)lanes;
+    memset(j->terms + width * lo, 0, width * (hi - lo) * sizeof *j->terms);
     for (uint32_t t = 0; t < s->target->topo->triangle_count; t++) {
+        const uint32_t *c = triangles + 3 * (size_t)t;
+        int mine[3] = {c[0] >= lo && c[0] < hi, c[1] >= lo && c[1] < hi, c[2] >= lo && c[2] < hi};
+        if (!(mine[0] | mine[1] | mine[2]))
+            continue;
         double terms[9 * LANES];
         triangle_terms(j, t, lanes, terms);
-        for (int i = 0; i < 3; i++) {
-            double *sum = sums + 3 * (size_t)lanes * triangles[3 * (size_t)t + i];
-            for (uint32_t k = 0; k < 3 * lanes; k++)
-                sum[k] += terms[3 * i * lanes + k];
-        }
+        for (int i = 0; i < 3; i++)
+            if (mine[i]) {
+                double *sum = j->terms + width * c[i];
+                for (uint32_t k = 0; k < width; k++)
+                    sum[k] += terms[3 * i * lanes + k];
+            }
     }
+}
+
+static VEBS__ALWAYS_INLINE void rhs_serial(const rhs_job *j, uint32_t lanes)
+{
+    vertex_sums(j, lanes, 0, j->s->target->topo->vertex_count);
     if (j->shapes->edge_offsets == NULL)
         vedge_offsets_lanes(j, 0, j->sys->edge_count, lanes);
     for (uint32_t r = 0; r < j->sys->unknown_count; r++)
-        finish_row(j, r, lanes, sums + 3 * (size_t)lanes * j->sys->vertex_of[r]);
+        finish_row(j, r, lanes, j->terms + 3 * (size_t)lanes * j->sys->vertex_of[r]);
 }
 
 /* One shape on the context's threads without the corner terms written out: worker w owns the target
@@ -351,37 +366,19 @@ typedef struct {
     uint32_t ranges; /* vertex ranges: items 0 .. ranges - 1; edge chunks after them */
 } split_job;
 
-#define EDGE_CHUNK 512
-
 VEBS__WIDE_VECTORS static void split_range(void *arg, uint32_t begin, uint32_t end, uint32_t worker)
 {
     const split_job *sj = arg;
     const rhs_job *j = sj->j;
-    const vebs_solver *s = j->s;
-    const uint32_t *triangles = s->target->topo->triangles;
-    uint32_t nt = s->target->topo->vertex_count, m = s->target->topo->triangle_count;
+    uint32_t nt = j->s->target->topo->vertex_count;
     (void)worker;
     for (uint32_t item = begin; item < end; item++) {
         if (item >= sj->ranges) {
             uint32_t first = (item - sj->ranges) * EDGE_CHUNK, last = first + EDGE_CHUNK;
             vedge_offsets_lanes(j, first, last < j->sys->edge_count ? last : j->sys->edge_count, 1);
-            continue;
-        }
-        uint32_t lo = (uint32_t)((uint64_t)nt * item / sj->ranges), hi = (uint32_t)((uint64_t)nt * (item + 1) / sj->ranges);
-        memset(j->terms + 3 * (size_t)lo, 0, 3 * (size_t)(hi - lo) * sizeof *j->terms);
-        for (uint32_t t = 0; t < m; t++) {
-            const uint32_t *c = triangles + 3 * (size_t)t;
-            int mine[3] = {c[0] >= lo && c[0] < hi, c[1] >= lo && c[1] < hi, c[2] >= lo && c[2] < hi};
-            if (!(mine[0] | mine[1] | mine[2]))
-                continue;
-            double terms[9];
-            triangle_terms(j, t, 1, terms);
-            for (int i = 0; i < 3; i++)
-                if (mine[i]) {
-                    double *sum = j->terms + 3 * (size_t)c[i];
-                    for (int k = 0; k < 3; k++)
-                        sum[k] += terms[3 * i + k];
-                }
+        } else {
+            vertex_sums(j, 1, (uint32_t)((uint64_t)nt * item / sj->ranges),
+                        (uint32_t)((uint64_t)nt * (item + 1) / sj->ranges));
         }
     }
 }
@@ -408,7 +405,7 @@ static VEBS__WIDE_VECTORS void rhs_one(const vebs_solver *s, const vebs__system 
     if (parallel && j.gradients == NULL) {
         j.terms = scratch->vertex_sums;
         uint32_t edge_chunks = shape->edge_offsets ? 0 : (sys->edge_count + EDGE_CHUNK - 1) / EDGE_CHUNK;
-        split_job sj = {&j, vebs__parallel_workers(s->base.ctx, 2 * 4096, 4096)};
+        split_job sj = {&j, vebs__parallel_workers(s->base.ctx, s->target->topo->vertex_count, 4096)};
         vebs__parallel_for(s->base.ctx, sj.ranges + edge_chunks, 1, split_range, &sj);
         vebs__parallel_for(s->base.ctx, sys->unknown_count, 2048, rows_range, &j);
         return;
@@ -417,7 +414,7 @@ static VEBS__WIDE_VECTORS void rhs_one(const vebs_solver *s, const vebs__system 
         j.terms = scratch->corner_terms;
         vebs__parallel_for(s->base.ctx, s->target->topo->triangle_count, 4096, triangle_terms_range, &j);
         if (shape->edge_offsets == NULL)
-            vebs__parallel_for(s->base.ctx, sys->edge_count, 512, vedge_offsets_range, &j);
+            vebs__parallel_for(s->base.ctx, sys->edge_count, EDGE_CHUNK, vedge_offsets_range, &j);
         vebs__parallel_for(s->base.ctx, sys->unknown_count, 2048, rhs_range, &j);
         return;
     }
